@@ -94,6 +94,25 @@ def _reproduce(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Build the ``smcvs`` argument parser with all its subcommands.
+
+    The parser has the built-in subcommands ``run`` (one closed-loop simulation of a Sec. 9-10
+    scenario or a Sec. 11 experiment) and ``reproduce`` (the paper's simulations, Secs. 9-10),
+    plus the subcommands of every optional plugin module listed in ``_PLUGINS`` that can be
+    imported (each plugin's ``register(subparsers)`` adds its own). A plugin module that is
+    missing is skipped; an import error inside a present plugin propagates.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser; each subcommand sets a ``func`` default that takes the parsed
+        ``argparse.Namespace`` and returns an exit status.
+
+    Raises
+    ------
+    ModuleNotFoundError
+        If a plugin module exists but one of its own imports is missing.
+    """
     from .scenarios.experiment import EXPERIMENTS
     from .scenarios.paper import SCENARIOS
     p = argparse.ArgumentParser(prog="smcvs", description=__doc__.splitlines()[0])
@@ -150,6 +169,22 @@ def _run_controllers() -> dict:
 
 
 def main(argv=None) -> int:
+    """Run the ``smcvs`` command and return its exit status.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The command-line arguments without the program name; ``None`` (the default) reads
+        ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 success, 1 a run that did not finish or failed with an
+        :class:`smcvs.errors.SmcvsError`, 2 bad input (an unknown ``--controller`` or a
+        :class:`smcvs.errors.ParameterError`), 130 interrupted with Ctrl-C. Errors are
+        printed on standard error rather than raised.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command == "run" and args.controller not in _run_controllers():

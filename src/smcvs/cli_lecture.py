@@ -65,7 +65,28 @@ def _overrides(args) -> dict[str, str]:
 
 
 def run(args) -> int:
-    """Handle ``smcvs lecture``; return the exit status (0 ok, 2 bad input, 1 failure)."""
+    """Handle ``smcvs lecture``: run one Lecture 6 example (or all) and save its outputs.
+
+    Every parameter set is validated before any example runs. Each example writes its
+    ``<name>.json`` and ``<name>.npz`` (and, unless ``--no-figures``, its PNG figures) into
+    ``args.out`` and prints the written paths and a one-line JSON digest of its key numbers.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of the ``lecture`` subparser made by :func:`register`: ``name``
+        (an example name of ``smcvs.scenarios.lecture.EXAMPLES`` or ``"all"``), ``list``
+        (bool: print the names and return), ``out`` (output directory), ``overrides`` (list of
+        ``"KEY=VALUE"`` strings from ``--set``), ``tf`` and ``dt`` (strings, simulated duration
+        and fixed step in s, or ``None``) and ``no_figures`` (bool).
+
+    Returns
+    -------
+    int
+        The exit status: 0 success, 2 bad input (unknown example or parameter, missing
+        ``--out``, invalid value), 1 a failure while running or saving. Errors are printed
+        on standard error rather than raised.
+    """
     from .scenarios import lecture as L
 
     if args.list:
@@ -145,7 +166,19 @@ def _headline(result) -> dict:
 
 
 def main(argv=None) -> int:
-    """Run ``lecture`` as a standalone command (``python -m smcvs.cli_lecture``)."""
+    """Run ``lecture`` as a standalone command (``python -m smcvs.cli_lecture``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments, starting with the subcommand name (``["lecture", "rotation", "--out",
+        "DIR"]``); ``None`` (the default) reads ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status of :func:`run`.
+    """
     parser = argparse.ArgumentParser(prog="smcvs")
     sub = parser.add_subparsers(dest="command", required=True)
     register(sub)

@@ -27,7 +27,17 @@ TEST_CONTROLLERS = ("test-joint-pd", "test-joint-sweep")
 
 
 def register(subparsers) -> None:
-    """Add ``servo`` and ``rsi-emulator`` to an argparse ``subparsers`` object."""
+    """Add ``servo`` and ``rsi-emulator`` to an argparse ``subparsers`` object.
+
+    ``servo`` runs the RSI servo runner (the external PC of paper Sec. 11) and sets ``func`` to
+    :func:`servo_command`; ``rsi-emulator`` emulates the KUKA controller's RSI side on loopback
+    and sets ``func`` to :func:`emulator_command`.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What ``ArgumentParser.add_subparsers()`` returned; the two subparsers are added to it.
+    """
     p = subparsers.add_parser(
         "servo", help="run the RSI servo runner (the external PC of paper Sec. 11)",
         description="Bind the configured UDP port, wait for the KUKA controller (or the "
@@ -211,7 +221,19 @@ def _positive(name: str, value) -> float:
 
 
 def main(argv=None) -> int:
-    """Standalone entry point: ``python -m smcvs.cli_rsi {servo,rsi-emulator} ...``."""
+    """Standalone entry point: ``python -m smcvs.cli_rsi {servo,rsi-emulator} ...``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments, starting with the subcommand name (``servo`` or ``rsi-emulator``);
+        ``None`` (the default) reads ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status of the subcommand's handler: 0 success, 1 the run failed, 2 bad input.
+    """
     parser = argparse.ArgumentParser(prog="smcvs")
     sub = parser.add_subparsers(dest="command", required=True)
     register(sub)

@@ -34,6 +34,16 @@ def register(subparsers) -> argparse.ArgumentParser:
     """Add the ``sweep`` subcommand to ``subparsers`` (from ``add_subparsers``).
 
     The parser's ``func`` default is the handler: ``args.func(args)`` returns the exit status.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What ``ArgumentParser.add_subparsers()`` returned.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The new ``sweep`` subparser; its ``func`` default is :func:`handle`.
     """
     p = subparsers.add_parser(
         "sweep", help="run a parameter sweep (robustness map) from a TOML spec",
@@ -59,7 +69,28 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def handle(args: argparse.Namespace) -> int:
-    """Run the sweep described by the parsed ``args``; return the exit status."""
+    """Run the sweep described by the parsed ``args``; return the exit status.
+
+    Loads the TOML spec, runs (or resumes) the sweep into ``args.out`` and draws one robustness
+    map a metric next to the results table. SIGTERM is handled like Ctrl-C while the sweep runs.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of the ``sweep`` subparser made by :func:`register`: ``spec`` (path
+        of the TOML spec), ``out`` (output directory), ``scheduler`` (Dask scheduler address or
+        ``None`` for local processes), ``workers`` (int >= 1 or ``None``: one a core),
+        ``run_function`` (``"MODULE:FUNC"`` overriding the spec's, or ``None``), ``metric``
+        (list of metric names to map, or ``None`` for the defaults), ``retry_failed`` and
+        ``no_progress`` (bool).
+
+    Returns
+    -------
+    int
+        The exit status: 0 the sweep completed (failed runs are results), 1 it could not run
+        (scheduler unreachable, run function broken), 2 a bad spec or option, 130 interrupted
+        by Ctrl-C or SIGTERM. Errors are printed on standard error rather than raised.
+    """
     from .study.spec import load_spec
     from .study.sweep import run_spec
 
@@ -118,7 +149,19 @@ def _terminate(signum, frame):
 
 
 def main(argv=None) -> int:
-    """Stand-alone entry point: ``python -m smcvs.cli_sweep SPEC.toml --out DIR``."""
+    """Stand-alone entry point: ``python -m smcvs.cli_sweep SPEC.toml --out DIR``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments of ``sweep`` without the subcommand name (``["SPEC.toml", "--out",
+        "DIR"]``); ``None`` (the default) reads ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status of :func:`handle`.
+    """
     parser = argparse.ArgumentParser(prog="smcvs")
     sub = parser.add_subparsers(dest="command", required=True)
     register(sub)
