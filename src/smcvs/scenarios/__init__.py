@@ -4,7 +4,30 @@ from .paper import SCENARIOS, Scenario, build_run, get_scenario, scenario_from_d
 
 
 def build_rsi_setup(scenario: str, controller: str, ts: float | None = None, overrides=None):
-    """See :func:`smcvs.scenarios.servo.build_rsi_setup` (imported lazily: it needs ``rsi``)."""
+    """See :func:`smcvs.scenarios.servo.build_rsi_setup` (imported lazily: it needs ``rsi``).
+
+    Parameters
+    ----------
+    scenario : {'positioning', 'tracking'}
+        The paper scenario (Secs. 9.1, 10.1).
+    controller : str
+        An acceleration or jerk law of ``smcvs.scenarios.servo.SERVO_CONTROLLERS``, e.g.
+        ``"smc-acc-pinv"``.
+    ts : float, optional
+        Control period T_s in s; default the scenario's.
+    overrides : dict, optional
+        ``{field name: value}`` replacing fields of the scenario.
+
+    Returns
+    -------
+    smcvs.rsi.runner.ServoSetup
+        The setup the RSI servo runner drives.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If ``scenario`` or ``controller`` is not accepted, or an override is invalid.
+    """
     from .servo import build_rsi_setup as build
     return build(scenario, controller, ts, overrides)
 

@@ -34,26 +34,65 @@ __all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_from_dict", "build
 class Scenario:
     """Conditions of one simulated task (all SI units, radians).
 
-    Attributes
+    The fields are validated on construction; the pose and joint fields are stored as tuples
+    of 6 floats. The embedded instances are ``POSITIONING`` (Sec. 9.1) and ``TRACKING``
+    (Sec. 10.1), both on the KUKA KR6 R900 of Table I.
+
+    Parameters
     ----------
     name : str
-    ts, duration : float
-        Sampling time and run length (s).
+        Scenario name, used in result files and figure titles (``"positioning"``,
+        ``"tracking"``).
+    ts : float
+        Sampling (control) period T_s in s, > 0 (Sec. 9.1 viii: 1e-3).
+    duration : float
+        Simulated time in s, >= ``ts`` (30 s for positioning; 15 s for tracking, since the
+        moving target leaves the workspace after about 17 s).
     q0 : tuple of 6 floats
-        Initial joint configuration (rad).
-    cMe : tuple of 6 floats
-        End-effector pose in the camera frame, compact notation (Sec. 9.1 i: identity).
-    target : {'static', 'ellipsoidal'}
-    fMo : tuple of 6 floats
-        Pose of the static object (compact); with ``csMo`` it fixes the desired camera pose.
-    csMo : tuple of 6 floats
-        Desired pose of the object in the desired camera frame (compact).
-    Ka, Kj1, Kj2 : float
-        Error-equation coefficients (Secs. 9.1 ii, 10.1 i).
-    u_plus_pinv, u_plus_transpose : float
-        Switching gains with J^+ and J^T (Secs. 9.1 vi, 10.1 iv).
-    refine_q0 : bool
-        Refine ``q0`` by Newton steps so that ``e(0) = 0`` exactly (tracking, DESIGN.md sec. 4).
+        Initial joint configuration q(0) in rad (Secs. 9.1 iii and 10.1 ii).
+    cMe : tuple of 6 floats, optional
+        End-effector pose in the camera frame ^cM_e, compact notation ``[x, y, z, a, b, g]``
+        in m and rad; default the identity (Sec. 9.1 i).
+    target : {'static', 'ellipsoidal'}, optional
+        Target motion: ``'static'`` holds the object at ``fMo`` (Sec. 9.1); ``'ellipsoidal'``
+        is the moving object ^FM_O(t) of Sec. 10.1 v (``fMo`` is then unused). Default
+        ``'static'``.
+    fMo : tuple of 6 floats, optional
+        Pose of the static object in the base frame F, compact notation (m, rad); with
+        ``csMo`` it fixes the desired camera pose ^FM_C* = ^FM_O inv(^C*M_O). The positioning
+        task uses the desired camera pose of Sec. 9.1 v with ``csMo`` the identity. Default
+        zeros.
+    csMo : tuple of 6 floats, optional
+        Desired pose of the object in the desired camera frame ^C*M_O, compact notation (m,
+        rad); ``[0, 0, 0.5, 0, 0, 0]`` for tracking (Sec. 10.1 iii). Default zeros (identity).
+    Ka : float, optional
+        Coefficient K_a > 0 of the first-order error equation (1/s), used by the
+        acceleration-level laws (Secs. 9.1 ii, 10.1 i: 5 and 0.4). Default 5.
+    Kj1 : float, optional
+        Coefficient K_j1 > 0 of the second-order error equation (1/s), 3 sqrt(K_j2), i.e. a
+        damping ratio of 1.5 (Secs. 9.1 ii, 10.1 i). Default 3 sqrt(5).
+    Kj2 : float, optional
+        Coefficient K_j2 > 0 of the second-order error equation (1/s^2), used by the jerk-level
+        laws (Secs. 9.1 ii, 10.1 i: 5 and 0.4). Default 5.
+    u_plus_pinv : float, optional
+        Switching gain u^+ > 0 of an SMC that uses the pseudoinverse J_s^+ (Secs. 9.1 vi,
+        10.1 iv: 1 and 0.5). Default 1.
+    u_plus_transpose : float, optional
+        Switching gain u^+ > 0 of an SMC that uses the transpose J_s^T (Secs. 9.1 vi,
+        10.1 iv: 3 and 2). Default 3.
+    refine_q0 : bool, optional
+        Refine ``q0`` by Newton steps (:func:`refine_q0`) so that e(0) = 0 exactly, as the
+        tracking task needs (DESIGN.md sec. 4); the printed q(0) is rounded to 0.01 rad.
+        Default False.
+    section : str, optional
+        The paper section the conditions come from (``"9.1"``, ``"10.1"``), for reports.
+        Default ``""``.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If a time or gain is not positive, ``duration < ts``, a pose or ``q0`` does not have
+        6 finite entries, ``target`` is unknown or ``refine_q0`` is not a bool.
     """
 
     name: str
@@ -86,10 +125,34 @@ class Scenario:
             raise ParameterError("refine_q0", self.refine_q0, "must be true or false")
 
     def to_dict(self) -> dict:
+        """The fields as a plain dict, as :func:`scenario_from_dict` and the results store use.
+
+        Returns
+        -------
+        dict
+            ``{field name: value}`` with the poses and ``q0`` as tuples of 6 floats.
+        """
         return dataclasses.asdict(self)
 
     def u_plus(self, controller: str) -> float:
-        """The switching gain the paper uses with this controller's inverse."""
+        """The switching gain the paper uses with this controller's inverse.
+
+        Parameters
+        ----------
+        controller : str
+            A controller name of ``smcvs.control.laws.CONTROLLERS`` (DESIGN.md sec. 3), e.g.
+            ``"smc-acc-pinv"``.
+
+        Returns
+        -------
+        float
+            ``u_plus_transpose`` if the controller uses J_s^T, else ``u_plus_pinv``.
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            If ``controller`` is not a known name.
+        """
         inv = CONTROLLERS[choice("controller", controller, CONTROLLERS)][2]
         return self.u_plus_transpose if inv == "transpose" else self.u_plus_pinv
 
@@ -115,12 +178,48 @@ SCENARIOS = {"positioning": POSITIONING, "tracking": TRACKING}
 
 
 def get_scenario(name: str) -> Scenario:
-    """One of the embedded scenarios by name."""
+    """One of the embedded scenarios by name.
+
+    Parameters
+    ----------
+    name : {'positioning', 'tracking'}
+        The scenario: the positioning task of Sec. 9.1 or the tracking task of Sec. 10.1.
+
+    Returns
+    -------
+    Scenario
+        The embedded (immutable) scenario.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If ``name`` is not a key of ``SCENARIOS``.
+    """
     return SCENARIOS[choice("scenario", name, SCENARIOS)]
 
 
 def scenario_from_dict(base: Scenario, overrides: dict) -> Scenario:
-    """``base`` with the fields of ``overrides`` replaced; unknown keys are rejected."""
+    """``base`` with the fields of ``overrides`` replaced; unknown keys are rejected.
+
+    Parameters
+    ----------
+    base : Scenario
+        The scenario to start from, e.g. ``get_scenario("tracking")``.
+    overrides : dict
+        ``{field name: value}`` to replace, e.g. from a TOML file or the ``--ts`` and
+        ``--duration`` flags; values are validated as in :class:`Scenario`.
+
+    Returns
+    -------
+    Scenario
+        A new scenario; ``base`` is unchanged.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If a key is not a field of :class:`Scenario` or a value is invalid (including a
+        value of the wrong type).
+    """
     fields = {f.name for f in dataclasses.fields(Scenario)}
     for key in overrides:
         if key not in fields:
@@ -136,7 +235,36 @@ def scenario_from_dict(base: Scenario, overrides: dict) -> Scenario:
 
 @dataclass
 class RunSetup:
-    """Everything a closed-loop run needs."""
+    """Everything a closed-loop run needs, as :func:`build_run` returns it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The conditions of the task.
+    controller_name : str
+        The controller's name (DESIGN.md sec. 3), e.g. ``"smc-jerk-pinv"``.
+    controller : object
+        The visual-servoing law built by ``smcvs.control.laws.make_controller`` from the
+        scenario's gains (``SlidingModeVS`` or ``ContinuousVS``).
+    oracle : smcvs.sim.oracle.TaskOracle
+        The true task: the exact PBVS error e, Jacobian J_s and their derivatives against
+        the true target.
+    plant : smcvs.sim.plant.KinematicPlant
+        The kinematic plant (eqs. 7-9) of the controller's order, holding the initial state
+        and the low-level loop error of eqs. 59/60 if any.
+    q0 : numpy.ndarray, shape (6,)
+        The initial joint configuration actually used (rad): ``scenario.q0``, refined by
+        :func:`refine_q0` when ``scenario.refine_q0``.
+    belief : object, optional
+        What the controller believes of the task: a ``smcvs.sim.errors.ModelBelief`` when
+        model errors are active, an ``smcvs.sim.loop.IdealBelief`` otherwise; ``None`` (the
+        default) lets the loop use the truth.
+    errors : smcvs.sim.errors.ModelErrors, optional
+        The modelling errors of Sec. 10.3 applied to this run; default none.
+    parameters : dict, optional
+        A JSON-ready record of the run's inputs (scenario, controller, u^+, target-motion
+        source, active errors, q(0), q'(0), q''(0)) for the results store; default empty.
+    """
 
     scenario: Scenario
     controller_name: str
@@ -161,7 +289,28 @@ def make_oracle(scenario: Scenario, robot=None) -> TaskOracle:
 
 
 def refine_q0(oracle: TaskOracle, q0, iters: int = 20, tol: float = 1e-13) -> np.ndarray:
-    """Newton steps ``q <- q - J_s^+ e`` on ``e(q, 0) = 0`` (DESIGN.md sec. 4)."""
+    """Newton steps ``q <- q - J_s^+ e`` on ``e(q, 0) = 0`` (DESIGN.md sec. 4).
+
+    The paper prints q(0) rounded to 0.01 rad, so the tracking task's e(0) is not exactly
+    zero at the printed value; a few steps fix that with a change below 1e-3 rad.
+
+    Parameters
+    ----------
+    oracle : smcvs.sim.oracle.TaskOracle
+        The true task whose error e(q, t = 0) is driven to zero.
+    q0 : array_like, shape (6,)
+        Starting joint configuration (rad), e.g. the printed q(0) of Sec. 10.1 ii.
+    iters : int, optional
+        Maximum number of Newton steps. Default 20.
+    tol : float, optional
+        Stop when the Euclidean norm of e is below this (m and rad mixed, as e is).
+        Default 1e-13.
+
+    Returns
+    -------
+    numpy.ndarray, shape (6,)
+        The refined joint configuration (rad).
+    """
     q = np.array(q0, dtype=float)
     zero = np.zeros_like(q)
     for _ in range(iters):
@@ -208,6 +357,33 @@ def build_run(scenario: Scenario, controller: str, robot=None, errors: ModelErro
     ``errors`` (Sec. 10.3) corrupt the controller's model and the low-level loop only; the
     initial conditions are computed from the true model (Sec. 9.1 vii), so that every run of a
     comparison starts from the same state.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The task conditions (Secs. 9.1, 10.1).
+    controller : str
+        A controller name of ``smcvs.control.laws.CONTROLLERS`` (DESIGN.md sec. 3), e.g.
+        ``"smc-acc-pinv"`` (eq. 34) or ``"continuous-vel"`` (eq. 43).
+    robot : smcvs.robot.KukaKR6R900, optional
+        The true robot; default a new KR6 R900 with the DH table of Table I.
+    errors : smcvs.sim.errors.ModelErrors, optional
+        The modelling errors of Sec. 10.3 (eqs. 59-64 and the Jacobian error); default none.
+    target_motion : {'given', 'estimate'}, optional
+        Source of the continuous laws' target-motion term de/dt: ``'given'`` (the default)
+        takes it from the oracle (corrupted by eq. 61 when that error is set); ``'estimate'``
+        computes it from eqs. 44/47 with the measured error derivatives.
+
+    Returns
+    -------
+    RunSetup
+        The controller, oracle, plant (with q(0), q'(0), q''(0) on the sliding surface),
+        belief, errors and a record of the parameters.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If ``controller`` or ``target_motion`` is not a known name.
     """
     errors = errors or ModelErrors()
     choice("controller", controller, CONTROLLERS)

@@ -35,12 +35,38 @@ SERVO_CONTROLLERS = ("smc-acc-pinv", "smc-acc-transpose", "smc-jerk-pinv", "smc-
 
 
 class SimulatedCamera:
-    """Pose source of a perfect camera: ``cMo`` of the scenario's target at the joints ``q``."""
+    """Pose source of a perfect camera: ``cMo`` of the scenario's target at the joints ``q``.
+
+    It stands in for the vision thread's pose estimator in emulated runs: no noise, no
+    latency beyond the vision period, the target always seen.
+
+    Parameters
+    ----------
+    task : smcvs.vision.pbvs.PBVSTask
+        The true robot and camera mounting ``cMe``, giving the camera pose ^FM_C(q).
+    target : object
+        The true target motion, with ``pose(t) -> F_M_O`` (4x4), e.g. a
+        ``smcvs.sim.targets.StaticTarget`` or ``EllipsoidalTarget`` (Sec. 10.1 v).
+    """
 
     def __init__(self, task: PBVSTask, target):
         self.task, self.target = task, target
 
     def measure(self, q, t):
+        """The exact object pose in the camera frame at joints ``q`` and time ``t``.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,)
+            The robot's measured joint positions (rad).
+        t : float
+            Time since the start of the run (s), at which the target pose is taken.
+
+        Returns
+        -------
+        numpy.ndarray, shape (4, 4)
+            ``cMo = inv(F_M_C(q)) F_M_O(t)``.
+        """
         return inv(self.task.camera_pose(q)) @ self.target.pose(t)
 
 
@@ -57,9 +83,10 @@ class PBVSServoController:
     csMo : ndarray (4, 4)
         Desired object pose in the desired camera frame (the taught reference).
     ts : float
-        Control period.
-    pole : float
-        Pole of the IIR filter on the feature (Sec. 11.1 vii).
+        Control period T_s (s); also the step of the backward-Euler derivatives and of the
+        integration of a jerk law's output.
+    pole : float, optional
+        Pole of the first-order IIR filter on the feature error (Sec. 11.1 vii). Default 0.4.
     """
 
     def __init__(self, controller, task: PBVSTask, csMo, ts: float, pole: float = 0.4):
@@ -69,11 +96,48 @@ class PBVSServoController:
         self.qd_prev = None
 
     def reset(self, q0, t0):
+        """Forget the filter, derivative and integrator state before a new run.
+
+        The runner calls it once with the adopted start position; the commanded acceleration
+        restarts from zero.
+
+        Parameters
+        ----------
+        q0 : array_like, shape (6,)
+            The adopted start joint positions (rad); not used.
+        t0 : float
+            The start time (s); not used.
+        """
         self.deriv.reset()
         self.qdd = np.zeros(self.task.robot.n)
         self.qd_prev = None
 
     def step(self, q, qd, t, cMo):
+        """One control step: the commanded joint accelerations from the latest pose.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,)
+            The robot's measured joint positions (rad).
+        qd : array_like, shape (6,)
+            The commanded joint velocities of the runner's integrator (rad/s); their
+            backward difference stands for the measured joint accelerations.
+        t : float
+            Time since the first datagram (s); not used by the PBVS law.
+        cMo : array_like, shape (4, 4) or None
+            The latest object pose in the camera frame from the pose source.
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            The commanded joint accelerations (rad/s^2): the law's output (eqs. 33/34) or,
+            for a jerk law (eqs. 39/40), its output integrated over one period ``ts``.
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            If ``cMo`` is None (the target is not seen).
+        """
         if cMo is None:
             raise ParameterError("measurement", None, "no pose: the target is not seen")
         feat = FeaturePBVS(self.csMo @ inv(np.asarray(cMo, dtype=float)))
@@ -95,6 +159,36 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
     """The :class:`smcvs.rsi.ServoSetup` of ``smcvs servo --scenario NAME --controller NAME``.
 
     ``overrides`` replaces scenario parameters (gains, ``q0``, ...) as in ``smcvs run --config``.
+
+    The law is built with ``target_motion='estimate'`` (eqs. 44/47 from the measured error
+    derivatives), the pose source is a :class:`SimulatedCamera` of the scenario's target, and
+    the vision period equals the control period.
+
+    Parameters
+    ----------
+    scenario : {'positioning', 'tracking'}
+        The paper scenario (Secs. 9.1, 10.1) whose target, gains, ``cMe`` and ``csMo`` are
+        used.
+    controller : str
+        One of ``SERVO_CONTROLLERS``: an acceleration or jerk law (``smc-acc-pinv``,
+        ``smc-acc-transpose``, ``smc-jerk-pinv``, ``smc-jerk-transpose``,
+        ``continuous-acc``).
+    ts : float, optional
+        Control period T_s (s); default the scenario's ``ts``.
+    overrides : dict, optional
+        ``{field name: value}`` replacing fields of the scenario (see
+        :func:`smcvs.scenarios.paper.scenario_from_dict`).
+
+    Returns
+    -------
+    smcvs.rsi.runner.ServoSetup
+        A :class:`PBVSServoController`, the simulated camera, the periods, the start posture
+        q(0) (refined when the scenario asks for it) and a ``task_error(q)`` reporter.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If ``scenario`` or ``controller`` is not accepted, or an override is invalid.
     """
     from ..rsi.runner import ServoSetup
     from .paper import scenario_from_dict
