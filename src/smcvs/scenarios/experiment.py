@@ -97,57 +97,133 @@ _ZERO6 = (0.0,) * 6
 class ExperimentScenario:
     """Every condition of one multi-rate run (SI units, radians; poses in compact notation).
 
-    Attributes
+    Compact notation is ``[x, y, z, a, b, g]`` in m and rad with R = Rx(a) Ry(b) Rz(g)
+    (DESIGN.md sec. 3). The defaults are the conditions of Sec. 11.1; the fields are validated
+    on construction and the 6-vectors stored as tuples of floats.
+
+    Parameters
     ----------
-    name, section : str
-    task : {'pbvs-eye-in-hand', 'ibvs-eye-in-hand', 'pbvs-eye-to-hand'}
+    name : str
+        Non-empty scenario name, the key in ``EXPERIMENTS`` and in result files.
     duration : float
-        Simulated time (s).
-    q0 : 6 floats
-        Initial joint positions; the arm starts at rest.
-    cMe : 6 floats
-        Camera mounting (eye-in-hand).
-    camera : 6 numbers
-        ``(px, py, u0, v0, width, height)``.
-    image_scale : float
-        Render at this fraction of the resolution (same field of view; 1 = as given).
-    marker_side, dot_radius : float
-        Square side and dot radius (m).
-    target : {'static', 'circle'}
-    csMo : 6 floats
-        Desired object pose in the desired camera frame (``C*_M_O``).
-    s0 : 6 floats or None
-        Initial feature that places a static target (Sec. 11.1 viii), read by ``s0_reading``.
-    s0_reading : {'csMc', 'object-offset'}
-        See the module notes.
-    fMcs : 6 floats or None
-        Desired camera pose ``F_M_C*`` that places a static target (``F_M_O = F_M_C* C*_M_O``).
-        Without ``s0`` and ``fMcs`` the object is placed so that the camera starts at its
-        desired pose (tracking).
-    circle_radius, circle_speed, circle_accel : float
-        The tracking target's circle (m, rad/s, rad/s^2).
-    circle_stop : float or None
-        End of the deceleration ramp (s); ``None``: the run's end.
-    fMc_static, eMo, cdMo : 6 floats
-        Eye-to-hand: static camera pose in F, marker frame on the flange, desired marker pose
-        in the camera.
-    Ka, Kj1, Kj2, u_plus : float
-        Error-equation coefficients and switching gain.
-    server_period, ts, vision_period, delay, axis_tau : float
-        :class:`~smcvs.sim.multirate.Timing`.
-    filter_pole : float
-        IIR pole in [0, 1) (0: no filter).
-    vision : {'image', 'exact'}
-    noise_sigma, blur_sigma : float
-        Image noise (grey levels) and blur (pixels).
-    seed : int
-    target_motion : {'estimate', 'feedforward'}
+        Simulated time in s, > 0 and >= ``ts`` (60 s for the experiments: not printed in the
+        paper, see the module notes).
+    q0 : tuple of 6 floats
+        Initial joint positions q(0) in rad (Sec. 11.1 viii:
+        ``[2.67, -1.80, 2.14, 0.79, -1.44, -0.97]``); the arm starts at rest unless
+        ``start_on_surface``.
+    task : {'pbvs-eye-in-hand', 'ibvs-eye-in-hand', 'pbvs-eye-to-hand'}, optional
+        The visual task: PBVS with the eq. 58 feature and the camera on the flange (the
+        default, Sec. 11), IBVS on the four dots' image points (Sec. 6.1), or PBVS with a
+        static camera watching markers on the flange.
+    section : str, optional
+        The paper sections the conditions come from, for reports. Default ``""``.
+    cMe : tuple of 6 floats, optional
+        Eye-in-hand camera mounting ^cM_e, compact (Sec. 11.1 iv:
+        ``[0, 0.07, -0.05, 0, 0, -pi/2]``). Default zeros (identity).
+    camera : tuple of 6 numbers, optional
+        Intrinsics ``(px, py, u0, v0, width, height)`` in pixels: focal length over pixel
+        size, principal point, and the integer resolution. Default the experiment's camera
+        of Sec. 11.1 iv, ``(710.1, 709.8, 310, 247, 640, 480)``.
+    image_scale : float, optional
+        Render the images at this fraction (> 0) of the resolution with the same field of
+        view (1, the default, renders as given; smaller is faster).
+    marker_side : float, optional
+        Side of the square of four markers in m (Sec. 11.1 v: 0.17, the default).
+    dot_radius : float, optional
+        Radius of each marker dot in m, < 0.4 ``marker_side``; the paper does not give it.
+        Default 0.004 (see the module notes).
+    target : {'static', 'circle'}, optional
+        Eye-in-hand target: still (positioning, the default), or moving on the circle of
+        Sec. 11.1 ix in the screen plane.
+    csMo : tuple of 6 floats, optional
+        Desired object pose in the desired camera frame ^C*M_O, compact (Sec. 11.1 ix read as
+        in Sec. 10.1 iii). Default ``(0, 0, 0.5, 0, 0, 0)``.
+    s0 : tuple of 6 floats or None, optional
+        Initial feature s(0) that places a static target (Sec. 11.1 viii), read according to
+        ``s0_reading``. Default None.
+    s0_reading : {'csMc', 'object-offset'}, optional
+        How ``s0`` places the target: ``'csMc'`` (the default) reads it as ^C*M_C(0)
+        (translation, theta-u); ``'object-offset'`` reads its translation as
+        ``c t_o(0) - c* t_o``. See the module notes.
+    fMcs : tuple of 6 floats or None, optional
+        Desired camera pose ^FM_C* that places a static target (``F_M_O = F_M_C* C*_M_O``),
+        used when ``s0`` is None. Without ``s0`` and ``fMcs`` the object is placed so that
+        the camera starts at its desired pose (tracking). Default None.
+    circle_radius : float, optional
+        Radius of the tracking target's circle in m (Sec. 11.1 ix: 0.085, the default).
+    circle_speed : float, optional
+        Nominal angular velocity of the trapezoidal profile in rad/s (Sec. 11.1 ix: 0.1, the
+        default).
+    circle_accel : float, optional
+        Angular acceleration of the profile's ramps in rad/s^2 (Sec. 11.1 ix: 1, the default).
+    circle_stop : float or None, optional
+        Time in s at which the deceleration ramp brings the target to rest; None (the
+        default) stops it at the run's end, ``duration``.
+    fMc_static : tuple of 6 floats, optional
+        Eye-to-hand only: pose of the static camera in the base frame F, compact. Default
+        zeros.
+    eMo : tuple of 6 floats, optional
+        Eye-to-hand only: pose of the marker frame O in the flange frame E, compact. Default
+        zeros (identity).
+    cdMo : tuple of 6 floats, optional
+        Eye-to-hand only: desired marker pose in the static camera's frame, compact. Default
+        zeros.
+    Ka : float, optional
+        Coefficient K_a > 0 of the first-order error equation in 1/s (Sec. 11.1 vi: 10, the
+        default).
+    Kj1 : float, optional
+        Coefficient K_j1 > 0 of the second-order error equation in 1/s; default
+        3 sqrt(10), the damping ratio 1.5 of Sec. 9.1 ii with ``Kj2 = 10``.
+    Kj2 : float, optional
+        Coefficient K_j2 > 0 of the second-order error equation in 1/s^2; default 10.
+    u_plus : float, optional
+        Switching gain u^+ > 0 of the SMC (Sec. 11.1 vi: 0.1, the default).
+    server_period : float, optional
+        Period of the server thread, the robot's position loop (RSI cycle), in s
+        (Sec. 11.1 ii: 0.004, the default).
+    ts : float, optional
+        Control period T_s in s, a whole multiple of ``server_period`` (Sec. 11.1 ii: 0.1, the
+        default).
+    vision_period : float, optional
+        Period of the vision thread in s, a whole multiple of ``server_period``
+        (Sec. 11.1 ii: 0.1, the default).
+    delay : float, optional
+        Time in s (>= 0) from image capture to the result being available to the control,
+        rounded up to the server tick; default 0.1, one vision period (our choice, see
+        :mod:`smcvs.sim.multirate`).
+    axis_tau : float, optional
+        Time constant in s (>= 0) of a first-order lag of the position-controlled axes; 0
+        (the default) is ideal axes.
+    filter_pole : float, optional
+        Pole in [0, 1) of the first-order IIR filter on the pose signal before
+        differentiation (Sec. 11.1 vii: 0.4, the default); 0 is no filter.
+    vision : {'image', 'exact'}, optional
+        ``'image'`` (the default) renders, tracks the dots and estimates the pose; ``'exact'``
+        uses the dots' exact projections and the true pose.
+    noise_sigma : float, optional
+        Standard deviation (>= 0) of the additive Gaussian pixel noise in grey levels;
+        default 5.
+    blur_sigma : float, optional
+        Standard deviation (>= 0) of the Gaussian blur of the rendered image in pixels;
+        default 1.
+    seed : int, optional
+        Seed (>= 0) of the image noise, so that runs are deterministic. Default 0.
+    target_motion : {'estimate', 'feedforward'}, optional
         Target-motion term of the continuous laws: eq. 44 / 47 from the measurements
-        (default), or the feed-forward of the displayed target's known motion
-        (continuous-vel only).
-    start_on_surface : bool
+        (``'estimate'``, the default), or the feed-forward of the displayed target's known
+        motion (``'feedforward'``, continuous-vel only).
+    start_on_surface : bool, optional
         Start with ``q'(0) = J_s^+ (-e(0)/Ka)`` (Sec. 9.1 vii, from the true model) instead of
-        at rest.
+        at rest. Default False.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If a field is invalid: an unknown choice, a non-positive period, gain or size, a
+        period that is not a whole multiple of ``server_period``, ``duration < ts``, a
+        ``filter_pole`` outside [0, 1), a non-integer resolution or seed, or a dot radius too
+        large for the square.
     """
 
     name: str
@@ -231,20 +307,67 @@ class ExperimentScenario:
         self.markers()  # dot radius vs side
 
     def to_dict(self) -> dict:
+        """The fields as a plain dict, as :func:`experiment_from_dict` and the results use.
+
+        Returns
+        -------
+        dict
+            ``{field name: value}``; 6-vectors as tuples, ``s0`` and ``fMcs`` possibly None.
+        """
         return dataclasses.asdict(self)
 
     def timing(self) -> Timing:
+        """The thread periods, processing delay and axis lag of the multi-rate loop.
+
+        Returns
+        -------
+        smcvs.sim.multirate.Timing
+            ``server_period``, ``ts``, ``vision_period``, ``delay`` and ``axis_tau`` (s).
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            If a period is not positive or not a whole multiple of the server period.
+        """
         return Timing(server=self.server_period, control=self.ts, vision=self.vision_period,
                       delay=self.delay, axis_tau=self.axis_tau)
 
     def camera_parameters(self) -> CameraParameters:
+        """The camera intrinsics, scaled to the rendered resolution.
+
+        Returns
+        -------
+        smcvs.vision.camera.CameraParameters
+            The pinhole camera of ``camera``; if ``image_scale`` is not 1, the same field of
+            view on an image resampled by ``image_scale``.
+        """
         cam = CameraParameters(*self.camera)
         return cam if self.image_scale == 1.0 else cam.scaled(self.image_scale)
 
     def markers(self) -> MarkerTarget:
+        """The four-dot target on a square of side ``marker_side`` (Secs. 9.1 iv, 11.1 v).
+
+        Returns
+        -------
+        smcvs.vision.markers.MarkerTarget
+            The markers with dots of radius ``dot_radius``.
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            If ``dot_radius`` is not below 0.4 ``marker_side``.
+        """
         return MarkerTarget(self.marker_side, self.dot_radius)
 
     def vision_model(self) -> Vision:
+        """The vision thread's camera, markers and image model.
+
+        Returns
+        -------
+        smcvs.sim.multirate.Vision
+            :meth:`camera_parameters`, :meth:`markers`, the ``vision`` mode, ``noise_sigma``,
+            ``blur_sigma`` and ``seed``.
+        """
         return Vision(self.camera_parameters(), self.markers(), self.vision, self.noise_sigma,
                       self.blur_sigma, int(self.seed))
 
@@ -283,12 +406,51 @@ EXPERIMENTS = {s.name: s for s in (EXPERIMENT_POSITIONING, EXPERIMENT_TRACKING,
 
 
 def get_experiment(name: str) -> ExperimentScenario:
-    """One of :data:`EXPERIMENTS` by name (``ParameterError`` otherwise)."""
+    """One of ``EXPERIMENTS`` by name (``ParameterError`` otherwise).
+
+    Parameters
+    ----------
+    name : str
+        ``"experiment-positioning"`` or ``"experiment-tracking"`` (the Sec. 11 digital twin
+        of the positioning or tracking experiment), or ``"ibvs-positioning"`` or
+        ``"eye-to-hand-positioning"`` (the two vision-in-the-loop positioning runs under the
+        Sec. 9.1 conditions).
+
+    Returns
+    -------
+    ExperimentScenario
+        The embedded (immutable) scenario.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If ``name`` is not a key of ``EXPERIMENTS``.
+    """
     return EXPERIMENTS[choice("scenario", name, EXPERIMENTS)]
 
 
 def experiment_from_dict(base: ExperimentScenario, overrides: dict | None) -> ExperimentScenario:
-    """``base`` with the fields of ``overrides`` replaced; unknown keys are rejected."""
+    """``base`` with the fields of ``overrides`` replaced; unknown keys are rejected.
+
+    Parameters
+    ----------
+    base : ExperimentScenario
+        The scenario to start from, e.g. ``get_experiment("experiment-tracking")``.
+    overrides : dict or None
+        ``{field name: value}`` to replace (e.g. from ``smcvs run --config``); None or empty
+        returns an equal copy. Values are validated as in :class:`ExperimentScenario`.
+
+    Returns
+    -------
+    ExperimentScenario
+        A new scenario; ``base`` is unchanged.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If a key is not a field of :class:`ExperimentScenario` or a value is invalid
+        (including a value of the wrong type).
+    """
     overrides = dict(overrides or {})
     names = {f.name for f in dataclasses.fields(ExperimentScenario)}
     for key in overrides:
@@ -309,6 +471,18 @@ def object_pose(sc: ExperimentScenario, fMc0) -> np.ndarray:
     ``s0`` given: reading 'csMc' -> ``fMc0 inv(C*_M_C(0)) C*_M_O``; reading 'object-offset' ->
     ``cMo(0) = [(c*R_c(0))^T, c*t_o + s0[:3]]`` and ``F_M_O = fMc0 cMo(0)``. ``fMcs`` given:
     ``F_M_C* C*_M_O``. Neither: ``fMc0 C*_M_O`` (the camera starts at its desired pose).
+
+    Parameters
+    ----------
+    sc : ExperimentScenario
+        The scenario; its ``s0``, ``s0_reading``, ``fMcs`` and ``csMo`` are used.
+    fMc0 : numpy.ndarray, shape (4, 4)
+        The true initial camera pose ^FM_C(q(0)) in the base frame F.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4, 4)
+        The object pose ^FM_O at t = 0 in the base frame F.
     """
     csMo = pose_to_matrix(sc.csMo)
     if sc.s0 is not None:
@@ -325,7 +499,36 @@ def object_pose(sc: ExperimentScenario, fMc0) -> np.ndarray:
 
 @dataclass
 class ExperimentSetup:
-    """Everything :func:`smcvs.sim.multirate.simulate_multirate` needs, plus the record."""
+    """Everything :func:`smcvs.sim.multirate.simulate_multirate` needs, plus the record.
+
+    Built by :func:`build_experiment`.
+
+    Parameters
+    ----------
+    scenario : ExperimentScenario
+        The conditions of the run.
+    controller_name : str
+        The controller's name (DESIGN.md sec. 3), e.g. ``"smc-acc-pinv"``.
+    controller : object
+        The visual-servoing law built by ``smcvs.control.laws.make_controller`` from the
+        scenario's gains.
+    task : object
+        The true camera task of :mod:`smcvs.sim.camera_tasks` (``EyeInHandPBVS``,
+        ``EyeInHandIBVS`` or ``EyeToHandPBVS``), holding the robot, the camera and the target.
+    q0 : numpy.ndarray, shape (6,)
+        Initial joint positions (rad).
+    timing : smcvs.sim.multirate.Timing
+        Thread periods, processing delay and axis lag (s).
+    vision : smcvs.sim.multirate.Vision
+        Camera, markers and image model of the vision thread.
+    errors : smcvs.sim.errors.ModelErrors, optional
+        Modelling errors of Sec. 10.3 applied to the controller's model; default none.
+    parameters : dict, optional
+        A JSON-ready record of the run's inputs (scenario, controller, u^+, target-motion
+        source, active errors, q(0), q'(0), target description); default empty.
+    qd0 : numpy.ndarray, shape (6,), or None, optional
+        Initial joint velocities (rad/s); None (the default) starts at rest.
+    """
 
     scenario: ExperimentScenario
     controller_name: str
@@ -362,7 +565,34 @@ def build_task(sc: ExperimentScenario, robot=None):
 def build_experiment(sc: ExperimentScenario, controller: str, robot=None,
                      errors: ModelErrors | None = None) -> ExperimentSetup:
     """Controller (continuous laws with the eq. 44 / 47 target-motion estimate), true task,
-    timing and vision model of a scenario."""
+    timing and vision model of a scenario.
+
+    Parameters
+    ----------
+    sc : ExperimentScenario
+        The conditions of the run.
+    controller : str
+        A controller name of ``smcvs.control.laws.CONTROLLERS``; the paper's experiment uses
+        ``"smc-acc-pinv"`` and its continuous equivalent ``"continuous-vel"`` (Sec. 11.1 i).
+    robot : smcvs.robot.KukaKR6R900, optional
+        The true robot; default a new KR6 R900 with the DH table of Table I.
+    errors : smcvs.sim.errors.ModelErrors, optional
+        Modelling errors of Sec. 10.3 for the controller's model; default none. The
+        target-motion error (eq. 61) is not modelled here.
+
+    Returns
+    -------
+    ExperimentSetup
+        The controller, task, q(0), q'(0) (zero, or on the sliding surface with
+        ``start_on_surface``), timing, vision model, errors and a record of the parameters.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If ``errors`` is not a ``ModelErrors``, ``controller`` is unknown, a target-motion
+        error is set, the task does not model one of the errors, or
+        ``target_motion='feedforward'`` is asked of ``continuous-acc``.
+    """
     errors = errors or ModelErrors()
     if not isinstance(errors, ModelErrors):
         raise ParameterError("errors", errors, "must be a ModelErrors")
