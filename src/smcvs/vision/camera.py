@@ -34,8 +34,8 @@ class CameraParameters:
         Focal length divided by the pixel width / height (pixels), > 0.
     u0, v0 : float
         Principal point (pixels).
-    width, height : int
-        Image resolution (pixels), > 0.
+    width, height : int, optional
+        Image resolution (pixels), > 0; default 640 x 480.
 
     Examples
     --------
@@ -82,6 +82,23 @@ class CameraParameters:
 
         Pixel centres sit at integer coordinates, so ``u' = factor * (u + 1/2) - 1/2``. Useful
         for fast tests on small images.
+
+        Parameters
+        ----------
+        factor : float
+            Ratio of the new image side to the old one, > 0 (0.5: half the width and height,
+            2: twice). ``px`` and ``py`` are multiplied by it and the resolution becomes
+            ``round(factor * width) x round(factor * height)``.
+
+        Returns
+        -------
+        CameraParameters
+            The intrinsics of the resampled image.
+
+        Raises
+        ------
+        ParameterError
+            If ``factor`` is not a finite number > 0, or leaves an image with no pixel.
         """
         k = positive("factor", factor)
         w, h = round(self.width * k), round(self.height * k)
@@ -103,22 +120,72 @@ class CameraParameters:
 
     # --- conversions --------------------------------------------------------------------------
     def pixel_to_normalized(self, uv) -> np.ndarray:
-        """Pixel coordinates ``(N, 2)`` to normalized image coordinates ``(x, y)`` (Sec. 2)."""
+        """Pixel coordinates ``(N, 2)`` to normalized image coordinates ``(x, y)`` (Sec. 2).
+
+        This is the *coordinate transformation* step of the paper's computer vision algorithm:
+        ``x = (u - u0) / px``, ``y = (v - v0) / py``.
+
+        Parameters
+        ----------
+        uv : array_like, shape (N, 2) or (2,)
+            Pixel coordinates ``(u, v)`` of N points (pixels); a single point may be given as a
+            pair.
+
+        Returns
+        -------
+        ndarray, shape (N, 2)
+            Normalized image coordinates ``(x, y)`` (dimensionless, ``X/Z`` and ``Y/Z``).
+
+        Raises
+        ------
+        ParameterError
+            If ``uv`` is not a finite array of pairs.
+        """
         uv = as_matrix("uv", np.atleast_2d(uv), (None, 2))
         return np.column_stack(((uv[:, 0] - self.u0) / self.px, (uv[:, 1] - self.v0) / self.py))
 
     def normalized_to_pixel(self, xy) -> np.ndarray:
-        """Normalized image coordinates ``(N, 2)`` to pixel coordinates ``(u, v)``."""
+        """Normalized image coordinates ``(N, 2)`` to pixel coordinates ``(u, v)``.
+
+        The inverse of :meth:`pixel_to_normalized`: ``u = u0 + px x``, ``v = v0 + py y``.
+
+        Parameters
+        ----------
+        xy : array_like, shape (N, 2) or (2,)
+            Normalized image coordinates ``(x, y) = (X/Z, Y/Z)`` of N points (dimensionless); a
+            single point may be given as a pair.
+
+        Returns
+        -------
+        ndarray, shape (N, 2)
+            Pixel coordinates ``(u, v)`` (pixels).
+
+        Raises
+        ------
+        ParameterError
+            If ``xy`` is not a finite array of pairs.
+        """
         xy = as_matrix("xy", np.atleast_2d(xy), (None, 2))
         return np.column_stack((self.u0 + self.px * xy[:, 0], self.v0 + self.py * xy[:, 1]))
 
     def project_normalized(self, cP) -> np.ndarray:
         """Normalized coordinates ``(X/Z, Y/Z)`` of points ``(N, 3)`` in the camera frame.
 
+        Parameters
+        ----------
+        cP : array_like, shape (N, 3) or (3,)
+            Points ``(X, Y, Z)`` expressed in the camera frame C (m), z along the optical axis.
+
+        Returns
+        -------
+        ndarray, shape (N, 2)
+            Normalized image coordinates ``(x, y)`` (dimensionless).
+
         Raises
         ------
         ParameterError
-            If a point is not strictly in front of the camera (``Z <= 0``).
+            If ``cP`` is not a finite array of 3-vectors, or a point is not strictly in front
+            of the camera (``Z <= 0``).
         """
         cP = as_matrix("cP", np.atleast_2d(cP), (None, 3))
         Z = cP[:, 2]
@@ -127,15 +194,75 @@ class CameraParameters:
         return cP[:, :2] / Z[:, None]
 
     def project(self, cP) -> np.ndarray:
-        """Pixel coordinates ``(N, 2)`` of points ``(N, 3)`` in the camera frame."""
+        """Pixel coordinates ``(N, 2)`` of points ``(N, 3)`` in the camera frame.
+
+        Pinhole projection without distortion: ``u = u0 + px X/Z``, ``v = v0 + py Y/Z``.
+
+        Parameters
+        ----------
+        cP : array_like, shape (N, 3) or (3,)
+            Points ``(X, Y, Z)`` expressed in the camera frame C (m).
+
+        Returns
+        -------
+        ndarray, shape (N, 2)
+            Pixel coordinates ``(u, v)`` (pixels); points outside the image are not clipped
+            (see :meth:`contains`).
+
+        Raises
+        ------
+        ParameterError
+            If a point is not strictly in front of the camera (``Z <= 0``).
+        """
         return self.normalized_to_pixel(self.project_normalized(cP))
 
     def project_object(self, oP, cMo) -> np.ndarray:
-        """Pixel coordinates of points ``oP`` ``(N, 3)`` of an object at pose ``cMo`` (4x4)."""
+        """Pixel coordinates of points ``oP`` ``(N, 3)`` of an object at pose ``cMo`` (4x4).
+
+        Parameters
+        ----------
+        oP : array_like, shape (N, 3) or (3,)
+            Points expressed in the object frame O (m), e.g. ``MarkerTarget.points``.
+        cMo : array_like, shape (4, 4)
+            Pose of the object frame O in the camera frame C (homogeneous transform, m).
+
+        Returns
+        -------
+        ndarray, shape (N, 2)
+            Pixel coordinates ``(u, v)`` of the points (pixels).
+
+        Raises
+        ------
+        ParameterError
+            If ``cMo`` is not a homogeneous transform, ``oP`` not an array of 3-vectors, or
+            a point lies at or behind the camera plane.
+        """
         return self.project(transform_points(cMo, oP, names=("cMo", "oP")))
 
     def back_project(self, uv, Z) -> np.ndarray:
-        """3D points ``(N, 3)`` in the camera frame at depths ``Z`` seen at pixels ``uv``."""
+        """3D points ``(N, 3)`` in the camera frame at depths ``Z`` seen at pixels ``uv``.
+
+        The inverse of :meth:`project` once the depth is known: ``(x Z, y Z, Z)`` with
+        ``(x, y)`` from :meth:`pixel_to_normalized`.
+
+        Parameters
+        ----------
+        uv : array_like, shape (N, 2) or (2,)
+            Pixel coordinates ``(u, v)`` of the points (pixels).
+        Z : float or array_like, shape (N,)
+            Depth of each point along the optical axis (m), > 0; a scalar applies to every
+            point.
+
+        Returns
+        -------
+        ndarray, shape (N, 3)
+            Points ``(X, Y, Z)`` in the camera frame C (m).
+
+        Raises
+        ------
+        ParameterError
+            If ``uv`` is not an array of pairs, or a depth is not finite and > 0.
+        """
         xy = self.pixel_to_normalized(uv)
         Z = np.broadcast_to(np.asarray(Z, dtype=float), (xy.shape[0],))
         if not np.all(np.isfinite(Z)) or np.any(Z <= 0.0):
@@ -146,6 +273,20 @@ class CameraParameters:
         """Boolean mask of the pixels ``uv`` lying in the image, at least ``margin`` px inside.
 
         Pixel ``(i, j)`` of the array covers ``[j - 0.5, j + 0.5] x [i - 0.5, i + 0.5]``.
+
+        Parameters
+        ----------
+        uv : array_like, shape (N, 2) or (2,)
+            Pixel coordinates ``(u, v)`` to test (pixels).
+        margin : float, optional
+            Minimum distance (pixels) from the image border, default 0 (anywhere on the
+            image, edges included); a negative margin accepts points just outside.
+
+        Returns
+        -------
+        ndarray of bool, shape (N,)
+            True where ``-0.5 + margin <= u <= width - 0.5 - margin`` and likewise for ``v``
+            with ``height``.
         """
         uv = as_matrix("uv", np.atleast_2d(uv), (None, 2))
         lo = -0.5 + margin
@@ -154,7 +295,30 @@ class CameraParameters:
 
 
 def transform_points(aMb, bP, names=("aMb", "bP")) -> np.ndarray:
-    """Points ``bP`` ``(N, 3)`` expressed in frame b, re-expressed in frame a (``aMb @ bP``)."""
+    """Points ``bP`` ``(N, 3)`` expressed in frame b, re-expressed in frame a (``aMb @ bP``).
+
+    Parameters
+    ----------
+    aMb : array_like, shape (4, 4)
+        Pose of frame b in frame a (homogeneous transform; translation in m).
+    bP : array_like, shape (N, 3) or (3,)
+        Points expressed in frame b (m).
+    names : tuple of str, optional
+        Names given to ``aMb`` and ``bP`` in the :class:`~smcvs.errors.ParameterError` raised
+        for a bad input (so that callers report their own argument names); default
+        ``("aMb", "bP")``.
+
+    Returns
+    -------
+    ndarray, shape (N, 3)
+        The points in frame a, ``R bP_i + t`` with ``aMb = [[R, t], [0, 1]]``.
+
+    Raises
+    ------
+    ParameterError
+        If ``aMb`` is not a homogeneous transform (orthonormal ``R``, det +1) or ``bP`` not a
+        finite array of 3-vectors.
+    """
     aMb = as_transform(names[0], aMb)
     bP = as_matrix(names[1], np.atleast_2d(bP), (None, 3))
     return bP @ aMb[:3, :3].T + aMb[:3, 3]

@@ -68,17 +68,50 @@ class EyeToHand:
         self.cVf = twist_transform(self.cMf)
 
     def fMo(self, q) -> np.ndarray:
-        """Pose of the marker frame in F, ``F_M_E(q) eMo``."""
+        """Pose of the marker frame in F, ``F_M_E(q) eMo``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions (rad).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            Pose of the marker (object) frame O in the world/base frame F.
+        """
         return self.robot.fkine(q) @ self.eMo
 
     def cMo(self, q) -> np.ndarray:
-        """Pose of the marker frame in the static camera, ``cMf F_M_E(q) eMo``."""
+        """Pose of the marker frame in the static camera, ``cMf F_M_E(q) eMo``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions (rad).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            Pose of the marker frame O in the static camera frame C: what the camera sees,
+            and what the features are built from.
+        """
         return self.cMf @ self.fMo(q)
 
     def jacob0_marker(self, q) -> np.ndarray:
         """``jacob0`` of the marker frame O (6xn): velocity of O's origin and angular velocity, in F.
 
         From the flange's: ``v_O = v_E + w x (p_O - p_E)``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions (rad).
+
+        Returns
+        -------
+        ndarray, shape (6, n)
+            Rows ``[v_O; w]`` (m/s and rad/s per rad/s of joint velocity), both expressed in F.
         """
         J = np.array(self.robot.jacob0(q), dtype=float)
         fMe = self.robot.fkine(q)
@@ -92,6 +125,16 @@ class EyeToHand:
         ``-cV_F [[I, [F_p_O]x], [0, I]] jacob0_O(q)``: multiplied by ``q'`` it gives the twist
         that an eye-in-hand camera would need to see the same image motion; hence any
         interaction matrix applies to it unchanged.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions (rad).
+
+        Returns
+        -------
+        ndarray, shape (6, n)
+            Rows ``[v; w]`` of the camera twist relative to the target, in C.
         """
         J0 = self.jacob0_marker(q)
         p_o = self.fMo(q)[:3, 3]
@@ -105,6 +148,17 @@ class EyeToHand:
         feature : object with ``interaction()``, or ndarray (m, 6)
             The feature at ``q`` (built from :meth:`cMo`), or its interaction matrix ``L_s``.
         q : array_like, shape (n,)
+            Joint positions (rad).
+
+        Returns
+        -------
+        ndarray, shape (m, n)
+            ``J_s``, mapping joint velocities to the feature rate ``s'``.
+
+        Raises
+        ------
+        ParameterError
+            If ``L_s`` is not a finite matrix with 6 columns.
         """
         L = feature.interaction() if hasattr(feature, "interaction") else feature
         L = as_matrix("L_s", L, (None, 6))

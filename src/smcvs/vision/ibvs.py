@@ -59,7 +59,24 @@ class FeaturePoints:
     # --- constructors -------------------------------------------------------------------------
     @classmethod
     def from_points(cls, cP) -> "FeaturePoints":
-        """Feature of 3D points ``cP`` (N, 3) given in the camera frame."""
+        """Feature of 3D points ``cP`` (N, 3) given in the camera frame.
+
+        Parameters
+        ----------
+        cP : array_like, shape (N, 3) or (3,)
+            Points ``(X, Y, Z)`` in the camera frame C (m); ``x = X/Z``, ``y = Y/Z`` and the
+            depths are their ``Z``.
+
+        Returns
+        -------
+        FeaturePoints
+            The exact feature of the points, with their true depths.
+
+        Raises
+        ------
+        ParameterError
+            If ``cP`` is not a finite array of 3-vectors or a point has ``Z <= 0``.
+        """
         cP = as_matrix("cP", np.atleast_2d(cP), (None, 3))
         if np.any(cP[:, 2] <= 0.0):
             raise ParameterError("cP", cP, "points must lie in front of the camera (Z > 0)")
@@ -67,7 +84,25 @@ class FeaturePoints:
 
     @classmethod
     def from_pose(cls, oP, cMo) -> "FeaturePoints":
-        """Feature of the object points ``oP`` (N, 3) seen at pose ``cMo`` (e.g. the target)."""
+        """Feature of the object points ``oP`` (N, 3) seen at pose ``cMo`` (e.g. the target).
+
+        Parameters
+        ----------
+        oP : array_like, shape (N, 3) or (3,)
+            Points in the object frame O (m), e.g. ``MarkerTarget.points``.
+        cMo : array_like, shape (4, 4)
+            Pose of the object frame O in the camera frame C.
+
+        Returns
+        -------
+        FeaturePoints
+            The exact feature of the points at that pose (true depths).
+
+        Raises
+        ------
+        ParameterError
+            If ``cMo`` is not a homogeneous transform or a point is not in front of the camera.
+        """
         return cls.from_points(transform_points(cMo, oP, names=("cMo", "oP")))
 
     @classmethod
@@ -75,6 +110,27 @@ class FeaturePoints:
         """Feature of pixel measurements ``uv`` (N, 2) (Sec. 2, coordinate transformation).
 
         ``Z`` gives the depths (N,) or one depth for all points.
+
+        Parameters
+        ----------
+        uv : array_like, shape (N, 2)
+            Measured pixel coordinates ``(u, v)`` of the points (pixels), e.g. from
+            :class:`~smcvs.vision.markers.DotTracker`.
+        camera : CameraParameters
+            Intrinsics that convert pixels to normalized coordinates.
+        Z : float or array_like, shape (N,)
+            Depths of the points in the camera frame (m), > 0: e.g. from a pose estimate, or
+            the desired depths ``Z*``; a scalar applies to every point.
+
+        Returns
+        -------
+        FeaturePoints
+            The measured feature.
+
+        Raises
+        ------
+        ParameterError
+            If ``uv`` is not an array of pairs or a depth is not finite and > 0.
         """
         xy = camera.pixel_to_normalized(uv)
         Z = np.broadcast_to(np.asarray(Z, dtype=float), (xy.shape[0],))

@@ -33,11 +33,15 @@ __all__ = ["MarkerTarget", "DetectionError", "TrackingLost", "render_image", "do
 class DetectionError(SmcvsError, RuntimeError):
     """The expected dots could not be found in an image.
 
-    Attributes
+    ``found`` and ``expected`` are kept as attributes of the same names.
+
+    Parameters
     ----------
-    found : int or None
+    message : str
+        Human-readable description (the exception's text).
+    found : int or None, optional
         Number of dots found (when the error is about the count).
-    expected : int or None
+    expected : int or None, optional
         Number of dots expected.
     """
 
@@ -50,12 +54,15 @@ class DetectionError(SmcvsError, RuntimeError):
 class TrackingLost(DetectionError):
     """One or more tracked dots were not found near their previous position.
 
-    Attributes
+    The three parameters are kept as attributes of the same names (``lost`` as a tuple of
+    int); ``found`` is ``n - len(lost)`` and ``expected`` is ``n``.
+
+    Parameters
     ----------
-    lost : tuple of int
+    lost : sequence of int
         Indices (0-based, model order: 0 is ``O_p1``) of the dots that were lost.
     positions : ndarray, shape (n, 2)
-        This frame's measurement: the dots still tracked, NaN rows for the lost ones.
+        This frame's measurement (pixels): the dots still tracked, NaN rows for the lost ones.
     frame : int
         Index of the frame (number of :meth:`DotTracker.track` calls before this one).
     """
@@ -131,9 +138,11 @@ def render_image(camera: CameraParameters, cMo, target: MarkerTarget, *, blur_si
     Parameters
     ----------
     camera : CameraParameters
+        Intrinsics and resolution of the image (no distortion).
     cMo : ndarray, shape (4, 4)
         Pose of the object (target) frame O in the camera frame C.
     target : MarkerTarget
+        Side of the square and radius of the dots.
     blur_sigma : float, optional
         Standard deviation (pixels) of a Gaussian blur applied before the noise (0: none).
     noise_sigma : float, optional
@@ -217,6 +226,28 @@ def dots_in_view(camera: CameraParameters, cMo, target: MarkerTarget,
 
     A dot counts as in view when the projection of the square circumscribing it lies at least
     ``margin`` pixels inside the image (conservative: the ellipse is inside that quadrilateral).
+
+    Parameters
+    ----------
+    camera : CameraParameters
+        Intrinsics and resolution of the image.
+    cMo : array_like, shape (4, 4)
+        Pose of the target's object frame O in the camera frame C.
+    target : MarkerTarget
+        Side of the square and radius of the dots.
+    margin : float, optional
+        Minimum distance (pixels) of the dot's circumscribed square from the image border,
+        default 1 (see :meth:`~smcvs.vision.camera.CameraParameters.contains`).
+
+    Returns
+    -------
+    ndarray of bool, shape (4,)
+        Entry ``k`` (model order, 0 is ``O_p1``) is True when dot ``k`` is in view.
+
+    Raises
+    ------
+    ParameterError
+        If ``cMo`` is not a homogeneous transform.
     """
     cMo = as_transform("cMo", cMo)
     r = target.dot_radius
@@ -236,7 +267,30 @@ def dot_centroids(camera: CameraParameters, cMo, target: MarkerTarget) -> np.nda
     the disc centre. With ``H = K [r1 r2 t]`` the plane-to-image homography and ``C_o`` the
     conic of the disc edge, the image conic is ``H^-T C_o H^-1`` and its centre solves
     ``C[:2, :2] c = -C[:2, 2]``. This is what an intensity centroid measures; the difference
-    with :meth:`CameraParameters.project_object` is the perspective bias of the dot centroids.
+    with :meth:`~smcvs.vision.camera.CameraParameters.project_object` is the perspective bias
+    of the dot centroids.
+
+    Parameters
+    ----------
+    camera : CameraParameters
+        Intrinsics of the camera (``K`` builds the homography).
+    cMo : array_like, shape (4, 4)
+        Pose of the target's object frame O in the camera frame C; the target plane must not
+        contain the camera centre (the homography is then singular).
+    target : MarkerTarget
+        Side of the square and radius of the dots.
+
+    Returns
+    -------
+    ndarray, shape (4, 2)
+        Pixel coordinates ``(u, v)`` of the ellipse centres, in model order ``O_p1..O_p4``.
+
+    Raises
+    ------
+    ParameterError
+        If ``cMo`` is not a homogeneous transform.
+    numpy.linalg.LinAlgError
+        If the homography is singular (camera centre in the target plane).
     """
     cMo = as_transform("cMo", cMo)
     H = camera.K @ np.column_stack((cMo[:3, 0], cMo[:3, 1], cMo[:3, 3]))
@@ -312,6 +366,7 @@ def detect_dots(image, *, dark: bool = True, min_area: int = 8, max_area: int | 
     Parameters
     ----------
     image : ndarray, shape (H, W), dtype uint8
+        The grey image to search.
     dark : bool, optional
         Dots darker (default) or brighter than the background.
     min_area, max_area : int, optional
@@ -377,10 +432,21 @@ def order_square(uv) -> np.ndarray:
     (``cRo`` close to a rotation about the optical axis by less than 45 deg), as at the desired
     poses of Secs. 9-11 (``cRo = I``). Otherwise give :meth:`DotTracker.initialize` a guess.
 
+    Parameters
+    ----------
+    uv : array_like, shape (4, 2)
+        Pixel coordinates ``(u, v)`` of the four dots, in any order (e.g. the raster order of
+        :func:`detect_dots`).
+
     Returns
     -------
     ndarray, shape (4, 2)
         The same points, reordered.
+
+    Raises
+    ------
+    ParameterError
+        If ``uv`` is not a finite (4, 2) array.
     """
     uv = as_matrix("uv", uv, (4, 2))
     d = uv - uv.mean(axis=0)
@@ -447,15 +513,25 @@ class DotTracker:
         Parameters
         ----------
         image : ndarray, shape (H, W), dtype uint8
+            The first grey image; it fixes the expected shape unless ``shape`` was given.
         guess : array_like, shape (n_dots, 2), optional
             Approximate positions in model order (e.g. the projection of the target at a rough
             pose); each is matched to a distinct detection (optimal assignment). Without a guess
             exactly ``n_dots`` = 4 dots must be found and :func:`order_square` orders them.
 
+        Returns
+        -------
+        ndarray, shape (n_dots, 2)
+            Pixel coordinates ``(u, v)`` of the dots in model order (a copy of the tracker's
+            state). The frame counter restarts at 0.
+
         Raises
         ------
         DetectionError
             If the number of dots found does not fit.
+        ParameterError
+            If ``guess`` is missing while ``n_dots != 4``, or is not a finite (n_dots, 2)
+            array.
         """
         image = self._check(image)
         dots = detect_dots(image, **self.detect_options)
@@ -480,6 +556,16 @@ class DotTracker:
 
     def track(self, image) -> np.ndarray:
         """Dot positions ``(n_dots, 2)`` in model order in the next image.
+
+        Parameters
+        ----------
+        image : ndarray, shape (H, W), dtype uint8
+            The next grey image, of the same shape as the previous ones.
+
+        Returns
+        -------
+        ndarray, shape (n_dots, 2)
+            Pixel coordinates ``(u, v)`` of every dot, in model order.
 
         Raises
         ------
@@ -518,7 +604,25 @@ class DotTracker:
 
 
 def check_image(image, shape=None) -> np.ndarray:
-    """Return ``image`` if it is a 2-D ``uint8`` array (of ``shape`` when given)."""
+    """Return ``image`` if it is a 2-D ``uint8`` array (of ``shape`` when given).
+
+    Parameters
+    ----------
+    image : ndarray
+        The candidate grey image.
+    shape : tuple of int, optional
+        Required shape ``(height, width)``; None (default) accepts any 2-D shape.
+
+    Returns
+    -------
+    ndarray, shape (height, width), dtype uint8
+        ``image`` itself (not a copy).
+
+    Raises
+    ------
+    ParameterError
+        If ``image`` is not a NumPy array, not ``uint8``, not 2-D, or not of ``shape``.
+    """
     if not isinstance(image, np.ndarray):
         raise ParameterError("image", type(image).__name__, "must be a NumPy array")
     if image.dtype != np.uint8:

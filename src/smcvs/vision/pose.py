@@ -50,6 +50,7 @@ def estimate_pose(uv, camera: CameraParameters, target: MarkerTarget, *, guess=N
         Pixel coordinates of the dots in model order ``O_p1..O_p4`` (as returned by
         :class:`~smcvs.vision.markers.DotTracker`).
     camera : CameraParameters
+        Intrinsics of the camera that took the image (no distortion).
     target : MarkerTarget
         Gives the side of the square and the dot radius.
     guess : ndarray, shape (4, 4), optional
@@ -68,6 +69,7 @@ def estimate_pose(uv, camera: CameraParameters, target: MarkerTarget, *, guess=N
     Returns
     -------
     ndarray, shape (4, 4)
+        Pose ``cMo`` of the target's object frame O in the camera frame C (translation in m).
 
     Raises
     ------
@@ -124,6 +126,26 @@ def pose_error(cMo_est, cMo_true) -> tuple[float, float]:
 
     Returns ``(|t_est - t_true|, |theta u(R_true^T R_est)|)``: the distance between the two
     origins and the angle of the rotation that takes the true orientation to the estimated one.
+
+    Parameters
+    ----------
+    cMo_est : array_like, shape (4, 4)
+        Estimated pose of the object frame O in the camera frame C (e.g. from
+        :func:`estimate_pose`).
+    cMo_true : array_like, shape (4, 4)
+        True pose of O in C.
+
+    Returns
+    -------
+    dt : float
+        Distance between the estimated and the true origin of O (m).
+    dr : float
+        Angle of ``R_true^T R_est`` (rad), in ``[0, pi]``.
+
+    Raises
+    ------
+    ParameterError
+        If either pose is not a homogeneous transform.
     """
     A = as_transform("cMo_est", cMo_est)
     B = as_transform("cMo_true", cMo_true)
