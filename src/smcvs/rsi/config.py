@@ -68,23 +68,31 @@ _MAX_INDX = 64
 
 @dataclass(frozen=True)
 class Field:
-    """One value on the wire.
+    """One value on the wire, as one ``<ELEMENT>`` entry of ``EthernetConfig.xml`` defines it.
 
-    Attributes
+    Built by :func:`parse_config`; a ``DEF_`` built-in tag expands to one field per attribute
+    (``DEF_AIPos`` gives six fields, ``AIPos.A1`` .. ``AIPos.A6``).
+
+    Parameters
     ----------
     element : str
-        XML element that carries it.
+        Name of the XML element of the datagram that carries the value (``"AIPos"`` for the
+        tag ``DEF_AIPos``, ``"AKorr"`` for ``AKorr.A1``).
     attribute : str or None
-        Attribute name, or None when the value is the element's text.
+        Attribute of ``element`` holding the value (``"A1"``), or None when the value is the
+        element's text (the tag ``"DiL"`` gives ``<DiL>5</DiL>``).
     type : str
-        One of :data:`TYPES`.
+        The ``TYPE`` of the entry, upper case: one of :data:`TYPES` (``"BOOL"``, ``"STRING"``,
+        ``"LONG"``, ``"DOUBLE"``).
     holdon : bool
-        HOLDON: the controller keeps the last value when a packet is late or missing
-        (otherwise it falls back to 0).
+        The ``HOLDON`` flag (``"1"``): for a RECEIVE value the controller keeps the last
+        received value when a reply is late or missing; without it the value falls back to 0.
     index : int or None
-        INDX (the RSI object channel), None for ``INTERNAL``.
+        The ``INDX`` attribute: the output channel 1..64 of the controller's ``ETHERNET`` RSI
+        object, or None for ``INDX="INTERNAL"`` (the ``DEF_`` built-ins).
     tag : str
-        The configuration TAG it comes from.
+        The ``TAG`` attribute the field comes from, as written (``"DEF_AIPos"``,
+        ``"AKorr.A1"``); used in error messages.
     """
 
     element: str
@@ -97,7 +105,16 @@ class Field:
 
 @dataclass(frozen=True)
 class WireElement:
-    """An XML element of a datagram and the fields it carries (in configuration order)."""
+    """An XML element of a datagram and the fields it carries (in configuration order).
+
+    Parameters
+    ----------
+    name : str
+        The element's name in the datagram (``"AIPos"``, ``"AKorr"``, ``"Stop"``).
+    fields : tuple of Field
+        Its values, in the order of the configuration: either one text field (``attribute``
+        None) or one field per attribute, never both.
+    """
 
     name: str
     fields: tuple[Field, ...]
@@ -117,22 +134,28 @@ class WireElement:
 class RsiConfig:
     """A parsed ``EthernetConfig.xml``.
 
-    Attributes
+    Parameters
     ----------
     ip : str
-        IP_NUMBER: the external PC's address (where the controller sends its datagrams).
+        ``CONFIG/IP_NUMBER``: the external PC's address (where the controller sends its
+        datagrams, and where the servo runner listens by default).
     port : int
-        PORT: the external PC's UDP port.
+        ``CONFIG/PORT``: the external PC's UDP port, 1..65535.
     sentype : str
-        SENTYPE: the ``Type`` attribute of the PC's ``<Sen>`` replies.
+        ``CONFIG/SENTYPE``: the ``Type`` attribute of the PC's ``<Sen>`` replies (a plain
+        name of at most 64 characters, e.g. ``"ImFree"``).
     onlysend : bool
-        ONLYSEND: the controller expects no answer (then nothing can be commanded).
+        ``CONFIG/ONLYSEND`` is ``TRUE``: the controller expects no answer, so nothing can be
+        commanded (the servo runner refuses such a configuration).
     send : tuple of WireElement
-        What the controller sends (inside ``<Rob Type="KUKA">``), in order.
+        The ``SEND`` section: what the controller sends every cycle (inside
+        ``<Rob Type="KUKA">``), in configuration order.
     receive : tuple of WireElement
-        What the controller expects back (inside ``<Sen Type=SENTYPE>``), in order.
+        The ``RECEIVE`` section: what the controller expects back every cycle (inside
+        ``<Sen Type=SENTYPE>``), in configuration order.
     source : str
-        Where it was read from.
+        Where it was read from (the file path given to :func:`load_config`), for error
+        messages; default ``"<string>"``.
     """
 
     ip: str
@@ -144,15 +167,52 @@ class RsiConfig:
     source: str = "<string>"
 
     def send_element(self, name: str) -> WireElement | None:
-        """The SEND element called ``name`` (or None)."""
+        """The SEND element called ``name`` (or None).
+
+        Parameters
+        ----------
+        name : str
+            Element name in the controller's datagram, e.g. ``"AIPos"`` (from ``DEF_AIPos``)
+            or ``"RIst"``.
+
+        Returns
+        -------
+        WireElement or None
+            The element, or None when the configuration does not send it.
+        """
         return next((e for e in self.send if e.name == name), None)
 
     def receive_element(self, name: str) -> WireElement | None:
-        """The RECEIVE element called ``name`` (or None)."""
+        """The RECEIVE element called ``name`` (or None).
+
+        Parameters
+        ----------
+        name : str
+            Element name in the PC's reply, e.g. ``"AKorr"`` or ``"Stop"``.
+
+        Returns
+        -------
+        WireElement or None
+            The element, or None when the controller does not expect it.
+        """
         return next((e for e in self.receive if e.name == name), None)
 
     def receive_group(self, attributes: tuple[str, ...]) -> list[WireElement]:
-        """RECEIVE elements whose DOUBLE attributes are exactly ``attributes`` (e.g. A1..A6)."""
+        """RECEIVE elements whose DOUBLE attributes are exactly ``attributes`` (e.g. A1..A6).
+
+        Parameters
+        ----------
+        attributes : tuple of str
+            The attribute names, in configuration order: ``("A1", ..., "A6")`` finds the
+            axis-correction group (``AKorr``), ``("X", "Y", "Z", "A", "B", "C")`` the Cartesian
+            one (``RKorr``).
+
+        Returns
+        -------
+        list of WireElement
+            Every attribute element with exactly these attributes, all of type ``DOUBLE``
+            (empty when none is configured).
+        """
         return [e for e in self.receive if not e.is_text and e.attributes == tuple(attributes)
                 and all(f.type == "DOUBLE" for f in e.fields)]
 
@@ -164,6 +224,17 @@ def default_config_path() -> Path:
 
 def load_config(path) -> RsiConfig:
     """Read an ``EthernetConfig.xml`` file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, e.g. :func:`default_config_path`, or a copy of the one the controller
+        itself reads (in its ``Config/User/Common/SensorInterface`` folder).
+
+    Returns
+    -------
+    RsiConfig
+        The parsed configuration, with ``source`` set to ``path``.
 
     Raises
     ------
@@ -181,7 +252,29 @@ def load_config(path) -> RsiConfig:
 
 
 def parse_config(data, source: str = "<string>") -> RsiConfig:
-    """Parse the text of an ``EthernetConfig.xml`` (bytes or str); see :func:`load_config`."""
+    """Parse the text of an ``EthernetConfig.xml`` (bytes or str); see :func:`load_config`.
+
+    Parameters
+    ----------
+    data : bytes or str
+        The XML document (at most 1 MiB, 8 levels deep, 4096 elements; no DTD).
+    source : str
+        Name of the document in error messages and in the result's ``source``.
+
+    Returns
+    -------
+    RsiConfig
+        The ``CONFIG`` values and the ``SEND`` / ``RECEIVE`` elements, grouped by XML element.
+
+    Raises
+    ------
+    ParameterError
+        Naming the offending entry (``"<source>: CONFIG/PORT"``, ``"<source>:
+        RECEIVE/ELEMENT[3] TAG"``, ...) and its value: not XML, no ``<ROOT>`` or ``<CONFIG>``,
+        a missing or invalid ``IP_NUMBER``/``PORT``/``SENTYPE``, a ``PROTOCOL`` other than
+        UDP, an unknown ``TYPE`` or ``DEF_`` tag, a bad ``INDX`` or ``HOLDON``, a value
+        configured twice, or an element carrying both text and attributes.
+    """
     try:
         root = parse_xml(data, max_bytes=1 << 20, max_depth=8, max_elements=4096)
     except XmlRejected as exc:

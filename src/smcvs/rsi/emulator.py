@@ -50,7 +50,22 @@ HOME_DEG = np.array([0.0, -90.0, 90.0, 0.0, 90.0, 0.0])
 
 
 def kuka_abc(T: np.ndarray) -> np.ndarray:
-    """``[x, y, z, A, B, C]`` (m, rad) of a transform, with KUKA's R = Rz(A) Ry(B) Rx(C)."""
+    """``[x, y, z, A, B, C]`` (m, rad) of a transform, with KUKA's R = Rz(A) Ry(B) Rx(C).
+
+    This is the convention of the controller's ``RIst`` / ``RSol`` (A about z, B about y, C
+    about x), not the compact ``[x, y, z, a, b, g]`` of DESIGN.md (R = Rx Ry Rz).
+
+    Parameters
+    ----------
+    T : ndarray (4, 4)
+        Homogeneous transform (translation in m), e.g. the flange pose in the robot's base
+        frame.
+
+    Returns
+    -------
+    ndarray (6,)
+        Translation (m) and the angles A, B, C (rad), B in [-pi/2, pi/2].
+    """
     R = T[:3, :3]
     b = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
     a = math.atan2(R[1, 0], R[0, 0])
@@ -76,6 +91,8 @@ class EmulatorCore:
     timeout_mode : {"total", "consecutive"}
         Whether the budget counts all faulty cycles or only consecutive ones.
     correction_mode : {"absolute", "relative"}
+        How an axis correction is applied, as the program's ``RSI_ON(#ABSOLUTE)`` /
+        ``RSI_ON(#RELATIVE)``: an offset from ``q0``, or an increment added every cycle.
     ipoc0 : int
         First IPOC; it grows by the cycle in milliseconds (at least 1) every cycle.
     """
@@ -142,7 +159,26 @@ class EmulatorCore:
                                       pose_setpoint=pose_set, delay=self.faulty)
 
     def offer_reply(self, data: bytes) -> bool:
-        """Validate a reply received during the current cycle; True if it was accepted."""
+        """Validate a reply received during the current cycle; True if it was accepted.
+
+        An accepted reply sets the correction and the axis setpoint (``q_start`` plus the
+        absolute correction, or the previous correction plus the increment); a ``Stop`` set
+        in it ends the run after this cycle. A rejected one is counted in ``invalid`` by kind
+        (the cycle then stays unanswered unless a valid reply follows in time).
+
+        Parameters
+        ----------
+        data : bytes
+            The UDP payload received before the cycle's deadline.
+
+        Returns
+        -------
+        bool
+            True when the reply was well-formed, answered the current IPOC for the first
+            time, and its setpoint is inside the joint limits and at most one cycle at the
+            axes' rated speed away from the previous setpoint; False otherwise (``late_reply``, ``bad_ipoc``,
+            ``duplicate_reply``, ``out_of_range``, ``too_fast`` or a message error).
+        """
         try:
             reply = self.codec.parse_reply(data)
         except RsiMessageError as exc:
@@ -178,7 +214,19 @@ class EmulatorCore:
         return True
 
     def offer_late(self, data: bytes) -> bool:
-        """A reply that reached the machine after its cycle's deadline: counted, never applied."""
+        """A reply that reached the machine after its cycle's deadline: counted, never applied.
+
+        Parameters
+        ----------
+        data : bytes
+            The UDP payload, received (kernel time stamp) after the deadline of its cycle.
+
+        Returns
+        -------
+        bool
+            Always False: the reply is counted in ``late`` and ``invalid["late_reply"]`` (or,
+            if malformed or for an IPOC not sent yet, under that kind instead).
+        """
         try:
             reply = self.codec.parse_reply(data)
         except RsiMessageError as exc:
@@ -219,7 +267,47 @@ class EmulatorCore:
 
 @dataclass
 class EmulatorReport:
-    """What the emulator saw (printed by ``smcvs rsi-emulator``)."""
+    """What the emulator saw (printed by ``smcvs rsi-emulator``).
+
+    Returned by :meth:`RsiEmulator.run`.
+
+    Parameters
+    ----------
+    stop_reason : str
+        Why the run ended: ``"finished"``, ``"stop requested"``, ``"max_cycles reached"``,
+        ``"duration reached"``, ``"interrupted"``, ``"stopped by the sensor (Stop)"`` or
+        ``"connection broken: ..."``.
+    cycles : int
+        Interpolation cycles run (datagrams sent to the PC).
+    accepted : int
+        Valid replies applied.
+    faulty : int
+        Cycles that got no valid reply in time (the controller's ``Delay`` counter).
+    late : int
+        Replies that arrived after their cycle's deadline.
+    invalid : dict
+        Rejected replies by kind (:data:`~smcvs.rsi.messages.MESSAGE_ERRORS` and
+        ``late_reply``, ``bad_ipoc``, ``duplicate_reply``, ``out_of_range``, ``too_fast``,
+        ``socket_error``).
+    broken : bool
+        The faulty-cycle budget (``timeout``) was exhausted: the connection broke.
+    stopped_by_sensor : bool
+        A valid reply had ``Stop`` set.
+    round_trip : dict
+        Time from sending a datagram to the kernel's receipt of its valid reply, as
+        :meth:`~smcvs.rsi.timing.LatencyStats.summary` (``median_ms``, ``p99_ms``,
+        ``max_ms``, ...; late after one cycle).
+    period : dict
+        Time between two consecutive datagrams sent, same format (late after 1.5 cycles).
+    q_deg : list of float
+        Final actual axis positions A1..A6 (deg).
+    overruns : int
+        Cycles the emulator itself sent more than a quarter cycle late (it then re-anchors
+        its clock).
+    trajectory : dict
+        With ``record=True``: ``t`` (s since the start, one per cycle), ``q`` and
+        ``setpoint`` (rad, one row of six per cycle); else empty.
+    """
 
     stop_reason: str
     cycles: int
@@ -236,9 +324,25 @@ class EmulatorReport:
     trajectory: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
+        """The report as a plain dict of its fields (written by ``smcvs rsi-emulator --stats-json``).
+
+        Returns
+        -------
+        dict
+            ``{field: value}`` for every field, nested dicts and lists copied.
+        """
         return asdict(self)
 
     def format(self) -> str:
+        """The report as the lines ``smcvs rsi-emulator`` prints.
+
+        Returns
+        -------
+        str
+            Stop reason; cycles, valid replies, faulty cycles and late replies; the invalid
+            replies by kind (if any); round-trip and cycle-period statistics (ms); the final
+            axis positions (deg), one item a line.
+        """
         rt = self.round_trip
         per = self.period
         lines = [f"stop: {self.stop_reason}",
@@ -259,6 +363,8 @@ class RsiEmulator:
     Parameters
     ----------
     config : RsiConfig
+        The link's configuration (the same file as the PC's): what the emulator sends and
+        expects back.
     target : (host, port), optional
         Where the PC listens; default ``(IP_NUMBER, PORT)``.
     bind : (host, port)
@@ -268,7 +374,9 @@ class RsiEmulator:
     precision : int
         Digits after the decimal point in the state datagrams (the RSI ``Precision``).
     max_cycles : int, optional
+        End the run after this many cycles (``"max_cycles reached"``); default no limit.
     duration : float, optional
+        End the run after this long (s of the emulator's clock); default no limit.
     record : bool
         Keep the trajectory (time, q, setpoint) in the report.
     realtime : bool

@@ -65,12 +65,17 @@ _DEG = math.pi / 180.0
 class RsiMessageError(SmcvsError, ValueError):
     """A datagram is malformed or unacceptable.
 
-    Attributes
+    Both arguments are kept as attributes of the same name; the message is
+    ``"<kind>: <detail>"``.
+
+    Parameters
     ----------
     kind : str
-        One of :data:`MESSAGE_ERRORS`.
+        What was wrong, one of :data:`MESSAGE_ERRORS` (``"not_xml"``, ``"bad_ipoc"``,
+        ``"missing_element"``, ...); the runner and the emulator count anomalies by it.
     detail : str
-        Human-readable detail (bounded length).
+        Human-readable detail; only its first 200 characters are kept, so that a hostile
+        datagram cannot flood the log.
     """
 
     def __init__(self, kind: str, detail: str):
@@ -81,21 +86,28 @@ class RsiMessageError(SmcvsError, ValueError):
 
 @dataclass(frozen=True)
 class RobotState:
-    """One parsed controller datagram.
+    """One parsed controller datagram (``<Rob Type="KUKA">``).
 
-    Attributes
+    Returned by :meth:`RsiCodec.parse_state`; the properties convert the other standard groups
+    to radians and metres.
+
+    Parameters
     ----------
     ipoc : int
-        The cycle counter to echo.
+        The ``<IPOC>`` cycle counter (a non-negative 64-bit integer; it grows by the cycle in
+        ms), which the reply must echo.
     values : dict
-        Raw wire values: ``{element: {attribute: value}}`` or ``{element: value}`` for text
-        elements (float for DOUBLE, int for LONG, bool for BOOL, str for STRING).
+        Raw wire values of every configured SEND element: ``{element: {attribute: value}}``
+        for attribute elements or ``{element: value}`` for text elements (float for DOUBLE,
+        int for LONG, bool for BOOL, str for STRING), in the controller's units (deg, mm).
     robot_type : str or None
-        The ``Type`` attribute of ``<Rob>`` (``"KUKA"``).
+        The ``Type`` attribute of ``<Rob>`` (``"KUKA"``), None when absent.
     unexpected : tuple of str
-        Elements or attributes that are not configured (ignored).
+        Elements (``"Elem"``) or attributes (``"Elem.Attr"``) present in the datagram but not
+        configured; ignored unless the codec is strict (at most 32 kept).
     q : ndarray (6,) or None
-        ``AIPos`` in radians.
+        The measured axis positions ``AIPos`` A1..A6, converted to radians; None when
+        ``DEF_AIPos`` is not configured.
     """
 
     ipoc: int
@@ -129,20 +141,27 @@ class RobotState:
 class SensorReply:
     """One parsed PC reply (as the controller or the emulator sees it).
 
-    Attributes
+    Returned by :meth:`RsiCodec.parse_reply`.
+
+    Parameters
     ----------
     ipoc : int
-        The echoed cycle counter.
+        The echoed ``<IPOC>``: the cycle counter of the controller datagram being answered.
     values : dict
-        Raw wire values, as in :class:`RobotState`.
+        Raw wire values of every configured RECEIVE element, as in :class:`RobotState`
+        (corrections in deg and mm).
     unexpected : tuple of str
-        Elements or attributes that are not configured.
+        Elements or attributes present but not configured (a strict codec rejects them
+        instead).
     axis_correction : ndarray (6,) or None
-        The axis-correction group (``AKorr``/``AK`` A1..A6) in radians.
+        The axis-correction group (``AKorr``/``AK`` A1..A6) converted to radians; None when
+        the configuration has no such group.
     cartesian_correction : ndarray (6,) or None
-        The Cartesian-correction group (``RKorr`` X..C) in metres and radians.
+        The Cartesian-correction group (``RKorr`` X Y Z A B C) as ``[x, y, z, a, b, c]`` in
+        metres and radians; None when not configured.
     stop : bool or None
-        The ``Stop`` element, when configured.
+        The ``Stop`` element (``1`` asks the controller to end ``RSI_MOVECORR``), None when
+        the configuration has no BOOL text element ``Stop``.
     """
 
     ipoc: int
@@ -179,6 +198,8 @@ class RsiCodec:
     Parameters
     ----------
     config : RsiConfig
+        The link's configuration: which elements each datagram carries, in which order and
+        with which types, and the ``SENTYPE`` of the replies.
     decimals : int
         Digits after the decimal point written for DOUBLE values in replies (default 8:
         1e-8 deg, so a 4 ms step of a 0.01 deg/s motion, 4e-5 deg, keeps 4 significant digits).
@@ -223,7 +244,25 @@ class RsiCodec:
 
     # ------------------------------------------------------------------ controller -> PC
     def parse_state(self, data: bytes) -> RobotState:
-        """Parse a controller datagram (``<Rob>``); raises :class:`RsiMessageError`."""
+        """Parse a controller datagram (``<Rob>``); raises :class:`RsiMessageError`.
+
+        Parameters
+        ----------
+        data : bytes
+            One UDP payload from the controller (at most :data:`MAX_DATAGRAM` bytes).
+
+        Returns
+        -------
+        RobotState
+            The IPOC, the configured values and ``q`` (``AIPos`` in rad).
+
+        Raises
+        ------
+        RsiMessageError
+            For anything but a well-formed ``<Rob>`` with one valid ``<IPOC>`` and every
+            configured SEND element with finite values of the configured types; with
+            ``strict``, also for unconfigured elements or attributes.
+        """
         root = self._root(data, "Rob")
         values, unexpected, ipoc = self._read(root, self._send)
         return RobotState(
@@ -234,9 +273,40 @@ class RsiCodec:
                     delay: int = 0, extra: dict | None = None) -> bytes:
         """Write a controller datagram (used by the emulator and by tests).
 
-        ``q``, ``q_setpoint`` in radians, ``pose``, ``pose_setpoint`` as ``[x y z a b c]`` in
-        metres and radians; ``extra`` gives other configured values by TAG-like key
-        (``"DiL"``, ``"Digout.o1"``) in wire units. Unset values are 0.
+        Only the configured SEND elements are written, in configuration order, with
+        ``state_decimals`` digits; configured values that are not given are written as 0.
+
+        Parameters
+        ----------
+        ipoc : int
+            The cycle counter ``<IPOC>`` (non-negative, below 2**64).
+        q : array_like (6,), optional
+            Actual axis positions (rad), written as ``AIPos`` A1..A6 in degrees.
+        q_setpoint : array_like (6,), optional
+            Setpoint axis positions (rad), written as ``ASPos`` in degrees.
+        pose : array_like (6,), optional
+            Actual flange pose ``[x y z a b c]`` (m, rad; KUKA's A about z, B about y, C about
+            x), written as ``RIst`` in mm and degrees.
+        pose_setpoint : array_like (6,), optional
+            Setpoint pose, same convention, written as ``RSol``.
+        delay : int
+            Late or missing replies counted by the controller so far, written as
+            ``Delay D``.
+        extra : dict, optional
+            Other configured values by TAG-like key (``"DiL"``, ``"Digout.o1"``) in wire
+            units.
+
+        Returns
+        -------
+        bytes
+            The ASCII datagram ``<Rob Type="KUKA">...<IPOC>ipoc</IPOC></Rob>``.
+
+        Raises
+        ------
+        RsiMessageError
+            ``bad_ipoc`` for an invalid ``ipoc``, ``bad_value`` for a vector that does not
+            have 6 entries, ``non_finite`` or ``out_of_range`` for a value that cannot be
+            written.
         """
         wire = {}
         if q is not None:
@@ -273,6 +343,12 @@ class RsiCodec:
             The axis correction already in degrees (written as is; overrides
             ``axis_correction``). The runner uses it to keep relative corrections exact.
 
+        Returns
+        -------
+        bytes
+            The ASCII datagram ``<Sen Type="SENTYPE">...<IPOC>ipoc</IPOC></Sen>`` with every
+            configured RECEIVE element (values not given written as 0).
+
         Raises
         ------
         RsiMessageError
@@ -291,7 +367,24 @@ class RsiCodec:
         return f"{self._sen_open}{body}<IPOC>{_ipoc_text(ipoc)}</IPOC></Sen>".encode("ascii")
 
     def parse_reply(self, data: bytes) -> SensorReply:
-        """Parse a PC reply (``<Sen Type=SENTYPE>``); raises :class:`RsiMessageError`."""
+        """Parse a PC reply (``<Sen Type=SENTYPE>``); raises :class:`RsiMessageError`.
+
+        Parameters
+        ----------
+        data : bytes
+            One UDP payload from the PC (at most :data:`MAX_DATAGRAM` bytes).
+
+        Returns
+        -------
+        SensorReply
+            The echoed IPOC, the configured values and the typed corrections.
+
+        Raises
+        ------
+        RsiMessageError
+            ``wrong_type`` when the ``Type`` attribute is not the configured ``SENTYPE``, and
+            the same checks as :meth:`parse_state` for the RECEIVE elements.
+        """
         root = self._root(data, "Sen")
         typ = root.attrib.get("Type")
         if typ != self.config.sentype:

@@ -53,24 +53,93 @@ class ServoController(Protocol):
     """What the control thread calls (the hook for the paper's controllers).
 
     ``reset`` is optional. ``step`` returns the commanded joint accelerations (rad/s^2, six).
+    Any object with these methods will do (structural typing); nothing derives from this class.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Not used: a :class:`typing.Protocol` is never instantiated, it only describes the
+        methods the runner calls.
     """
 
-    def reset(self, q0: np.ndarray, t0: float) -> None: ...
+    def reset(self, q0: np.ndarray, t0: float) -> None:
+        """Called once by the control thread when the session starts (optional method).
 
-    def step(self, q: np.ndarray, qd: np.ndarray, t: float, measurement: Any) -> np.ndarray: ...
+        Parameters
+        ----------
+        q0 : ndarray (6,)
+            The start position the runner adopted: the robot's measured axis positions
+            (``AIPos``, rad) of the first valid datagram.
+        t0 : float
+            Time of that position on the runner's clock (s since the first datagram, about 0).
+        """
+        ...
+
+    def step(self, q: np.ndarray, qd: np.ndarray, t: float, measurement: Any) -> np.ndarray:
+        """One control step, every ``ServoSetup.control_period`` (``Ts``).
+
+        Parameters
+        ----------
+        q : ndarray (6,)
+            The robot's latest measured axis positions (``AIPos``, rad).
+        qd : ndarray (6,)
+            The commanded joint velocities of the runner's integrator (rad/s): the state the
+            commanded accelerations are integrated from (the measured velocity is not sent by
+            the controller).
+        t : float
+            Time since the first datagram (s, monotonic clock) of the latest snapshot.
+        measurement : object
+            The latest fresh value of the pose source (e.g. ``cMo``), or None when the setup
+            has no pose source.
+
+        Returns
+        -------
+        ndarray (6,)
+            The commanded joint accelerations (rad/s^2), held until the next step. A
+            non-finite or mis-shaped result, or an exception, makes the runner hold.
+        """
+        ...
 
 
 class PoseSource(Protocol):
-    """What the vision thread calls: a measurement (e.g. ``cMo``) or None when nothing is seen."""
+    """What the vision thread calls: a measurement (e.g. ``cMo``) or None when nothing is seen.
 
-    def measure(self, q: np.ndarray, t: float) -> Any: ...
+    A plain callable ``f(q, t)`` is accepted in its place (see :class:`ServoSetup`).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Not used: a :class:`typing.Protocol` is never instantiated, it only describes the
+        method the runner calls.
+    """
+
+    def measure(self, q: np.ndarray, t: float) -> Any:
+        """One vision sample, every ``ServoSetup.vision_period``.
+
+        Parameters
+        ----------
+        q : ndarray (6,)
+            The robot's latest measured axis positions (``AIPos``, rad), e.g. to render or
+            to transform a camera image for a simulated target.
+        t : float
+            Time since the first datagram (s) of the latest snapshot.
+
+        Returns
+        -------
+        object or None
+            The measurement handed to ``ServoController.step`` (e.g. the pose ``cMo`` of the
+            object in the camera frame), or None when nothing is seen: the previous sample
+            then ages and the runner holds once it is stale. An exception counts as a
+            ``vision_error``.
+        """
+        ...
 
 
 @dataclass
 class ServoSetup:
     """Everything a scenario gives the runner.
 
-    Attributes
+    Parameters
     ----------
     controller : ServoController
         ``step(q, qd, t, measurement) -> qdd`` with ``q`` the robot's measured joint positions
@@ -81,17 +150,28 @@ class ServoSetup:
     pose_source : PoseSource or callable, optional
         ``measure(q, t)`` (or a plain callable ``f(q, t)``) run by the vision thread.
     control_period : float
-        ``Ts`` (s).
+        ``Ts`` (s), the period of the control thread: 0.1 s in the paper's experiments
+        (Sec. 11), the default.
     vision_period : float
-        Period of the vision thread (s).
+        Period of the vision thread (s); default 0.1.
     q_start : array_like (6,), optional
         Where the scenario expects the robot to start (rad); the runner refuses to start when
         the measured position is farther than ``start_tolerance`` on any joint.
     start_tolerance : float
-        Radians.
+        Largest accepted distance of each measured joint from ``q_start`` (rad); default
+        2 deg.
     task_error : callable, optional
         ``task_error(q) -> e`` for reporting the final error (not used for control).
     name : str
+        Label of the setup (scenario and controller) printed by ``smcvs servo``; default
+        empty.
+
+    Raises
+    ------
+    ParameterError
+        If ``controller`` has no ``step`` method, ``pose_source`` is neither callable nor has
+        ``measure``, a period or ``start_tolerance`` is not positive, or ``q_start`` does not
+        have 6 entries.
     """
 
     controller: Any
@@ -121,19 +201,27 @@ class ServoSetup:
 class RunnerOptions:
     """Settings of the runner (defaults match a KR C4 at 4 ms).
 
-    Attributes
+    Parameters
     ----------
     cycle : float
-        RSI cycle (s), used to integrate (one datagram = one cycle).
+        RSI cycle (s), used to integrate (one datagram = one cycle); 0.004 on a KR C4 (the
+        controller's ``RSI_ON`` with the 4 ms IPO cycle).
     correction_mode : {"absolute", "relative"}
         As started on the controller by ``RSI_ON(#ABSOLUTE)`` / ``RSI_ON(#RELATIVE)``:
         absolute corrections are offsets from the start position (``ASPos`` of the first
         datagram, else ``AIPos``), relative ones are increments per cycle.
     limits : SafetyLimits
-    stale_after, vision_stale_after : float, optional
-        Age (s) after which control / vision values are stale (default 3 periods).
+        Joint range, maximum correction per cycle, accepted acceleration and braking
+        deceleration of the command; default :meth:`SafetyLimits.kr6r900`.
+    stale_after : float, optional
+        Age (s) after which the control thread's last command is stale and the runner holds;
+        default 3 control periods.
+    vision_stale_after : float, optional
+        Age (s) after which the last vision sample is stale (the control thread then holds
+        instead of calling the controller); default 3 vision periods.
     late_after : float, optional
-        Reply latency counted as late (default: one cycle).
+        Reply latency (s, from the datagram's arrival to the reply's send) counted as late in
+        the report; default one cycle.
     idle_timeout : float
         Once started, stop when the robot is silent this long (s).
     wait_timeout : float, optional
@@ -149,9 +237,12 @@ class RunnerOptions:
     realtime : bool
         Try SCHED_FIFO priorities 80/70/60 for server/control/vision.
     extra : dict
-        Values for other configured RECEIVE elements (by ``"Elem"`` or ``"Elem.Attr"``).
+        Values for other configured RECEIVE elements (by ``"Elem"`` or ``"Elem.Attr"``), in
+        wire units, sent unchanged in every reply; default none (0).
     decimals : int
-        Digits after the decimal point of the corrections on the wire.
+        Digits after the decimal point of the corrections on the wire (default 8: 1e-8 deg);
+        relative increments are rounded to them before being summed, so that the sum the
+        controller applies is exact.
     axis_element : str, optional
         The RECEIVE group carrying the axis corrections, when several have attributes A1..A6.
     """
@@ -190,7 +281,21 @@ class RunnerOptions:
 
 @dataclass(frozen=True)
 class Snapshot:
-    """What the server publishes each cycle for the other threads (never mutated)."""
+    """What the server publishes each cycle for the other threads (never mutated).
+
+    Parameters
+    ----------
+    t : float
+        Time of the datagram since the session's first one (s, monotonic clock).
+    q : ndarray (6,)
+        The robot's measured axis positions (``AIPos``, rad).
+    q_command : ndarray (6,)
+        The commanded axis positions the reply sent (rad), from the integrator.
+    qd_command : ndarray (6,)
+        The integrator's commanded joint velocities (rad/s).
+    ipoc : int
+        IPOC of the datagram answered.
+    """
 
     t: float
     q: np.ndarray
@@ -230,15 +335,31 @@ class ServoCore:
     Parameters
     ----------
     codec : RsiCodec
+        Codec of the link's configuration; it must receive an axis-correction group A1..A6,
+        send ``DEF_AIPos``, and not be ``ONLYSEND``.
     options : RunnerOptions
+        Cycle, correction mode, safety limits, stop rules.
     control_period : float
+        ``Ts`` of the control thread (s): sets the default staleness of its commands
+        (3 periods).
     q_start, start_tolerance : optional
         See :class:`ServoSetup`.
 
     Attributes
     ----------
-    accel : set by the control thread (``_Accel``); ``hold_request`` : str or None, set by
-    the control thread to hold at once; ``snapshot`` : latest :class:`Snapshot`.
+    accel : object or None
+        The control thread's latest command: joint accelerations (rad/s^2) with the monotonic
+        time they were computed; None before the first.
+    hold_request : str or None
+        Set by the control thread to make the server hold at once (the reason, e.g. a
+        controller error), None to resume.
+    snapshot : Snapshot or None
+        The latest :class:`Snapshot` the server published; None before the session starts.
+
+    Raises
+    ------
+    ParameterError
+        If the configuration cannot drive the arm (see ``codec``).
     """
 
     def __init__(self, codec: RsiCodec, options: RunnerOptions, control_period: float = 0.1,
@@ -289,13 +410,46 @@ class ServoCore:
 
     # ------------------------------------------------------------------ public
     def request_stop(self, reason: str = "stop requested") -> None:
-        """Brake to rest, then stop (thread-safe)."""
+        """Brake to rest, then stop (thread-safe).
+
+        The server keeps answering while it brakes, then answers ``options.stop_cycles`` more
+        cycles at rest (with ``Stop`` set, if configured) before it finishes. Later requests
+        are ignored.
+
+        Parameters
+        ----------
+        reason : str
+            The stop reason of the report, unless one was already set.
+        """
         if not self.stop_requested.is_set():
             self.finish_reason = self.finish_reason or reason
             self.stop_requested.set()
 
     def handle(self, data: bytes, addr, now: float) -> bytes | None:
-        """Process one received datagram at monotonic time ``now``; return the reply or None."""
+        """Process one received datagram at monotonic time ``now``; return the reply or None.
+
+        The first valid datagram starts the session: the sender becomes the peer, the measured
+        position is adopted (and checked against ``q_start``). Every later valid one advances
+        the integrator by one cycle and is answered with the correction.
+
+        Parameters
+        ----------
+        data : bytes
+            The UDP payload received.
+        addr : tuple
+            The sender's ``(host, port)``; datagrams from another sender than the session's
+            peer are ignored.
+        now : float
+            Arrival time on the monotonic clock (s, ``time.monotonic()``).
+
+        Returns
+        -------
+        bytes or None
+            The ``<Sen>`` reply to send back at once, or None when the datagram is not
+            answered: malformed, foreign sender, IPOC not increasing or jumping by more than
+            ``max_ipoc_jump``, implausible before the start, robot not at the start position,
+            or session finished.
+        """
         self.received += 1
         if self.finished:
             return None
@@ -439,7 +593,59 @@ class ServoCore:
 
 @dataclass
 class RunReport:
-    """What happened during a run (also printed by ``smcvs servo``)."""
+    """What happened during a run (also printed by ``smcvs servo``).
+
+    Returned by :meth:`ServoRunner.run`.
+
+    Parameters
+    ----------
+    started : bool
+        A robot datagram was accepted and the session started (the robot's position adopted).
+    stop_reason : str
+        Why the run ended: ``"finished"``, ``"stop requested"``, ``"interrupted"``,
+        ``"max_cycles reached"``, ``"duration reached"``, ``"robot stopped sending"``,
+        ``"no robot datagram within wait_timeout"`` or ``"robot is not at the scenario's
+        start position"``.
+    cycles : int
+        Datagrams answered.
+    received : int
+        Datagrams received, answered or not.
+    latency : dict
+        Reply latency, from the datagram's arrival (kernel time stamp when available) to the
+        reply's send, as :meth:`~smcvs.rsi.timing.LatencyStats.summary` (``median_ms``,
+        ``p99_ms``, ``max_ms``, ``late``, ...).
+    anomalies : dict
+        Counts by kind: message errors (:data:`~smcvs.rsi.messages.MESSAGE_ERRORS`),
+        ``foreign_sender``, ``stale_ipoc``, ``lost_reply``, ``control_fault``,
+        ``vision_error``, ``start_mismatch``, ``socket_error``, ...
+    holds : list of tuple
+        Every change of the hold state as ``(t, reason)``: ``t`` in s since the first
+        datagram, ``reason`` why it held, or ``"resumed"``.
+    control_steps : int
+        Controller steps whose command was used.
+    control_overruns : int
+        Times a control step outlasted its period (the next one then started late, on the
+        next period boundary).
+    vision_samples : int
+        Measurements (not None) the pose source returned.
+    vision_errors : int
+        Exceptions raised by the pose source.
+    clamps : dict
+        How many times each bound of the integrator acted (``accel``, ``speed``,
+        ``brake_envelope``, ``limit``; see :class:`~smcvs.rsi.safety.CommandIntegrator`).
+    q_measured_deg : list of float or None
+        Last measured axis positions A1..A6 (deg); None if the session never started.
+    q_command_deg : list of float or None
+        Last commanded axis positions (deg); None if the session never started.
+    task_error : list of float or None
+        ``ServoSetup.task_error`` of the last measured position; None without one.
+    kernel_timestamps : bool
+        Whether the socket gave kernel receive time stamps (``SO_TIMESTAMPNS``) for the
+        latency.
+    realtime : dict
+        With ``RunnerOptions.realtime``: ``{thread: bool}``, whether ``server``, ``control``
+        and ``vision`` got their SCHED_FIFO priority; else empty.
+    """
 
     started: bool
     stop_reason: str
@@ -460,9 +666,25 @@ class RunReport:
     realtime: dict
 
     def to_dict(self) -> dict:
+        """The report as a plain dict of its fields (written by ``smcvs servo --stats-json``).
+
+        Returns
+        -------
+        dict
+            ``{field: value}`` for every field, nested dicts and lists copied.
+        """
         return asdict(self)
 
     def format(self) -> str:
+        """The report as the lines ``smcvs servo`` prints.
+
+        Returns
+        -------
+        str
+            Stop reason; cycles answered; reply latency (ms) and late replies; control steps
+            and vision samples; then, when there are any, anomalies, holds (the first ten),
+            safety clamps, the final axis positions (deg) and the final task error.
+        """
         lat = self.latency
         lines = [f"stop: {self.stop_reason}",
                  f"cycles answered: {self.cycles} of {self.received} datagrams received",
@@ -509,8 +731,11 @@ class ServoRunner:
     Parameters
     ----------
     config : RsiConfig
+        The link's configuration (the controller's ``EthernetConfig.xml``).
     setup : ServoSetup
+        The controller, pose source, periods and start position of the scenario.
     options : RunnerOptions, optional
+        Runner settings; default ``RunnerOptions()`` (KR C4 at 4 ms, absolute corrections).
     bind : (host, port), optional
         Where to listen; default ``(IP_NUMBER, PORT)`` of the configuration. Port 0 picks a
         free port (see :attr:`address`).
@@ -549,7 +774,15 @@ class ServoRunner:
         self.realtime: dict = {}
 
     def request_stop(self, reason: str = "stop requested") -> None:
-        """Stop cleanly (thread-safe): brake to rest, answer ``stop_cycles`` more, then quit."""
+        """Stop cleanly (thread-safe): brake to rest, answer ``stop_cycles`` more, then quit.
+
+        Before the session starts it ends the wait for the robot at once.
+
+        Parameters
+        ----------
+        reason : str
+            The report's stop reason (unless one was already set).
+        """
         if self.core.started.is_set():
             self.core.request_stop(reason)
         else:
@@ -561,6 +794,17 @@ class ServoRunner:
 
         With ``handle_signals`` (and in the main thread) Ctrl-C and SIGTERM request a clean
         stop; a second Ctrl-C aborts at once.
+
+        Parameters
+        ----------
+        handle_signals : bool
+            Install SIGINT/SIGTERM handlers for the run (restored afterwards); ignored when
+            not called from the main thread.
+
+        Returns
+        -------
+        RunReport
+            What happened; the socket is closed.
         """
         restore = self._install_signals() if handle_signals else None
         threads = [threading.Thread(target=self._control_loop, name="smcvs-rsi-control", daemon=True)]

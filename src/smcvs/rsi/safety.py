@@ -32,16 +32,27 @@ __all__ = ["SafetyLimits", "CommandIntegrator"]
 class SafetyLimits:
     """Bounds enforced on the commanded joint motion (radians, seconds).
 
-    Attributes
+    The values are validated and stored as float arrays of six (a scalar ``max_step`` or
+    ``qdd_max`` applies to every joint). :meth:`kr6r900` builds the defaults of the runner.
+
+    Parameters
     ----------
-    q_min, q_max : ndarray (6,)
-        Joint position bounds of the command.
-    max_step : ndarray (6,)
-        Largest change of the commanded position per RSI cycle.
-    qdd_max : ndarray (6,)
-        Largest commanded acceleration accepted from the controller.
+    q_min, q_max : array_like (6,)
+        Joint position bounds of the command (rad), ``q_min < q_max`` on every joint.
+    max_step : float or array_like (6,)
+        Largest change of the commanded position per RSI cycle (rad, > 0): the speed bound
+        ``max_step / cycle``.
+    qdd_max : float or array_like (6,)
+        Largest commanded acceleration accepted from the controller (rad/s^2, > 0); larger
+        commands are clipped.
     brake_accel : float
-        Deceleration used to hold and near the joint limits.
+        Deceleration used to hold and near the joint limits (rad/s^2, > 0).
+
+    Raises
+    ------
+    ParameterError
+        If a bound has the wrong length, ``q_min >= q_max`` on a joint, or ``max_step``,
+        ``qdd_max`` or ``brake_accel`` is not positive.
     """
 
     q_min: np.ndarray
@@ -82,6 +93,18 @@ class SafetyLimits:
             Maximum accepted commanded acceleration (rad/s^2).
         brake_accel : float
             Braking deceleration (rad/s^2).
+
+        Returns
+        -------
+        SafetyLimits
+            ``q_min``/``q_max`` the KR6 R900's joint range (``smcvs.robot.kuka.QLIM_DEG``)
+            shrunk by ``margin_deg`` at both ends; the same ``max_step`` and ``qdd_max`` on
+            every joint.
+
+        Raises
+        ------
+        ParameterError
+            If ``margin_deg`` is negative or leaves no range, or a value is not positive.
         """
         margin = np.deg2rad(float(margin_deg))
         lo, hi = np.deg2rad(QLIM_DEG)
@@ -98,8 +121,9 @@ class CommandIntegrator:
     Parameters
     ----------
     limits : SafetyLimits
+        The bounds enforced on every step.
     cycle : float
-        The RSI cycle (s), 0.004 on the KR C4.
+        The RSI cycle (s), 0.004 on the KR C4: the integration step.
 
     Attributes
     ----------
@@ -120,7 +144,15 @@ class CommandIntegrator:
         self.clamps = {"accel": 0, "speed": 0, "brake_envelope": 0, "limit": 0}
 
     def reset(self, q0) -> None:
-        """Start at rest at ``q0``. A joint already beyond a bound may not move further out."""
+        """Start at rest at ``q0``. A joint already beyond a bound may not move further out.
+
+        Parameters
+        ----------
+        q0 : array_like (6,)
+            The start position (rad): the robot's measured position when the session starts.
+            The bounds are widened to include it, so a joint that starts outside
+            ``[q_min, q_max]`` can only move back inside.
+        """
         q0 = as_vector("q0", q0, 6)
         self.q = q0.copy()
         self.qd = np.zeros(6)
@@ -133,7 +165,25 @@ class CommandIntegrator:
         return not np.any(self.qd)
 
     def step(self, qdd=None, hold: bool = False) -> np.ndarray:
-        """Advance one cycle with acceleration ``qdd`` (or brake when ``hold``); return ``q``."""
+        """Advance one cycle with acceleration ``qdd`` (or brake when ``hold``); return ``q``.
+
+        The bounds act in the order of the module notes (acceleration, speed, braking
+        envelope, joint limits); each one that acts is counted in ``clamps``.
+
+        Parameters
+        ----------
+        qdd : array_like (6,), optional
+            Commanded joint accelerations (rad/s^2), held constant over the cycle (the position
+            is integrated with the trapezoidal rule of the velocity). None or a non-finite entry
+            brakes, as ``hold`` does.
+        hold : bool
+            Brake at ``brake_accel`` to rest (then keep the position), ignoring ``qdd``.
+
+        Returns
+        -------
+        ndarray (6,)
+            The new commanded position ``q`` (rad); ``qd`` is updated too.
+        """
         dt = self.cycle
         if hold or qdd is None or not np.all(np.isfinite(qdd)):
             a = np.clip(-self.qd / dt, -self.limits.brake_accel, self.limits.brake_accel)

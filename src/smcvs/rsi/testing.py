@@ -33,9 +33,36 @@ class JointPDTestController:
         self.steps = 0
 
     def reset(self, q0, t0) -> None:
+        """Start a session: zero the step counter ``steps``.
+
+        Parameters
+        ----------
+        q0 : array_like (6,)
+            The adopted start position (rad); unused by the fixed-goal law.
+        t0 : float
+            Start time (s); unused.
+        """
         self.steps = 0
 
     def step(self, q, qd, t, measurement=None) -> np.ndarray:
+        """The PD acceleration toward ``q_goal``; counts the call in ``steps``.
+
+        Parameters
+        ----------
+        q : array_like (6,)
+            Measured joint positions (rad).
+        qd : array_like (6,)
+            Joint velocities (rad/s): the runner's commanded ones.
+        t : float
+            Time (s); unused by the fixed-goal law.
+        measurement : object, optional
+            Vision measurement; ignored.
+
+        Returns
+        -------
+        ndarray (6,)
+            ``kp (q_goal - q) - kd qd`` (rad/s^2).
+        """
         self.steps += 1
         return self.kp * (self.q_goal - np.asarray(q)) - self.kd * np.asarray(qd)
 
@@ -45,6 +72,15 @@ class SweepTestController(JointPDTestController):
 
     ``q_goal(t) = q0 + amplitude * sin(2 pi t / period)`` on every joint. For tests and
     benchmarks only.
+
+    Parameters
+    ----------
+    amplitude : float
+        Amplitude of the goal's sweep on every joint (rad); default 5 deg.
+    period : float
+        Period of the sweep (s); default 8.
+    kp, kd : float
+        PD gains (1/s^2, 1/s), as in :class:`JointPDTestController`.
     """
 
     def __init__(self, amplitude: float = np.deg2rad(5.0), period: float = 8.0,
@@ -55,10 +91,38 @@ class SweepTestController(JointPDTestController):
         self.q0 = None
 
     def reset(self, q0, t0) -> None:
+        """Start a session: the sweep is centred on ``q0``.
+
+        Parameters
+        ----------
+        q0 : array_like (6,)
+            The adopted start position (rad), centre of the sweep.
+        t0 : float
+            Start time (s); unused (the sweep's phase is the runner's ``t``).
+        """
         super().reset(q0, t0)
         self.q0 = np.asarray(q0, dtype=float).copy()
 
     def step(self, q, qd, t, measurement=None) -> np.ndarray:
+        """The PD acceleration toward the swept goal ``q_goal(t)``.
+
+        Parameters
+        ----------
+        q : array_like (6,)
+            Measured joint positions (rad); the first one becomes the sweep's centre when
+            :meth:`reset` was not called.
+        qd : array_like (6,)
+            Joint velocities (rad/s): the runner's commanded ones.
+        t : float
+            Time since the session's start (s): the sweep's phase.
+        measurement : object, optional
+            Vision measurement; ignored.
+
+        Returns
+        -------
+        ndarray (6,)
+            ``kp (q_goal(t) - q) - kd qd`` (rad/s^2).
+        """
         if self.q0 is None:
             self.q0 = np.asarray(q, dtype=float).copy()
         self.q_goal = self.q0 + self.amplitude * np.sin(2 * np.pi * t / self.period)

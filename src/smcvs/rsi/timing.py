@@ -36,7 +36,13 @@ class LatencyStats:
         self.max = 0.0
 
     def add(self, seconds: float) -> None:
-        """Record one sample."""
+        """Record one sample.
+
+        Parameters
+        ----------
+        seconds : float
+            The latency (s); it counts as late above ``late_after``.
+        """
         self._buf[self.count % self._buf.shape[0]] = seconds
         self.count += 1
         if seconds > self.max:
@@ -62,6 +68,15 @@ class Periodic:
     """Sleep until the next multiple of ``period`` after ``start``; counts overruns.
 
     ``wait()`` returns False when ``stop`` is set (so loops end promptly).
+
+    Parameters
+    ----------
+    period : float
+        The period (s).
+    stop : threading.Event
+        Set to end the loop: :meth:`wait` then returns False at once.
+    start : float, optional
+        Time of the first tick on the ``time.monotonic()`` clock; default now.
     """
 
     def __init__(self, period: float, stop: threading.Event, start: float | None = None):
@@ -71,6 +86,16 @@ class Periodic:
         self.overruns = 0
 
     def wait(self) -> bool:
+        """Sleep until the next tick; False when ``stop`` is (or gets) set.
+
+        A tick already past (the loop's work took longer than the period) counts one
+        overrun, and the ticks missed are skipped: the loop stays on the original grid.
+
+        Returns
+        -------
+        bool
+            True at the next tick, False as soon as ``stop`` is set.
+        """
         self.next += self.period
         now = time.monotonic()
         if now > self.next:
@@ -82,7 +107,20 @@ class Periodic:
 
 def try_realtime_priority(priority: int) -> bool:
     """Give the calling thread SCHED_FIFO ``priority`` if the system allows it (Linux, with
-    CAP_SYS_NICE or an rtprio limit); return whether it worked."""
+    CAP_SYS_NICE or an rtprio limit); return whether it worked.
+
+    Parameters
+    ----------
+    priority : int
+        SCHED_FIFO priority, 1..99 on Linux (the runner uses 80 for the server thread, 70
+        for control, 60 for vision; the emulator 85).
+
+    Returns
+    -------
+    bool
+        True if the scheduler accepted it; False when not permitted or not supported (the
+        thread keeps its normal scheduling).
+    """
     if not hasattr(os, "sched_setscheduler"):
         return False
     try:
@@ -104,6 +142,12 @@ class fast_thread_switching:
     longer than an RSI cycle; the server thread must get it back within a fraction of that.
     Nested or concurrent uses (a runner and an emulator in one process) restore the original
     interval when the last one exits.
+
+    Parameters
+    ----------
+    interval : float
+        Switch interval to use inside the block (s, default 0.2 ms); the current interval is
+        kept if it is already shorter.
     """
 
     def __init__(self, interval: float = 2e-4):
