@@ -147,7 +147,7 @@ def integrate(f: Callable, x0, t, method: str = "rk4") -> np.ndarray:
 class Simulation(NamedTuple):
     """Result of :func:`simulate_controller`; unpacks as ``x_sol, u_sol, t`` like the lecture's.
 
-    Attributes
+    Parameters
     ----------
     x : ndarray, shape (n_ic, N + 1, n_x)
         States, one block per initial condition.
@@ -235,7 +235,24 @@ def simulate_controller(plant: Callable, control: Callable, x0, tf: float, dt: f
 
 
 def closed_loop(plant: Callable, control: Callable) -> Callable:
-    """Return the closed-loop field ``f(x, t) = plant(x, t, control(x, t))`` (for portraits)."""
+    """Return the closed-loop field ``f(x, t) = plant(x, t, control(x, t))`` (for portraits).
+
+    Unlike :func:`simulate_controller`, the control is not sampled and held: it is evaluated
+    wherever the integrator evaluates the field (continuous-time feedback).
+
+    Parameters
+    ----------
+    plant : callable
+        ``plant(x, t, u)`` returning ``dx/dt``.
+    control : callable
+        ``control(x, t)`` returning ``u``; to feed :func:`phase_portrait` with
+        ``vectorized=True`` both must work column-wise on states of shape ``(2, k)``.
+
+    Returns
+    -------
+    callable
+        ``f(x, t)`` returning ``dx/dt`` of the closed loop.
+    """
     return lambda x, t: plant(x, t, control(x, t))
 
 
@@ -243,7 +260,7 @@ def closed_loop(plant: Callable, control: Callable) -> Callable:
 class PhasePortrait:
     """Arrays of a planar phase portrait (see :func:`phase_portrait`).
 
-    Attributes
+    Parameters
     ----------
     x, y : ndarray, shape (n_grid,)
         Grid coordinates (first and second state).
@@ -256,6 +273,7 @@ class PhasePortrait:
         Trajectories; after leaving the escape box (100 times the plotted box) a trajectory is
         NaN.
     initial_conditions : ndarray, shape (n_ic, 2)
+        Starting point of each trajectory (first and second state).
     x_range : tuple of float
         Half-widths of the box ``[-x_range[0], x_range[0]] x [-x_range[1], x_range[1]]``.
     """
@@ -372,7 +390,18 @@ def phase_portrait(f: Callable, x_range, initial_conditions=None, n_grid: int = 
 # --------------------------------------------------------------------------------------------
 
 def sat(z):
-    """Saturation ``sat(z) = clip(z, -1, 1)`` (the lecture's boundary-layer smoothing)."""
+    """Saturation ``sat(z) = clip(z, -1, 1)`` (the lecture's boundary-layer smoothing).
+
+    Parameters
+    ----------
+    z : float or array_like
+        Argument, typically ``s / Phi``; arrays are saturated element-wise.
+
+    Returns
+    -------
+    float or ndarray
+        ``z`` clipped to [-1, 1].
+    """
     return np.clip(z, -1.0, 1.0)
 
 
@@ -380,6 +409,19 @@ def switching(s, phi: float | None = None):
     """``sign(s)``, or ``sat(s / phi)`` inside a boundary layer of thickness ``phi`` > 0.
 
     Lecture, "Continuous Approximations of Switching Control Laws": B(t) = {x : |s| <= Phi}.
+
+    Parameters
+    ----------
+    s : float or array_like
+        Sliding variable(s); arrays are handled element-wise.
+    phi : float, optional
+        Boundary-layer thickness Phi (same unit as ``s``); None or 0 (the default None) gives
+        the discontinuous ``sign(s)``.
+
+    Returns
+    -------
+    float or ndarray
+        ``sign(s)`` or ``sat(s / phi)``, in [-1, 1].
     """
     if phi is None or phi == 0:
         return np.sign(s)
@@ -387,7 +429,20 @@ def switching(s, phi: float | None = None):
 
 
 def sign_changes(z) -> int:
-    """Number of strict sign changes of the sequence ``z`` (zeros are skipped)."""
+    """Number of strict sign changes of the sequence ``z`` (zeros are skipped).
+
+    Used as a count of chattering switches of a sampled switching term.
+
+    Parameters
+    ----------
+    z : array_like
+        The samples; flattened first.
+
+    Returns
+    -------
+    int
+        How many times consecutive non-zero samples differ in sign.
+    """
     sg = np.sign(np.asarray(z, dtype=float).ravel())
     sg = sg[sg != 0]
     return int(np.count_nonzero(sg[1:] != sg[:-1]))
@@ -421,6 +476,7 @@ def sliding_gain_bound(eta, F, H, u_hat, h_min, h_hat=None, form: str = "printed
     h_hat : float, optional
         Estimate h^ (> 0), required for ``form="derived"``.
     form : {"printed", "derived"}
+        Which bound, see above; default ``"printed"``.
 
     Returns
     -------
@@ -534,6 +590,24 @@ def rotation_field(k: float = 1.0, delta: float = 0.0) -> Callable:
     phi' = -k phi. For ``delta > 1`` it does not: off the line phi'' >= delta - 1 > 0 and on the
     segment (phi' < 0) the sliding motion has phi'' = -k phi' > 0, so phi' never decreases, the
     state leaves the segment at phi' = (1 - delta)/k and the angle cannot converge.
+
+    Parameters
+    ----------
+    k : float, optional
+        Slope k > 0 of the switching line s = k phi + phi' (1/s). Default 1, the lecture's.
+    delta : float, optional
+        Constant disturbance torque delta (normalised, rad/s^2). Default 0.
+
+    Returns
+    -------
+    callable
+        ``f(x, t)`` returning ``(phi', phi'')`` for a state ``x = (phi, phi')``, also for
+        column-stacked states of shape ``(2, k)``.
+
+    Raises
+    ------
+    ParameterError
+        If ``k`` is not positive or ``delta`` is not finite.
     """
     k = v.positive("k", k)
     delta = v.finite("delta", delta)
@@ -550,6 +624,34 @@ class RotationParams(_Params):
 
     ``x_range`` is (4, 3) for every delta (the lecture's second call prints ``[-4, 4]``,
     read as a half-width typo). ``tol`` is the final-state norm counted as converged.
+
+    Parameters
+    ----------
+    k : float, optional
+        Slope k > 0 of the switching line s = k phi + phi' (1/s). Default 1.
+    deltas : tuple of float, optional
+        The disturbances delta, one phase portrait each (any number, at least one). Default
+        ``(0, 0.2, 1.1)``.
+    x_range : tuple of 2 floats, optional
+        Half-widths (phi in rad, phi' in rad/s), both > 0, of the portrait's box. Default
+        ``(4, 3)``.
+    tf : float, optional
+        Duration of each trajectory (s), > 0. Default 20.
+    dt : float, optional
+        Fixed RK4 step (s), > 0 and <= ``tf``. Default 1e-3.
+    n_grid : float, optional
+        Field grid points per axis, an integer >= 2. Default 25.
+    n_per_side : float, optional
+        Initial conditions per side of the box, an integer >= 1. Default 4.
+    tol : float, optional
+        A trajectory counts as converged when its final-state norm is below this (> 0).
+        Default 0.05.
+
+    Raises
+    ------
+    ParameterError
+        If a value is out of range, an integer field is not a whole number or ``deltas`` is
+        empty.
     """
 
     k: float = 1.0
@@ -573,7 +675,20 @@ class RotationParams(_Params):
 
 
 def run_rotation(p: RotationParams | None = None) -> "LectureResult":
-    """Phase portraits of phi'' = -sign(k phi + phi') + delta for each ``p.deltas``."""
+    """Phase portraits of phi'' = -sign(k phi + phi') + delta for each ``p.deltas``.
+
+    Parameters
+    ----------
+    p : RotationParams, optional
+        The parameters; default ``RotationParams()`` (the lecture's values).
+
+    Returns
+    -------
+    LectureResult
+        Named ``"rotation"``; ``summary["cases"]`` holds, for each delta, the number of
+        converged trajectories and the sliding segment of phi'; the arrays hold each portrait
+        under the prefix ``"d<i>_"`` (see :meth:`LectureResult.portrait`).
+    """
     p = p or RotationParams()
     arrays, cases = {"deltas": np.array(p.deltas)}, []
     for i, delta in enumerate(p.deltas):
@@ -624,6 +739,49 @@ class SecondOrderParams(_Params):
     F = max(a_max - a_hat, a_hat - a_min) y'^2 |cos 3y| = 0.5 y'^2 |cos 3y|. The lecture simulates
     a constant ``a_true = 1.2``; the example also runs a time-varying
     ``a(t) = a_hat + a_amp sin(a_freq t)`` spanning the whole interval.
+
+    Parameters
+    ----------
+    a_min, a_max : float, optional
+        Bounds 0 < a_min <= a_max of the uncertain coefficient a(t). Defaults 1 and 2.
+    a_hat : float, optional
+        The nominal model's a, in [a_min, a_max]. Default 1.5.
+    a_true : float, optional
+        The constant a of the plant in the portrait and the ``constant`` trajectory, in
+        [a_min, a_max]. Default 1.2, the lecture's.
+    a_amp : float, optional
+        Amplitude (>= 0) of the ``varying`` trajectory's a(t); a_hat +- a_amp must stay in
+        [a_min, a_max]. Default 0.5.
+    a_freq : float, optional
+        Angular frequency (> 0) of a(t) (rad/s). Default 2.
+    lam : float, optional
+        Surface slope lambda > 0 of s = y' + lambda y (1/s). Default 1.
+    k : float, optional
+        Switching gain k > 0 of u = u^ - k sign(s). Default 10.
+    eta : float, optional
+        Reaching rate eta > 0 of the sliding condition, used to report where k >= F + eta
+        guarantees it. Default 0.1.
+    y0, dy0 : float, optional
+        Initial state y(0), y'(0) of the trajectories. Defaults 1 and 1.
+    x_range : tuple of 2 floats, optional
+        Half-widths (y, y') of the portrait's box, both > 0. Default ``(5, 6)``.
+    tf : float, optional
+        Duration of the trajectories (s), > 0. Default 10.
+    dt : float, optional
+        Fixed step and sampling period of the trajectories (s), > 0 and <= ``tf``.
+        Default 1e-3.
+    portrait_tf : float, optional
+        Duration of the portrait's trajectories (s), > 0. Default 10.
+    portrait_dt : float, optional
+        Fixed step of the portrait's trajectories (s), > 0. Default 2e-3.
+    tol : float, optional
+        Final-state norm below which a portrait trajectory counts as converged (> 0).
+        Default 0.05.
+
+    Raises
+    ------
+    ParameterError
+        If a value is out of range or the a-interval conditions above fail.
     """
 
     a_min: float = 1.0
@@ -660,13 +818,39 @@ class SecondOrderParams(_Params):
             raise ParameterError("a_amp", self.a_amp, "a_hat +- a_amp must stay in [a_min, a_max]")
 
     def F(self, y, dy):
-        """Bound |f^ - f| <= F(y, y') of the nominal-model error."""
+        """Bound |f^ - f| <= F(y, y') of the nominal-model error.
+
+        Parameters
+        ----------
+        y : float or array_like
+            Position y.
+        dy : float or array_like
+            Velocity y', broadcast against ``y``.
+
+        Returns
+        -------
+        float or ndarray
+            ``max(a_max - a_hat, a_hat - a_min) y'^2 |cos 3y|``.
+        """
         half = max(self.a_max - self.a_hat, self.a_hat - self.a_min)
         return half * np.asarray(dy) ** 2 * np.abs(np.cos(3.0 * np.asarray(y)))
 
 
 def second_order_plant(a: float | Callable = 1.2) -> Callable:
-    """Plant y'' = -a(t) y'^2 cos 3y + u as ``plant(x, t, u)``; ``a`` is a number or ``a(t)``."""
+    """Plant y'' = -a(t) y'^2 cos 3y + u as ``plant(x, t, u)``; ``a`` is a number or ``a(t)``.
+
+    Parameters
+    ----------
+    a : float or callable, optional
+        The coefficient: a constant, or a function ``a(t)`` of time (s). Default 1.2, the
+        lecture's ``a_true``.
+
+    Returns
+    -------
+    callable
+        ``plant(x, t, u)`` returning ``(y', y'')`` for the state ``x = (y, y')``
+        (column-wise on stacked states).
+    """
     a_of_t = a if callable(a) else (lambda t, a=float(a): a)
 
     def plant(x, t, u):
@@ -683,6 +867,17 @@ def second_order_controller(p: SecondOrderParams) -> Callable:
     ``s' = a y'^2 cos 3y + u - lambda y'`` has its signs flipped; with the plant as written
     s' = -a y'^2 cos 3y + u + lambda y', which is what ``u^`` cancels.) The sliding condition
     holds wherever ``k >= F(y, y') + eta``.
+
+    Parameters
+    ----------
+    p : SecondOrderParams
+        The example's parameters; ``a_hat``, ``lam`` and ``k`` are used.
+
+    Returns
+    -------
+    callable
+        ``control(x, t)`` returning u for the state ``x = (y, y')`` (column-wise on stacked
+        states).
     """
     def control(x, t):
         y, dy = x[0], x[1]
@@ -702,7 +897,21 @@ def _reaching_index(s) -> int | None:
 
 
 def run_second_order(p: SecondOrderParams | None = None) -> "LectureResult":
-    """Phase portrait (a = a_true) and trajectories (a = a_true and time-varying a(t))."""
+    """Phase portrait (a = a_true) and trajectories (a = a_true and time-varying a(t)).
+
+    Parameters
+    ----------
+    p : SecondOrderParams, optional
+        The parameters; default ``SecondOrderParams()`` (the lecture's values).
+
+    Returns
+    -------
+    LectureResult
+        Named ``"second-order"``; ``summary["portrait"]`` counts converged and escaped
+        trajectories, ``summary["trajectory"]`` gives for the ``constant`` and ``varying``
+        cases the reaching time and its bound |s(0)|/eta. The arrays hold the portrait
+        (prefix ``"portrait_"``) and each case's ``t``, ``x``, ``u`` and ``s``.
+    """
     p = p or SecondOrderParams()
     ctrl = second_order_controller(p)
     arrays: dict = {}
@@ -754,7 +963,18 @@ def run_second_order(p: SecondOrderParams | None = None) -> "LectureResult":
 # --------------------------------------------------------------------------------------------
 
 def sine_trajectory(t):
-    """Desired trajectory of the underwater example: ``(y_d, y_d', y_d'') = (sin t, cos t, -sin t)``."""
+    """Desired trajectory of the underwater example: ``(y_d, y_d', y_d'') = (sin t, cos t, -sin t)``.
+
+    Parameters
+    ----------
+    t : float or array_like
+        Time(s) (s).
+
+    Returns
+    -------
+    tuple of 3 floats or ndarrays
+        ``(sin t, cos t, -sin t)``, shaped like ``t``.
+    """
     return np.sin(t), np.cos(t), -np.sin(t)
 
 
@@ -769,6 +989,46 @@ class UnderwaterParams(_Params):
     ``u_hat_form`` selects the nominal control: ``"consistent"`` (default) is the lecture's
     formula u^ = h^-1 (-f^ + y_d'' + lam y~'), i.e. a term -lam (y' - y_d'); ``"lecture-code"``
     is the lecture's code, which uses +lam (y' - y_d') (DESIGN.md sec. 5).
+
+    Parameters
+    ----------
+    m0, m1 : float, optional
+        True mass m(t) = m0 + m1 sin t, with m0 > 0 and 0 <= m1 < m0. Defaults 1.2 and 0.5.
+    b0, b1 : float, optional
+        True drag coefficient b(t) = b0 + b1 sin t (b0 > 0, b1 >= 0). Defaults 1.9 and 0.5.
+    c0, c1 : float, optional
+        True coefficient c(t) = c0 + c1 sin t of the c g term (c0 > 0, c1 >= 0). Defaults 5.2
+        and 0.2.
+    g : float, optional
+        Gravitational acceleration (m/s^2), > 0. Default 9.81.
+    m_hat, b_hat, c_hat : float, optional
+        The controller's guesses of m, b and c, > 0. Defaults 1, 2 and 5.
+    lam : float, optional
+        Surface slope lambda > 0 of s = y~' + lambda y~ (1/s). Default 1.
+    k : float, optional
+        Switching gain k > 0 of u = u^ + (k/h^) sign(s). Default 15.
+    eta : float, optional
+        Reaching rate eta > 0 of the sliding condition (reaching-time bound |s(0)|/eta and
+        the gain bounds). Default 0.1.
+    Phi : float, optional
+        Boundary-layer thickness Phi > 0 of the smoothed law, in units of s. Default 0.05.
+    y0, dy0 : float, optional
+        Initial state y(0), y'(0). Defaults -1 and 0.
+    tf : float, optional
+        Simulated duration (s), > 0. Default 15.
+    dt : float, optional
+        Fixed RK4 step and sampling period (s), > 0 and <= ``tf``. Default 1e-3.
+    settle : float, optional
+        The "settled" statistics start this many time constants 1/lambda after the surface
+        (or the boundary layer) is reached (>= 0). Default 5.
+    u_hat_form : {"consistent", "lecture-code"}, optional
+        The sign of the lambda term of the nominal control, see above. Default
+        ``"consistent"``.
+
+    Raises
+    ------
+    ParameterError
+        If a value is out of range, ``m1 >= m0`` or ``u_hat_form`` is unknown.
     """
 
     m0: float = 1.2
@@ -801,7 +1061,18 @@ class UnderwaterParams(_Params):
         v.choice("u_hat_form", self.u_hat_form, {"consistent", "lecture-code"})
 
     def true_params(self, t):
-        """``(m, b, c)`` at time ``t``."""
+        """``(m, b, c)`` at time ``t``.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time(s) (s).
+
+        Returns
+        -------
+        tuple of 3 floats or ndarrays
+            ``(m0 + m1 sin t, b0 + b1 sin t, c0 + c1 sin t)``, shaped like ``t``.
+        """
         st = np.sin(t)
         return self.m0 + self.m1 * st, self.b0 + self.b1 * st, self.c0 + self.c1 * st
 
@@ -811,6 +1082,16 @@ def underwater_plant(p: UnderwaterParams) -> Callable:
 
     (The lecture's printed reformulation ``(b/m) y'|y'| - (b/c) g`` has typos; its code, used
     here, is right.)
+
+    Parameters
+    ----------
+    p : UnderwaterParams
+        The true parameters ``m0, m1, b0, b1, c0, c1`` and ``g`` are used.
+
+    Returns
+    -------
+    callable
+        ``plant(x, t, u)`` returning ``(y', y'')`` for the state ``x = (y, y')``.
     """
     def plant(x, t, u):
         y, dy = x[0], x[1]
@@ -843,6 +1124,25 @@ def underwater_controller(p: UnderwaterParams, Phi: float | None = None) -> Call
     writes ``+lam (y' - y_d')`` (``u_hat_form="lecture-code"``). Both converge because k = 15
     dominates (DESIGN.md sec. 5). The code's ``-k m_hat sign(y - y_d + ...)`` equals
     ``(k/h^) sign(s)`` here.
+
+    Parameters
+    ----------
+    p : UnderwaterParams
+        The guesses ``m_hat, b_hat, c_hat``, ``g``, ``lam``, ``k`` and ``u_hat_form`` are
+        used.
+    Phi : float, optional
+        Boundary-layer thickness (> 0, units of s); None (the default) gives the switching
+        law. ``p.Phi`` is not used here.
+
+    Returns
+    -------
+    callable
+        ``control(x, t)`` returning u for the state ``x = (y, y')`` at time ``t`` (s).
+
+    Raises
+    ------
+    ParameterError
+        If ``Phi`` is given and not positive.
     """
     if Phi is not None:
         Phi = v.positive("Phi", Phi)
@@ -944,6 +1244,20 @@ def run_underwater(p: UnderwaterParams | None = None) -> "LectureResult":
     """Switching and boundary-layer controllers on the underwater vehicle, precision check.
 
     Runs ``u_hat_form`` as given, plus the other form for comparison (only its numbers).
+
+    Parameters
+    ----------
+    p : UnderwaterParams, optional
+        The parameters; default ``UnderwaterParams()`` (the lecture's values).
+
+    Returns
+    -------
+    LectureResult
+        Named ``"underwater"``; ``summary["switching"]`` and ``summary["boundary_layer"]``
+        give the reaching time, the settled tracking error and the sign changes of the
+        switching term, plus for the boundary layer the precision epsilon = Phi/lambda and
+        whether |y~| <= epsilon holds. The arrays hold each run's ``t``, ``x``, ``u``, ``s``,
+        ``e`` (prefixes ``"switching_"`` and ``"boundary_"``).
     """
     p = p or UnderwaterParams()
     sw, bl = _run_underwater_sim(p, None), _run_underwater_sim(p, p.Phi)
@@ -967,7 +1281,51 @@ def run_underwater(p: UnderwaterParams | None = None) -> "LectureResult":
 
 @dataclass(frozen=True)
 class GainBoundParams(UnderwaterParams):
-    """Parameters of the ``gain-bound`` example: the underwater vehicle's (same fields)."""
+    """Parameters of the ``gain-bound`` example: the underwater vehicle's (same fields).
+
+    See :class:`UnderwaterParams` for the model; ``Phi`` and ``settle`` are not used by this
+    example.
+
+    Parameters
+    ----------
+    m0, m1 : float, optional
+        True mass m(t) = m0 + m1 sin t, with m0 > 0 and 0 <= m1 < m0. Defaults 1.2 and 0.5.
+    b0, b1 : float, optional
+        True drag coefficient b(t) = b0 + b1 sin t (b0 > 0, b1 >= 0). Defaults 1.9 and 0.5.
+    c0, c1 : float, optional
+        True coefficient c(t) = c0 + c1 sin t of the c g term (c0 > 0, c1 >= 0). Defaults 5.2
+        and 0.2.
+    g : float, optional
+        Gravitational acceleration (m/s^2), > 0. Default 9.81.
+    m_hat, b_hat, c_hat : float, optional
+        The controller's guesses of m, b and c, > 0. Defaults 1, 2 and 5.
+    lam : float, optional
+        Surface slope lambda > 0 of s = y~' + lambda y~ (1/s). Default 1.
+    k : float, optional
+        Switching gain k > 0 of u = u^ + (k/h^) sign(s). Default 15.
+    eta : float, optional
+        Reaching rate eta > 0 of the sliding condition (reaching-time bound |s(0)|/eta and
+        the gain bounds). Default 0.1.
+    Phi : float, optional
+        Boundary-layer thickness Phi > 0 of the smoothed law, in units of s. Default 0.05.
+    y0, dy0 : float, optional
+        Initial state y(0), y'(0). Defaults -1 and 0.
+    tf : float, optional
+        Simulated duration (s), > 0. Default 15.
+    dt : float, optional
+        Fixed RK4 step and sampling period (s), > 0 and <= ``tf``. Default 1e-3.
+    settle : float, optional
+        The "settled" statistics start this many time constants 1/lambda after the surface
+        (or the boundary layer) is reached (>= 0). Default 5.
+    u_hat_form : {"consistent", "lecture-code"}, optional
+        The sign of the lambda term of the nominal control, see above. Default
+        ``"consistent"``.
+
+    Raises
+    ------
+    ParameterError
+        If a value is out of range, ``m1 >= m0`` or ``u_hat_form`` is unknown.
+    """
 
 
 def run_gain_bound(p: UnderwaterParams | None = None) -> "LectureResult":
@@ -981,6 +1339,17 @@ def run_gain_bound(p: UnderwaterParams | None = None) -> "LectureResult":
       (the lecture's ``k_min`` line), and
     * ``k_exact = (h^/h)(eta + |f~ + h~ u^|)``, the smallest k for which the sliding condition
       holds at that state whatever the sign of s (no triangle inequality).
+
+    Parameters
+    ----------
+    p : UnderwaterParams, optional
+        The parameters; default ``GainBoundParams()`` (the lecture's values, k = 15).
+
+    Returns
+    -------
+    LectureResult
+        Named ``"gain-bound"``; the summary gives min, max, mean and the fraction of time
+        ``k`` satisfies each bound; the arrays hold the bounds along the trajectory.
     """
     p = p or GainBoundParams()
     r = _run_underwater_sim(p, None)
@@ -1037,6 +1406,28 @@ class TwoLinkArm:
     Defaults: uniform rods of 2 kg / 0.5 m and 1.5 kg / 0.4 m (I = m l^2 / 12), friction
     0.5 and 0.3 N m s/rad. Any object with ``M(q)`` and ``nle(q, qd)`` can replace it in
     :class:`ManipulatorPlant` and :class:`RobustInverseDynamics`.
+
+    Parameters
+    ----------
+    m1, m2 : float, optional
+        Link masses (kg), > 0. Defaults 2 and 1.5.
+    l1, l2 : float, optional
+        Link lengths (m), > 0. Defaults 0.5 and 0.4.
+    lc1, lc2 : float, optional
+        Distance of each link's centre of mass from its joint (m), >= 0. Defaults 0.25 and
+        0.2 (mid-link).
+    I1, I2 : float, optional
+        Inertia of each link about its centre of mass (kg m^2), > 0. Defaults m l^2 / 12 of
+        the uniform rods.
+    fv1, fv2 : float, optional
+        Viscous friction of each joint (N m s/rad), >= 0. Defaults 0.5 and 0.3.
+    g0 : float, optional
+        Gravitational acceleration (m/s^2), >= 0. Default 9.81.
+
+    Raises
+    ------
+    ParameterError
+        If a mass, length or inertia is not positive, or another field is negative.
     """
 
     m1: float = 2.0
@@ -1064,29 +1455,94 @@ class TwoLinkArm:
         return a1, self.m2 * self.l1 * self.lc2, self.I2 + self.m2 * self.lc2 ** 2
 
     def M(self, q) -> np.ndarray:
-        """Inertia matrix (2x2, kg m^2)."""
+        """Inertia matrix (2x2, kg m^2).
+
+        Parameters
+        ----------
+        q : array_like, shape (2,)
+            Joint angles (rad); only q2 matters.
+
+        Returns
+        -------
+        ndarray, shape (2, 2)
+            M(q), symmetric positive definite.
+        """
         a1, a2, a3 = self._a()
         c2 = math.cos(q[1])
         return np.array([[a1 + 2.0 * a2 * c2, a3 + a2 * c2], [a3 + a2 * c2, a3]])
 
     def coriolis(self, q, qd) -> np.ndarray:
-        """Coriolis and centrifugal torques c(q, q') (N m)."""
+        """Coriolis and centrifugal torques c(q, q') (N m).
+
+        Parameters
+        ----------
+        q : array_like, shape (2,)
+            Joint angles (rad).
+        qd : array_like, shape (2,)
+            Joint velocities (rad/s).
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            c(q, q').
+        """
         _, a2, _ = self._a()
         s2 = math.sin(q[1])
         return np.array([-a2 * s2 * (2.0 * qd[0] * qd[1] + qd[1] ** 2), a2 * s2 * qd[0] ** 2])
 
     def gravity(self, q) -> np.ndarray:
-        """Gravity torques g(q) (N m)."""
+        """Gravity torques g(q) (N m).
+
+        Parameters
+        ----------
+        q : array_like, shape (2,)
+            Joint angles (rad), q1 from the horizontal.
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            g(q).
+        """
         c1, c12 = math.cos(q[0]), math.cos(q[0] + q[1])
         return self.g0 * np.array([(self.m1 * self.lc1 + self.m2 * self.l1) * c1
                                    + self.m2 * self.lc2 * c12, self.m2 * self.lc2 * c12])
 
     def nle(self, q, qd) -> np.ndarray:
-        """Non-linear effects c(q, q') + g(q) + F_v q' (N m)."""
+        """Non-linear effects c(q, q') + g(q) + F_v q' (N m).
+
+        Parameters
+        ----------
+        q : array_like, shape (2,)
+            Joint angles (rad).
+        qd : array_like, shape (2,)
+            Joint velocities (rad/s).
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            The torques that ``M(q) q''`` must be added to, to give the joint torques.
+        """
         return self.coriolis(q, qd) + self.gravity(q) + np.array([self.fv1, self.fv2]) * qd
 
     def scaled(self, mass=(1.0, 1.0), inertia=(1.0, 1.0), friction=1.0) -> "TwoLinkArm":
-        """A copy with masses, inertias and friction multiplied (a parametric model error)."""
+        """A copy with masses, inertias and friction multiplied (a parametric model error).
+
+        Lengths, centres of mass and ``g0`` are kept.
+
+        Parameters
+        ----------
+        mass : tuple of 2 floats, optional
+            Factors on ``m1`` and ``m2``. Default ``(1, 1)``.
+        inertia : tuple of 2 floats, optional
+            Factors on ``I1`` and ``I2``. Default ``(1, 1)``.
+        friction : float, optional
+            Factor on both ``fv1`` and ``fv2`` (0 ignores friction). Default 1.
+
+        Returns
+        -------
+        TwoLinkArm
+            The scaled arm.
+        """
         return TwoLinkArm(self.m1 * mass[0], self.m2 * mass[1], self.l1, self.l2, self.lc1,
                           self.lc2, self.I1 * inertia[0], self.I2 * inertia[1],
                           self.fv1 * friction, self.fv2 * friction, self.g0)
@@ -1109,6 +1565,18 @@ class ManipulatorPlant:
         self.disturbance = disturbance
 
     def delta(self, t) -> np.ndarray | float:
+        """The disturbance torques delta(t).
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+
+        Returns
+        -------
+        ndarray, shape (n,), or float
+            ``disturbance(t)`` (N m), or 0.0 without a disturbance.
+        """
         return 0.0 if self.disturbance is None else np.asarray(self.disturbance(t), dtype=float)
 
     def __call__(self, x, t, u):
@@ -1180,7 +1648,27 @@ def robust_inverse_dynamics(model, q, qd, q_d, qd_d, qdd_d, Lambda, rho: float,
 
 
 def sinusoid_joint_trajectory(center, amplitude, omega: float) -> Callable:
-    """``q_d(t) = center + amplitude sin(omega t)`` with its derivatives, ``t -> (q, q', q'')``."""
+    """``q_d(t) = center + amplitude sin(omega t)`` with its derivatives, ``t -> (q, q', q'')``.
+
+    Parameters
+    ----------
+    center : array_like, shape (n,)
+        Mean joint positions (rad).
+    amplitude : array_like, shape (n,)
+        Amplitude of each joint's sinusoid (rad).
+    omega : float
+        Angular frequency (rad/s), shared by all joints.
+
+    Returns
+    -------
+    callable
+        ``traj(t)`` returning ``(q_d, q_d', q_d'')``, three arrays of shape (n,).
+
+    Raises
+    ------
+    ParameterError
+        If ``amplitude`` does not match ``center`` or a value is not finite.
+    """
     center = v.as_vector("center", center)
     amplitude = v.as_vector("amplitude", amplitude, center.size)
     omega = v.finite("omega", omega)
@@ -1229,7 +1717,24 @@ class RobustInverseDynamics:
         self.epsilon = v.nonnegative("epsilon", epsilon)
 
     def terms(self, x, t):
-        """``(u, s, v_s)`` at state ``x = [q, q']`` and time ``t``."""
+        """``(u, s, v_s)`` at state ``x = [q, q']`` and time ``t``.
+
+        Parameters
+        ----------
+        x : ndarray, shape (2 n,)
+            Joint positions (rad) followed by joint velocities (rad/s).
+        t : float
+            Time (s) at which the desired trajectory is taken.
+
+        Returns
+        -------
+        u : ndarray, shape (n,)
+            Joint torques (N m).
+        s : ndarray, shape (n,)
+            Sliding variable s = q~' + Lambda q~ (rad/s).
+        v_s : ndarray, shape (n,)
+            Robust term (rad/s^2).
+        """
         n = x.size // 2
         q_d, qd_d, qdd_d = self.trajectory(t)
         return robust_inverse_dynamics(self.model, x[:n], x[n:], q_d, qd_d, qdd_d,
@@ -1247,11 +1752,29 @@ def sliding_requirement(plant: ManipulatorPlant, controller: RobustInverseDynami
     s' = w - B v_s (lecture, "Sliding condition"), so rho * lambda_min(sym B) >= ||w|| + eta
     guarantees s^T s' <= -eta ||s|| outside the boundary layer.
 
+    Parameters
+    ----------
+    plant : ManipulatorPlant
+        The true plant: its ``arm`` gives M and nle, its ``delta(t)`` the disturbance.
+    controller : RobustInverseDynamics
+        The controller: its ``model`` gives M^ and nle^, with its ``trajectory`` and
+        ``Lambda``.
+    x : ndarray, shape (N, 2 n)
+        States ``[q, q']`` at the samples (rad, rad/s).
+    t : array_like, shape (N,)
+        Sample times (s).
+    eta : float
+        Reaching rate eta > 0 of the condition s^T s' <= -eta ||s||.
+
     Returns
     -------
     rho_req : ndarray, shape (N,)
+        The gain rho needed at each sample (rad/s^2); inf where sym B is not positive
+        definite.
     w_norm : ndarray, shape (N,)
+        ||w|| at each sample.
     lam_min_B : ndarray, shape (N,)
+        Smallest eigenvalue of sym B = (B + B^T)/2 at each sample.
     """
     n = x.shape[1] // 2
     rho_req, w_norm, lam_b = (np.empty(len(t)) for _ in range(3))
@@ -1281,6 +1804,43 @@ class TwoLinkParams(_Params):
     q'(0) = 0. Surface Lambda = diag(lam); gain rho (rad/s^2), boundary layer epsilon (rad/s).
     rho = 40 exceeds the requirement (||w|| + eta)/lambda_min(sym B), about 36 at most along the
     smoothed run (reported as ``rho_required_max``).
+
+    Parameters
+    ----------
+    mass_scale : tuple of 2 floats, optional
+        Factors (> 0) on the model's mass and inertia of link 1 and link 2. Default
+        ``(0.8, 1.3)``.
+    friction_scale : float, optional
+        Factor (>= 0) on the model's viscous friction; 0 (the default) ignores it.
+    delta_amp : tuple of 2 floats, optional
+        Disturbance amplitudes (d1, d2) on joints 1 and 2 (N m), >= 0. Default ``(1, 0.5)``.
+    delta_freq : float, optional
+        Disturbance angular frequency w (rad/s). Default 3.
+    q_center : tuple of 2 floats, optional
+        Mean desired joint positions (rad). Default ``(-0.5, 1)``.
+    q_amp : tuple of 2 floats, optional
+        Amplitudes of the desired sinusoids (rad). Default ``(0.5, 0.4)``.
+    omega : float, optional
+        Angular frequency of the desired trajectory (rad/s). Default 1.
+    q0_offset : tuple of 2 floats, optional
+        Initial position error q(0) - q_d(0) (rad). Default ``(0.3, -0.3)``.
+    lam : tuple of 2 floats, optional
+        Diagonal of the surface matrix Lambda (1/s), > 0. Default ``(5, 5)``.
+    rho : float, optional
+        Robust gain (rad/s^2), > 0. Default 40.
+    epsilon : float, optional
+        Boundary-layer radius on ||s|| of the smoothed law (rad/s), > 0. Default 0.05.
+    eta : float, optional
+        Reaching rate eta > 0 used for the reported gain requirement. Default 0.1.
+    tf : float, optional
+        Simulated duration (s), > 0. Default 5.
+    dt : float, optional
+        Fixed RK4 step and controller sampling period (s), > 0 and <= ``tf``. Default 1e-3.
+
+    Raises
+    ------
+    ParameterError
+        If a value is out of range.
     """
 
     mass_scale: tuple = (0.8, 1.3)
@@ -1301,6 +1861,13 @@ class TwoLinkParams(_Params):
     _nonnegative = ("friction_scale", "delta_amp")
 
     def disturbance(self) -> Callable:
+        """The disturbance torques delta(t) = [d1 sin(w t), d2 cos(w t)] (N m).
+
+        Returns
+        -------
+        callable
+            ``delta(t)`` returning an ndarray of shape (2,).
+        """
         d1, d2, w = self.delta_amp[0], self.delta_amp[1], self.delta_freq
         return lambda t: np.array([d1 * math.sin(w * t), d2 * math.cos(w * t)])
 
@@ -1334,6 +1901,20 @@ def run_two_link(p: TwoLinkParams | None = None) -> "LectureResult":
     The baseline ``computed-torque`` is the same inverse dynamics with rho = 0 and K = Lambda
     (Kp = Lambda^2, Kd = 2 Lambda). Precision of the smoothed law once ||s|| <= epsilon:
     |q~_i| <= epsilon/lambda_i, so ||q~|| <= epsilon/min(lam) (``err_bound``).
+
+    Parameters
+    ----------
+    p : TwoLinkParams, optional
+        The parameters; default ``TwoLinkParams()``.
+
+    Returns
+    -------
+    LectureResult
+        Named ``"two-link"``; the summary has, for ``switching``, ``smoothed`` and
+        ``computed-torque``, the error over the last second, the reaching time and the
+        chattering of s and u (for ``smoothed`` also the gain requirement of
+        :func:`sliding_requirement`); the arrays hold each variant's ``t``, ``x``, ``u``,
+        ``e`` and ``s`` and the desired positions ``q_desired``.
     """
     p = p or TwoLinkParams()
     arm = TwoLinkArm()
@@ -1397,6 +1978,48 @@ class KR6Params(_Params):
     Integration: :class:`smcvs.sim.dynamic_plant.DynamicPlant` (semi-implicit, 10 sub-steps a
     period, stable with the stiff static friction), the torque and delta sampled every ``dt``
     and held (zero-order hold, as :func:`simulate_controller` does).
+
+    Parameters
+    ----------
+    model_mass_scale : float, optional
+        Factor (> 0) on the controller model's link masses and inertias. Default 0.8.
+    model_payload : float, optional
+        Payload mass the controller assumes (kg), >= 0; the true one is 6 kg. Default 4.5.
+    friction_scale : float, optional
+        Factor (>= 0) on the model's viscous and Coulomb friction; 0 (the default) ignores
+        friction.
+    delta_amp : tuple of 6 floats, optional
+        Disturbance amplitude on each joint (N m), >= 0. Default
+        ``(5, 10, 5, 0.5, 0.5, 0.2)``.
+    delta_freq : float, optional
+        Disturbance angular frequency (rad/s). Default 3.
+    q_center : tuple of 6 floats, optional
+        Mean desired joint positions (rad); default the tracking task's q(0),
+        ``(0, 0.17, -1.22, 0, -0.52, -1.57)`` (Sec. 10.1 ii).
+    q_amp : tuple of 6 floats, optional
+        Amplitudes of the desired sinusoids (rad). Default ``(0.4, 0.3, 0.3, 0.5, 0.3, 0.6)``.
+    omega : float, optional
+        Angular frequency of the desired trajectory (rad/s). Default 1.
+    q0_offset : tuple of 6 floats, optional
+        Initial position error q(0) - q_d(0) (rad). Default ``(0.1, -0.1, 0.1, -0.1, 0.1,
+        -0.1)``.
+    lam : tuple of 6 floats, optional
+        Diagonal of the surface matrix Lambda (1/s), > 0. Default all 5.
+    rho : float, optional
+        Robust gain (rad/s^2), > 0. Default 60.
+    epsilon : float, optional
+        Boundary-layer radius on ||s|| of the smoothed law (rad/s), > 0. Default 0.05.
+    eta : float, optional
+        Reaching rate eta > 0 used for the reported gain requirement. Default 0.1.
+    tf : float, optional
+        Simulated duration (s), > 0. Default 4.
+    dt : float, optional
+        Control sampling period and plant step (s), > 0 and <= ``tf``. Default 1e-3.
+
+    Raises
+    ------
+    ParameterError
+        If a value is out of range.
     """
 
     model_mass_scale: float = 0.8
@@ -1418,6 +2041,13 @@ class KR6Params(_Params):
     _nonnegative = ("model_payload", "friction_scale", "delta_amp")
 
     def disturbance(self) -> Callable:
+        """The disturbance torques delta_i(t) = delta_amp_i sin(delta_freq t + i pi/3) (N m).
+
+        Returns
+        -------
+        callable
+            ``delta(t)`` returning an ndarray of shape (6,), joint i = 0..5.
+        """
         amp, w = np.array(self.delta_amp), self.delta_freq
         phase = np.arange(amp.size) * math.pi / 3.0
         return lambda t: amp * np.sin(w * t + phase)
@@ -1462,6 +2092,21 @@ def run_kr6(p: KR6Params | None = None) -> "LectureResult":
     As :func:`run_two_link` (same controller, same summary keys, ``computed-torque`` the
     rho = 0, K = Lambda baseline) with six joints, a wrong inertial model, unknown payload and
     friction, and the disturbance delta.
+
+    Parameters
+    ----------
+    p : KR6Params, optional
+        The parameters; default ``KR6Params()``.
+
+    Returns
+    -------
+    LectureResult
+        Named ``"kr6"``, with the summary keys and arrays of :func:`run_two_link`.
+
+    Raises
+    ------
+    ParameterError
+        If ``q_center`` does not have one value a joint.
     """
     p = p or KR6Params()
     true, model = p.models()
@@ -1517,7 +2162,7 @@ def run_kr6(p: KR6Params | None = None) -> "LectureResult":
 class LectureResult:
     """Outcome of one lecture example.
 
-    Attributes
+    Parameters
     ----------
     name : str
         Example name (``EXAMPLES`` key).
@@ -1525,8 +2170,8 @@ class LectureResult:
         Parameters used (JSON-friendly).
     summary : dict
         Key numbers (JSON-friendly).
-    arrays : dict of str to ndarray
-        Time series and grids for the figures.
+    arrays : dict of str to ndarray, optional
+        Time series and grids for the figures; default empty.
     """
 
     name: str
@@ -1535,11 +2180,41 @@ class LectureResult:
     arrays: dict = field(default_factory=dict)
 
     def portrait(self, prefix: str) -> PhasePortrait:
-        """Rebuild a stored :class:`PhasePortrait` (``prefix`` such as ``"d0_"``)."""
+        """Rebuild a stored :class:`PhasePortrait` (``prefix`` such as ``"d0_"``).
+
+        Parameters
+        ----------
+        prefix : str
+            Key prefix of the portrait's arrays: ``"d<i>_"`` for the i-th delta of
+            ``rotation``, ``"portrait_"`` for ``second-order``.
+
+        Returns
+        -------
+        PhasePortrait
+            The portrait.
+
+        Raises
+        ------
+        KeyError
+            If no portrait is stored under ``prefix``.
+        """
         return _load_portrait(self.arrays, prefix)
 
     def save(self, out_dir) -> list[Path]:
-        """Write ``<name>.json`` (params, summary) and ``<name>.npz`` (arrays) into ``out_dir``."""
+        """Write ``<name>.json`` (params, summary) and ``<name>.npz`` (arrays) into ``out_dir``.
+
+        Dashes of the name become underscores in the file names.
+
+        Parameters
+        ----------
+        out_dir : str or path-like
+            Output directory, created if missing.
+
+        Returns
+        -------
+        list of pathlib.Path
+            The JSON and NPZ paths written.
+        """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         stem = self.name.replace("-", "_")
@@ -1551,7 +2226,25 @@ class LectureResult:
 
     @classmethod
     def load(cls, out_dir, name: str) -> "LectureResult":
-        """Read back what :meth:`save` wrote."""
+        """Read back what :meth:`save` wrote.
+
+        Parameters
+        ----------
+        out_dir : str or path-like
+            The directory :meth:`save` wrote into.
+        name : str
+            The example name (``EXAMPLES`` key, e.g. ``"two-link"``).
+
+        Returns
+        -------
+        LectureResult
+            The stored result, arrays loaded into memory.
+
+        Raises
+        ------
+        FileNotFoundError
+            If the JSON or NPZ file is missing.
+        """
         stem = Path(out_dir) / name.replace("-", "_")
         meta = json.loads(stem.with_suffix(".json").read_text())
         with np.load(stem.with_suffix(".npz")) as z:
@@ -1569,7 +2262,20 @@ def _json_default(o):
 
 @dataclass(frozen=True)
 class Example:
-    """A lecture example: its parameter class, its runner and a one-line description."""
+    """A lecture example: its parameter class, its runner and a one-line description.
+
+    Parameters
+    ----------
+    name : str
+        The example's name, its ``EXAMPLES`` key and ``smcvs lecture`` argument.
+    params : type
+        Its parameter dataclass (e.g. :class:`RotationParams`), built by
+        ``params.from_overrides(overrides)``.
+    run : callable
+        Its runner, ``run(params) -> LectureResult``.
+    description : str
+        One line shown by ``smcvs lecture --list``.
+    """
 
     name: str
     params: type
@@ -1596,6 +2302,20 @@ EXAMPLES: dict[str, Example] = {e.name: e for e in (
 
 def run_example(name: str, overrides: dict[str, str] | None = None) -> LectureResult:
     """Run the example ``name`` with its default parameters updated by ``overrides``.
+
+    Parameters
+    ----------
+    name : str
+        An ``EXAMPLES`` key: ``"rotation"``, ``"second-order"``, ``"gain-bound"``,
+        ``"underwater"``, ``"two-link"`` or ``"kr6"``.
+    overrides : dict of str to str, optional
+        ``{field: text}`` parsed as by ``smcvs lecture --set`` (numbers, tuples as
+        comma-separated numbers), e.g. ``{"k": "20"}``; default none.
+
+    Returns
+    -------
+    LectureResult
+        What the example's runner returns.
 
     Raises
     ------
