@@ -23,7 +23,28 @@ _COMMAND = {"acc": (r"commanded joint accelerations $\ddot q_c$", "rad/s²"),
 
 def run_figure(sig: dict, title: str, path, order: str = "acc"):
     """Figs. 14/16: translation and rotation errors, the command, and phi (PBVS); for other
-    features the error components and ``||e||``."""
+    features the error components and ``||e||``.
+
+    Parameters
+    ----------
+    sig : dict of str to ndarray
+        A run's signals: ``t`` (N,) in s, ``e`` (N, m) the measured feature error (m = 6 for
+        PBVS: translation in m, theta-u in rad; otherwise IBVS point errors), ``command``
+        (N, 6) the commanded joint quantity, ``phi`` (N, m) the constraint function, and
+        optionally ``e_true`` (N, m), the true error drawn for non-PBVS features.
+    title : str
+        Figure title, e.g. ``"experiment-positioning: smc-acc-pinv"``.
+    path : str or path-like
+        Where the PNG is written (parent directories are created).
+    order : {'acc', 'vel', 'jerk'}, optional
+        What ``command`` holds: joint accelerations (rad/s^2, the default, Sec. 11.1 iii),
+        velocities (rad/s) or jerks (rad/s^3); it only sets the panel's title and unit.
+
+    Returns
+    -------
+    pathlib.Path
+        The written PNG.
+    """
     t = sig["t"]
     e = sig["e"]
     fig, ax = plt.subplots(2, 2, figsize=(10, 6.5))
@@ -55,7 +76,30 @@ def run_figure(sig: dict, title: str, path, order: str = "acc"):
 
 def paths_figure(sig: dict, title: str, path, width: int = 640, height: int = 480):
     """Fig. 15: left, the markers' paths in the image plane (initial black, desired green);
-    right, the 3D path of the recorded frame (camera, or markers for eye-to-hand) and its goal."""
+    right, the 3D path of the recorded frame (camera, or markers for eye-to-hand) and its goal.
+
+    Parameters
+    ----------
+    sig : dict of str to ndarray
+        A run's signals: ``uv`` (K, 4, 2) the four markers' pixels in each processed image,
+        optionally ``uv_desired`` (4, 2) their pixels at the desired pose, ``camera`` (N, 6)
+        the recorded frame's position (m) and theta-u, ``target`` (N, 3) the desired
+        position (m).
+    title : str
+        Figure title.
+    path : str or path-like
+        Where the PNG is written (parent directories are created).
+    width : int, optional
+        Image width in pixels, for the image-border outline and the axis limits. Default 640
+        (Sec. 11.1 iv).
+    height : int, optional
+        Image height in pixels. Default 480.
+
+    Returns
+    -------
+    pathlib.Path
+        The written PNG.
+    """
     fig = plt.figure(figsize=(11, 4.8))
     a = fig.add_subplot(1, 2, 1)
     uv = sig["uv"]
@@ -78,7 +122,23 @@ def paths_figure(sig: dict, title: str, path, width: int = 640, height: int = 48
 
 
 def path3d_figure(sig: dict, title: str, path):
-    """Fig. 17: the 3D camera path and the desired camera path."""
+    """Fig. 17: the 3D camera path and the desired camera path.
+
+    Parameters
+    ----------
+    sig : dict of str to ndarray
+        A run's signals: ``camera`` (N, 6), the camera position (m) then theta-u (only the
+        position is drawn), and ``target`` (N, 3), the desired camera position (m).
+    title : str
+        Figure title.
+    path : str or path-like
+        Where the PNG is written (parent directories are created).
+
+    Returns
+    -------
+    pathlib.Path
+        The written PNG.
+    """
     fig = plt.figure(figsize=(6.5, 5.5))
     _path3d(fig.add_subplot(projection="3d"), sig)
     fig.suptitle(title)
@@ -86,7 +146,23 @@ def path3d_figure(sig: dict, title: str, path):
 
 
 def comparison_figure(runs: dict, title: str, path):
-    """Fig. 18: translation and rotation error norms of several runs (label -> signals)."""
+    """Fig. 18: translation and rotation error norms of several runs (label -> signals).
+
+    Parameters
+    ----------
+    runs : dict of str to dict
+        Legend label -> a run's signals with ``t`` (N,) in s and ``e`` (N, 6), the measured
+        PBVS error (translation in m, drawn in mm; theta-u in rad).
+    title : str
+        Figure title.
+    path : str or path-like
+        Where the PNG is written (parent directories are created).
+
+    Returns
+    -------
+    pathlib.Path
+        The written PNG.
+    """
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
     styles = ["-", "-", "--", "--", ":", ":"]
     for i, (label, s) in enumerate(runs.items()):

@@ -29,7 +29,27 @@ def _save(fig, path) -> Path:
 
 def run_figure(sig: dict, title: str, path, order: str = "acc") -> Path:
     """Figs. 3/4/7/8: translation and rotation errors, the integral of the command
-    (joint speeds for 'acc' and 'vel', accelerations for 'jerk') and phi."""
+    (joint speeds for 'acc' and 'vel', accelerations for 'jerk') and phi.
+
+    Parameters
+    ----------
+    sig : dict of str to ndarray
+        A run's signals (``SimResult.arrays()``): ``t`` (N,) in s, ``e`` (N, 6) the PBVS
+        error of eq. 58 (translation in m, drawn in mm; theta-u in rad), ``qd`` (N, 6) in
+        rad/s or, for ``order='jerk'``, ``qdd`` (N, 6) in rad/s^2, and ``phi`` (N, 6).
+    title : str
+        Figure title, e.g. ``"Fig. 3 - positioning: smc-acc-pinv"``.
+    path : str or path-like
+        Where the PNG is written (parent directories are created).
+    order : {'acc', 'vel', 'jerk'}, optional
+        The controller's order: ``'jerk'`` draws the joint accelerations, the others (default
+        ``'acc'``) the joint speeds.
+
+    Returns
+    -------
+    pathlib.Path
+        The written PNG.
+    """
     t = sig["t"]
     fig, ax = plt.subplots(2, 2, figsize=(10, 6.5))
     ax[0, 0].plot(t, sig["e"][:, :3] * 1e3)
@@ -49,7 +69,25 @@ def run_figure(sig: dict, title: str, path, order: str = "acc") -> Path:
 
 
 def path_figure(paths: dict, title: str, path, target=None) -> Path:
-    """Figs. 2/6: 3-D camera paths (``paths``: label -> (N, 3) positions), optional target path."""
+    """Figs. 2/6: 3-D camera paths (``paths``: label -> (N, 3) positions), optional target path.
+
+    Parameters
+    ----------
+    paths : dict of str to ndarray
+        Legend label -> camera positions in the base frame F, shape (N, 3), in m; the start
+        is marked with a circle and the end with a triangle.
+    title : str
+        Figure title.
+    path : str or path-like
+        Where the PNG is written (parent directories are created).
+    target : ndarray, shape (M, 3), optional
+        The desired camera path (m), drawn dashed; none by default.
+
+    Returns
+    -------
+    pathlib.Path
+        The written PNG.
+    """
     fig = plt.figure(figsize=(6.5, 5.5))
     ax = fig.add_subplot(projection="3d")
     for label, P in paths.items():
@@ -67,6 +105,21 @@ def difference_figure(pairs: dict, title: str, path) -> Path:
     """Figs. 5/9: norms of SMC-minus-continuous differences.
 
     ``pairs``: label -> (t, series) with series the norm of the difference.
+
+    Parameters
+    ----------
+    pairs : dict of str to tuple of 2 ndarrays
+        Panel title -> ``(t, y)``: times (s) and the norm of an SMC-minus-continuous
+        difference (e.g. of q' or e') at those times; one log-scale panel each.
+    title : str
+        Figure title.
+    path : str or path-like
+        Where the PNG is written (parent directories are created).
+
+    Returns
+    -------
+    pathlib.Path
+        The written PNG.
     """
     fig, ax = plt.subplots(len(pairs), 1, figsize=(8, 2.2 * len(pairs)), squeeze=False)
     for a, (label, (t, y)) in zip(ax[:, 0], pairs.items()):
@@ -78,7 +131,23 @@ def difference_figure(pairs: dict, title: str, path) -> Path:
 
 
 def error_norm_figure(series: dict, title: str, path) -> Path:
-    """||e|| on a log scale, one line per controller (Figs. 10-12)."""
+    """||e|| on a log scale, one line per controller (Figs. 10-12).
+
+    Parameters
+    ----------
+    series : dict of str to tuple of 2 ndarrays
+        Controller name -> ``(t, en)``: times (s) and the norm of the error e at those times
+        (m and rad mixed, as in the paper); the y axis starts at 1e-7.
+    title : str
+        Figure title.
+    path : str or path-like
+        Where the PNG is written (parent directories are created).
+
+    Returns
+    -------
+    pathlib.Path
+        The written PNG.
+    """
     fig, ax = plt.subplots(figsize=(8, 4))
     for label, (t, en) in series.items():
         ax.semilogy(t, np.maximum(en, 1e-16), label=label)

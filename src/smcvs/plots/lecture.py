@@ -38,13 +38,15 @@ def draw_phase_portrait(ax, pp, title: str | None = None, surface_slope: float |
     Parameters
     ----------
     ax : matplotlib.axes.Axes
+        The axes to draw on; limits are set to the portrait's box.
     pp : PhasePortrait
         Field on a grid and trajectories.
     title : str, optional
+        Axes title; none by default.
     surface_slope : float, optional
         Draw the sliding line ``x2 = -surface_slope * x1`` (s = 0).
-    labels : tuple of str
-        Axis labels.
+    labels : tuple of str, optional
+        Labels of the x and y axes. Default ``("$x_1$", "$x_2$")``.
     """
     a, b = pp.x_range
     speed = np.hypot(pp.U, pp.V)
@@ -288,6 +290,12 @@ def figures(result) -> dict:
     Returns
     -------
     dict of str to matplotlib.figure.Figure
+        File stem (e.g. ``"rotation_delta_0.2"``) -> figure.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If the result's example has no figures.
     """
     try:
         draw = _DRAW[result.name]
@@ -298,7 +306,27 @@ def figures(result) -> dict:
 
 
 def save_figures(result, out_dir, dpi: int = 120) -> list[Path]:
-    """Draw :func:`figures` and write each as ``<stem>.png`` into ``out_dir``; return the paths."""
+    """Draw :func:`figures` and write each as ``<stem>.png`` into ``out_dir``; return the paths.
+
+    Parameters
+    ----------
+    result : smcvs.scenarios.lecture.LectureResult
+        A lecture result, fresh or read back with ``LectureResult.load``.
+    out_dir : str or path-like
+        Output directory, created if missing.
+    dpi : int, optional
+        Resolution of the PNGs (dots per inch). Default 120.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The written PNGs, one per figure.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If the result's example has no figures.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []

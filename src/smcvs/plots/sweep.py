@@ -29,13 +29,37 @@ _STYLES = ("-", "--", ":", "-.")
 
 
 def read_table(path) -> list[dict]:
-    """Read a results table (CSV) as a list of row dicts (all values are strings)."""
+    """Read a results table (CSV) as a list of row dicts (all values are strings).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The CSV written by ``smcvs.study.store.Store.export_csv`` (``results.csv`` of a sweep).
+
+    Returns
+    -------
+    list of dict
+        One ``{column: text}`` per run, in file order.
+    """
     with open(path, newline="") as fh:
         return list(csv.DictReader(fh))
 
 
 def numeric_metrics(rows: list[dict]) -> list[str]:
-    """Names of the ``metric.*`` columns whose non-empty values are all numbers."""
+    """Names of the ``metric.*`` columns whose non-empty values are all numbers.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows from :func:`read_table`; the columns are taken from the first row.
+
+    Returns
+    -------
+    list of str
+        The metric names without the ``metric.`` prefix (e.g. ``"max_error_norm"``), in
+        column order; empty when ``rows`` is empty. Columns holding ``True``/``False`` are
+        not numeric.
+    """
     names = []
     for col in (rows[0] if rows else {}):
         if col.startswith("metric."):

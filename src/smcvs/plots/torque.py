@@ -57,8 +57,17 @@ def torque_run_figure(arrays: dict, title: str, path, band: float | None = None)
     arrays : dict
         ``t``, ``e`` (N, 6), ``phi`` (N, 6), ``tau`` (N, n).
     title : str
-    path : path of the PNG
+        Figure title.
+    path : str or path-like
+        Where the PNG is written (parent directories are created).
     band : float, optional
+        Half-width of the expected chattering band of phi, drawn as dashed lines at
+        ``+-band``; none by default.
+
+    Returns
+    -------
+    pathlib.Path
+        The written PNG.
     """
     t, e, phi, tau = (np.asarray(arrays[k]) for k in ("t", "e", "phi", "tau"))
     fig, ax = _figure(3, 2, (11, 9))
@@ -97,7 +106,17 @@ def error_comparison_figure(runs: dict, title: str, path) -> Path:
     Parameters
     ----------
     runs : dict
-        label -> ``{"t", "e", "tau"?}``.
+        label -> ``{"t", "e", "tau"?}``: times (s), the task error e (N, 6), and optionally
+        the joint torques (N, n) in N m.
+    title : str
+        Figure title.
+    path : str or path-like
+        Where the PNG is written (parent directories are created).
+
+    Returns
+    -------
+    pathlib.Path
+        The written PNG.
     """
     fig, ax = _figure(2, 1, (9, 7))
     for label, a in runs.items():
@@ -128,6 +147,15 @@ def gain_history_figure(runs: dict, title: str, path) -> Path:
         label -> ``{"t", "phi", "u_plus", "eps"?, "need"?}`` (a fixed-gain run has a constant
         ``u_plus`` and no ``eps``; ``need`` is the post-hoc ``|L_f phi|`` of
         :func:`smcvs.study.adaptive.needed_gain`).
+    title : str
+        Figure title.
+    path : str or path-like
+        Where the PNG is written (parent directories are created).
+
+    Returns
+    -------
+    pathlib.Path
+        The written PNG.
     """
     fig, ax = _figure(3, 1, (9, 9.5))
     for label, a in runs.items():
