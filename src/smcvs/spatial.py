@@ -18,43 +18,124 @@ __all__ = [
 
 
 def cross(a, b) -> np.ndarray:
-    """Cross product of two 3-vectors (cheaper than ``numpy.cross`` for single vectors)."""
+    """Cross product of two 3-vectors (cheaper than ``numpy.cross`` for single vectors).
+
+    Parameters
+    ----------
+    a : array_like, shape (3,)
+        Left factor.
+    b : array_like, shape (3,)
+        Right factor.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        ``a x b``.
+    """
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                      a[0] * b[1] - a[1] * b[0]])
 
 
 def skew(v) -> np.ndarray:
-    """Skew-symmetric matrix ``[v]x`` with ``[v]x @ w = v x w``."""
+    """Skew-symmetric matrix ``[v]x`` with ``[v]x @ w = v x w``.
+
+    Parameters
+    ----------
+    v : array_like, shape (3,)
+        Vector whose cross-product matrix is built.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        ``[[0, -v_z, v_y], [v_z, 0, -v_x], [-v_y, v_x, 0]]``.
+    """
     x, y, z = v
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def unskew(S) -> np.ndarray:
-    """Vector of the antisymmetric part of ``S`` (inverse of :func:`skew`)."""
+    """Vector of the antisymmetric part of ``S`` (inverse of :func:`skew`).
+
+    Parameters
+    ----------
+    S : array_like, shape (3, 3)
+        Any 3x3 matrix; only its antisymmetric part ``(S - S^T) / 2`` is used.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        ``v`` with ``[v]x = (S - S^T) / 2``.
+    """
     S = np.asarray(S, dtype=float)
     return 0.5 * np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]])
 
 
 def rotx(a: float) -> np.ndarray:
-    """Rotation of ``a`` rad about x."""
+    """Rotation of ``a`` rad about x.
+
+    Parameters
+    ----------
+    a : float
+        Rotation angle (rad), positive counter-clockwise seen from +x.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        ``Rx(a)``.
+    """
     c, s = math.cos(a), math.sin(a)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def roty(a: float) -> np.ndarray:
-    """Rotation of ``a`` rad about y."""
+    """Rotation of ``a`` rad about y.
+
+    Parameters
+    ----------
+    a : float
+        Rotation angle (rad), positive counter-clockwise seen from +y.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        ``Ry(a)``.
+    """
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def rotz(a: float) -> np.ndarray:
-    """Rotation of ``a`` rad about z."""
+    """Rotation of ``a`` rad about z.
+
+    Parameters
+    ----------
+    a : float
+        Rotation angle (rad), positive counter-clockwise seen from +z.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        ``Rz(a)``.
+    """
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def transform(R=None, t=None) -> np.ndarray:
-    """Homogeneous transform from a rotation ``R`` (3x3) and a translation ``t`` (3)."""
+    """Homogeneous transform from a rotation ``R`` (3x3) and a translation ``t`` (3).
+
+    Parameters
+    ----------
+    R : array_like, shape (3, 3), optional
+        Rotation block ``aRb``; identity when omitted. Not checked for orthonormality.
+    t : array_like, shape (3,), optional
+        Translation ``atb`` (m); zero when omitted.
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        ``[[R, t], [0, 0, 0, 1]]``.
+    """
     T = np.eye(4)
     if R is not None:
         T[:3, :3] = R
@@ -64,12 +145,34 @@ def transform(R=None, t=None) -> np.ndarray:
 
 
 def transl(x: float, y: float, z: float) -> np.ndarray:
-    """Pure translation transform."""
+    """Pure translation transform.
+
+    Parameters
+    ----------
+    x, y, z : float
+        Translation components (m).
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        ``Trans(x, y, z)`` with an identity rotation.
+    """
     return transform(t=(x, y, z))
 
 
 def inv(T) -> np.ndarray:
-    """Inverse of a homogeneous transform, ``[R^T, -R^T t]``."""
+    """Inverse of a homogeneous transform, ``[R^T, -R^T t]``.
+
+    Parameters
+    ----------
+    T : array_like, shape (4, 4)
+        Homogeneous transform ``aMb`` with an orthonormal rotation block (not checked).
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        ``bMa``.
+    """
     T = np.asarray(T, dtype=float)
     R = T[:3, :3]
     out = np.eye(4)
@@ -79,7 +182,19 @@ def inv(T) -> np.ndarray:
 
 
 def pose_to_matrix(p) -> np.ndarray:
-    """Compact pose ``[x, y, z, a, b, g]`` to ``aMb`` with ``R = Rx(a) Ry(b) Rz(g)``."""
+    """Compact pose ``[x, y, z, a, b, g]`` to ``aMb`` with ``R = Rx(a) Ry(b) Rz(g)``.
+
+    Parameters
+    ----------
+    p : array_like, shape (6,)
+        The paper's compact pose: translation ``x, y, z`` (m) and angles ``a, b, g`` (rad)
+        of ``Rx(a) @ Ry(b) @ Rz(g)`` (SciPy's ``Rotation.from_euler("XYZ", [a, b, g])``).
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        The homogeneous transform ``aMb``.
+    """
     x, y, z, a, b, g = (float(v) for v in p)
     return transform(rotx(a) @ roty(b) @ rotz(g), (x, y, z))
 
@@ -88,6 +203,16 @@ def matrix_to_pose(T) -> np.ndarray:
     """Inverse of :func:`pose_to_matrix`: ``[x, y, z, a, b, g]`` with ``b`` in [-pi/2, pi/2].
 
     At gimbal lock (``|b| = pi/2``) ``g`` is set to 0 and ``a`` absorbs the whole rotation.
+
+    Parameters
+    ----------
+    T : array_like, shape (4, 4)
+        Homogeneous transform ``aMb`` with an orthonormal rotation block.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        Compact pose ``[x, y, z, a, b, g]`` (m, rad), ``a`` and ``g`` in [-pi, pi].
     """
     T = np.asarray(T, dtype=float)
     R = T[:3, :3]
@@ -105,7 +230,18 @@ def matrix_to_pose(T) -> np.ndarray:
 
 
 def sinc(x: float) -> float:
-    """Unnormalised sinc, ``sin(x)/x``, with its series near 0."""
+    """Unnormalised sinc, ``sin(x)/x``, with its series near 0.
+
+    Parameters
+    ----------
+    x : float
+        Argument (rad); for ``|x| < 1e-4`` the series ``1 - x^2/6`` is used.
+
+    Returns
+    -------
+    float
+        ``sin(x) / x`` (1 at ``x = 0``).
+    """
     if abs(x) < 1e-4:
         return 1.0 - x * x / 6.0
     return math.sin(x) / x
@@ -116,6 +252,17 @@ def thetau(R) -> np.ndarray:
 
     Stable near ``theta = 0`` (series of sinc) and near ``theta = pi`` (axis from the symmetric
     part of ``R``, sign from its antisymmetric part).
+
+    Parameters
+    ----------
+    R : array_like, shape (3, 3)
+        Rotation matrix (orthonormal, det +1; not checked).
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        ``theta * u`` with ``|u| = 1`` and ``theta`` (rad) in [0, pi]; the rotation part of the
+        PBVS feature ``[c*t_c, theta u]``.
     """
     R = np.asarray(R, dtype=float)
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
@@ -135,7 +282,19 @@ def thetau(R) -> np.ndarray:
 
 
 def thetau_to_rotation(tu) -> np.ndarray:
-    """Rotation matrix of an angle-axis vector ``theta*u`` (Rodrigues' formula)."""
+    """Rotation matrix of an angle-axis vector ``theta*u`` (Rodrigues' formula).
+
+    Parameters
+    ----------
+    tu : array_like, shape (3,)
+        Angle-axis vector ``theta * u`` (rad); inverse of :func:`thetau`.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        ``I + sin(theta)/theta [tu]x + (1 - cos(theta))/theta^2 [tu]x^2`` (its second-order
+        series below ``theta = 1e-8``).
+    """
     tu = np.asarray(tu, dtype=float)
     theta = math.sqrt(tu @ tu)
     K = skew(tu)
@@ -149,6 +308,16 @@ def twist_transform(aMb) -> np.ndarray:
     """Twist transform ``aVb`` (6x6) mapping a twist ``[v; w]`` expressed in b to frame a.
 
     ``aVb = [[aRb, [atb]x aRb], [0, aRb]]`` (ViSP's ``vpVelocityTwistMatrix``).
+
+    Parameters
+    ----------
+    aMb : array_like, shape (4, 4)
+        Pose of frame b in frame a, e.g. ``cMe`` to obtain ``cVe`` of ``J_s = L_s cVe eJe``.
+
+    Returns
+    -------
+    ndarray, shape (6, 6)
+        ``aVb``, with ``[v_a; w_a] = aVb @ [v_b; w_b]``.
     """
     aMb = np.asarray(aMb, dtype=float)
     R = aMb[:3, :3]
