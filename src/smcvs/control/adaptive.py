@@ -117,7 +117,19 @@ class AdaptiveGain:
         return {"u_plus": h[:, 0], "sigma": h[:, 1], "eps": h[:, 2]}
 
     def band(self, u_plus: float | None = None) -> float:
-        """The band ``eps`` the law compares ``sigma`` with at gain ``u_plus``."""
+        """The band ``eps`` the law compares ``sigma`` with at gain ``u_plus``.
+
+        Parameters
+        ----------
+        u_plus : float, optional
+            Gain at which ``eps(t) = c u+ Ts`` is evaluated; default the current gain
+            ``value``. Ignored when a fixed ``epsilon`` was given.
+
+        Returns
+        -------
+        float
+            ``epsilon`` if set, else ``band_factor * u_plus * ts`` (units of ``phi``).
+        """
         if self.epsilon is not None:
             return self.epsilon
         return self.band_factor * (self.value if u_plus is None else u_plus) * self.ts
@@ -130,7 +142,27 @@ class AdaptiveGain:
 
     # --- one step ---------------------------------------------------------------------------
     def derivative(self, sigma: float, u_plus: float, eps: float) -> float:
-        """``du+/dt`` of the law (subclasses)."""
+        """``du+/dt`` of the law (subclasses).
+
+        Parameters
+        ----------
+        sigma : float
+            ``||phi||_inf`` at this step (units of ``phi``).
+        u_plus : float
+            Gain ``u+`` used at this step.
+        eps : float
+            Band ``eps`` of this step (:meth:`band`).
+
+        Returns
+        -------
+        float
+            Rate of change of the gain (units of u+ per s).
+
+        Raises
+        ------
+        NotImplementedError
+            Always, in this base class.
+        """
         raise NotImplementedError
 
     def __call__(self, phi) -> float:
@@ -152,11 +184,24 @@ class PlestanGain(AdaptiveGain):
 
     Parameters
     ----------
+    ts : float
+        Control period (s) of the law the gain is attached to (> 0).
+    u_plus0 : float
+        Initial gain ``u+(0)`` (> 0).
+    rate : float
+        Adaptation gain ``K_bar`` (> 0).
     mu : float, optional
-        The small floor of the law (> 0); default ``u_min`` (which defaults to
-        ``1e-3 u_plus0``).
+        The small floor of the law (> 0, <= ``u_plus0``); default ``u_min`` (which defaults
+        to ``1e-3 u_plus0``).
     **kw
-        As :class:`AdaptiveGain`.
+        ``band_factor``, ``epsilon``, ``u_min``, ``u_max`` as in :class:`AdaptiveGain`; the
+        band must not be 0.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When the band ``eps`` is 0 (the gain could only grow), ``mu > u_plus0``, or an
+        argument of :class:`AdaptiveGain` is invalid.
     """
 
     name = "plestan2010"
@@ -171,21 +216,80 @@ class PlestanGain(AdaptiveGain):
             raise ParameterError("mu", mu, f"must be <= u_plus0 = {self.u_plus0:g}")
 
     def derivative(self, sigma, u_plus, eps):
+        """``du+/dt`` of Algorithm 2: ``K_bar sigma sign(sigma - eps)`` above ``mu``, else ``mu``.
+
+        Parameters
+        ----------
+        sigma : float
+            ``||phi||_inf`` at this step (units of ``phi``).
+        u_plus : float
+            Gain ``u+`` used at this step.
+        eps : float
+            Band ``eps`` of this step.
+
+        Returns
+        -------
+        float
+            Rate of change of the gain (units of u+ per s): positive while sliding is lost
+            (``sigma > eps``), negative while it holds.
+        """
         if u_plus <= self.mu:
             return self.mu
         return self.rate * sigma * float(np.sign(sigma - eps))
 
     def describe(self) -> dict:
+        """Parameters as a JSON-friendly dict, with ``mu`` added to those of the base class.
+
+        Returns
+        -------
+        dict
+            ``law``, ``ts``, ``u_plus0``, ``rate``, ``band_factor``, ``epsilon``, ``u_min``,
+            ``u_max`` (None for inf) and ``mu``.
+        """
         return {**super().describe(), "mu": self.mu}
 
 
 class HuangGain(AdaptiveGain):
     """Huang, Kuo & Chang 2008: ``du+/dt = K_bar sigma`` while ``sigma > eps`` (dead zone ours),
-    0 otherwise; never decreases (see the module notes)."""
+    0 otherwise; never decreases (see the module notes).
+
+    Parameters
+    ----------
+    ts : float
+        Control period (s) of the law the gain is attached to (> 0).
+    u_plus0 : float
+        Initial gain ``u+(0)`` (> 0).
+    rate : float
+        Adaptation gain ``K_bar`` (> 0).
+    band_factor : float
+        ``c`` of the dead zone ``eps(t) = c u+(t) Ts`` (>= 0, default 4); 0 together with
+        ``epsilon=0`` gives the printed law without dead zone.
+    epsilon : float, optional
+        Fixed dead zone instead (>= 0); overrides ``band_factor``.
+    u_min, u_max : float
+        Clipping of the gain (``0 < u_min <= u_plus0 <= u_max``; defaults ``1e-3 u_plus0``
+        and inf).
+    """
 
     name = "huang2008"
 
     def derivative(self, sigma, u_plus, eps):
+        """``du+/dt = K_bar sigma`` outside the dead zone, 0 inside it.
+
+        Parameters
+        ----------
+        sigma : float
+            ``||phi||_inf`` at this step (units of ``phi``).
+        u_plus : float
+            Gain ``u+`` used at this step (unused by this law).
+        eps : float
+            Dead zone of this step: no growth while ``sigma <= eps``.
+
+        Returns
+        -------
+        float
+            Rate of change of the gain (units of u+ per s), >= 0.
+        """
         return self.rate * sigma if sigma > eps else 0.0
 
 
@@ -199,6 +303,7 @@ def make_adaptive_gain(name: str, *, ts: float, u_plus0: float, **params) -> Ada
     Parameters
     ----------
     name : {'plestan2010', 'huang2008'}
+        The law: :class:`PlestanGain` or :class:`HuangGain` (keys of :data:`ADAPTIVE_GAINS`).
     ts : float
         Control period of the law (s).
     u_plus0 : float
@@ -206,6 +311,17 @@ def make_adaptive_gain(name: str, *, ts: float, u_plus0: float, **params) -> Ada
     **params
         ``rate`` (required), ``band_factor``, ``epsilon``, ``u_min``, ``u_max``, and ``mu``
         (plestan2010 only).
+
+    Returns
+    -------
+    AdaptiveGain
+        The gain, ready for :func:`attach`.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When ``name`` is unknown, ``rate`` is missing, ``mu`` is given to huang2008, or a
+        parameter is invalid or unknown.
 
     Examples
     --------
@@ -226,7 +342,29 @@ def make_adaptive_gain(name: str, *, ts: float, u_plus0: float, **params) -> Ada
 
 def attach(law, gain: AdaptiveGain):
     """Install ``gain`` as the ``u_plus_schedule`` of ``law`` (or of the law a wrapper drives,
-    e.g. :class:`smcvs.control.torque.ComputedTorqueVS`); return ``law``."""
+    e.g. :class:`smcvs.control.torque.ComputedTorqueVS`); return ``law``.
+
+    Parameters
+    ----------
+    law : object
+        A sliding-mode law with a ``u_plus_schedule`` attribute
+        (:class:`smcvs.control.laws.SlidingModeVS`, :class:`smcvs.control.torque.SmcTorque`,
+        :class:`smcvs.control.torque.SmcTorqueRate`), or a wrapper whose ``law`` attribute is
+        one.
+    gain : AdaptiveGain
+        The gain, or any callable ``phi -> u+`` evaluated once per control step.
+
+    Returns
+    -------
+    object
+        ``law`` itself (modified in place).
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When neither ``law`` nor ``law.law`` has a ``u_plus_schedule`` hook, or ``gain`` is
+        not callable.
+    """
     target = law if hasattr(law, "u_plus_schedule") else getattr(law, "law", None)
     if target is None or not hasattr(target, "u_plus_schedule"):
         raise ParameterError("law", law, "has no u_plus_schedule hook (not a sliding-mode law)")

@@ -36,9 +36,22 @@ class LowPassIIR:
         self._y = None
 
     def reset(self):
+        """Forget the filter state: the next :meth:`update` restarts at its input."""
         self._y = None
 
     def update(self, x) -> np.ndarray:
+        """Filter one sample.
+
+        Parameters
+        ----------
+        x : array_like, shape (m,)
+            New input sample ``x_k``; its length must stay the same between resets.
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            Filtered output ``y_k`` (a copy of the state; ``y_0 = x_0``).
+        """
         x = as_vector("x", x)
         if self._y is None:
             self._y = x.copy()
@@ -49,16 +62,36 @@ class LowPassIIR:
 
 
 class BackwardEuler:
-    """Backward-Euler derivative ``(x_k - x_{k-1}) / Ts``; returns zero at the first sample."""
+    """Backward-Euler derivative ``(x_k - x_{k-1}) / Ts``; returns zero at the first sample.
+
+    Parameters
+    ----------
+    ts : float
+        Sampling time ``Ts`` (s, > 0) between successive calls of :meth:`update`.
+    """
 
     def __init__(self, ts: float):
         self.ts = positive("ts", ts)
         self._prev = None
 
     def reset(self):
+        """Forget the previous sample: the next :meth:`update` returns zero."""
         self._prev = None
 
     def update(self, x) -> np.ndarray:
+        """Differentiate one sample.
+
+        Parameters
+        ----------
+        x : array_like, shape (m,)
+            New sample ``x_k``; its length must stay the same between resets.
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            ``(x_k - x_{k-1}) / Ts``, or zeros at the first sample after construction or
+            :meth:`reset`.
+        """
         x = as_vector("x", x)
         d = np.zeros_like(x) if self._prev is None else (x - self._prev) / self.ts
         self._prev = x.copy()
@@ -68,14 +101,15 @@ class BackwardEuler:
 class DerivativeEstimator:
     """e, e' and e'' from samples of e: optional IIR filter, then backward Euler twice.
 
+    :meth:`update` returns the tuple ``(e_filtered, e_dot, e_ddot)``.
+
     Parameters
     ----------
     ts : float
-        Sampling time (s).
+        Sampling time (s, > 0) between successive samples of ``e``.
     pole : float, optional
-        Pole of :class:`LowPassIIR` applied to ``e`` first; ``None`` or 0 for no filter.
-
-    Returns from :meth:`update` the tuple ``(e_filtered, e_dot, e_ddot)``.
+        Pole of :class:`LowPassIIR` applied to ``e`` first (Sec. 11.1 vii uses 0.4);
+        ``None`` (default) or 0 for no filter.
     """
 
     def __init__(self, ts: float, pole: float | None = None):
@@ -84,11 +118,29 @@ class DerivativeEstimator:
         self.d2 = BackwardEuler(ts)
 
     def reset(self):
+        """Reset the filter and both differentiators (the next sample starts afresh)."""
         for part in (self.filter, self.d1, self.d2):
             if part is not None:
                 part.reset()
 
     def update(self, e):
+        """Process one sample of the task error.
+
+        Parameters
+        ----------
+        e : array_like, shape (m,)
+            Sample ``e_k`` of the task error (e.g. from pose estimation).
+
+        Returns
+        -------
+        e_filtered : ndarray, shape (m,)
+            ``e_k`` after the low-pass filter (``e_k`` itself without one).
+        e_dot : ndarray, shape (m,)
+            Backward-Euler derivative of ``e_filtered``; zero at the first sample.
+        e_ddot : ndarray, shape (m,)
+            Backward-Euler derivative of ``e_dot``; zero at the first sample, and at the
+            second it is ``e_dot_1 / Ts`` (the first ``e_dot`` was taken as zero).
+        """
         ef = self.filter.update(e) if self.filter is not None else as_vector("e", e)
         ed = self.d1.update(ef)
         edd = self.d2.update(ed)

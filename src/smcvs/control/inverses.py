@@ -3,13 +3,18 @@
 Every option maps an m x n matrix ``J`` to an n x m matrix used in place of ``J^+`` in the
 sliding-mode laws (eqs. 21, 28, 34, 40) or the continuous laws (eqs. 43, 46):
 
-``pinv``        Moore-Penrose pseudoinverse (eq. 21); raises :class:`SingularityError` when
-                ``J`` loses rank (smallest/largest singular value below ``rcond``).
-``transpose``   ``J^T`` (eq. 12): no inversion at all, never singular.
-``dls``         damped least squares ``J^T (J J^T + lambda^2 I)^-1`` (eq. 48), norm <= 1/(2 lambda).
-``adjugate``    ``J^T adj(J J^T) sat(det(J J^T)^-1, eps)`` (eq. 49): keeps the direction of the
-                pseudoinverse, saturates its magnitude.
-``tsvd``        truncated SVD: singular values below ``tol`` are dropped, norm <= 1/tol.
+``pinv``
+    Moore-Penrose pseudoinverse (eq. 21); raises :class:`~smcvs.errors.SingularityError` when
+    ``J`` loses rank (smallest/largest singular value below ``rcond``).
+``transpose``
+    ``J^T`` (eq. 12): no inversion at all, never singular.
+``dls``
+    damped least squares ``J^T (J J^T + lambda^2 I)^-1`` (eq. 48), norm <= 1/(2 lambda).
+``adjugate``
+    ``J^T adj(J J^T) sat(det(J J^T)^-1, eps)`` (eq. 49): keeps the direction of the
+    pseudoinverse, saturates its magnitude.
+``tsvd``
+    truncated SVD: singular values below ``tol`` are dropped, norm <= 1/tol.
 """
 
 from __future__ import annotations
@@ -27,6 +32,18 @@ __all__ = ["pinv", "transpose", "dls", "adjugate_saturated", "tsvd", "make_inver
 def pinv(J, rcond: float = 1e-10) -> np.ndarray:
     """Moore-Penrose pseudoinverse (eq. 21), refusing rank-deficient matrices.
 
+    Parameters
+    ----------
+    J : array_like, shape (m, n)
+        Matrix to invert, typically the task Jacobian ``J_s`` (eq. 3) or ``L_g phi``.
+    rcond : float, optional
+        Smallest accepted ratio ``sigma_min / sigma_max`` of the singular values; default 1e-10.
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+        ``J^+ = V diag(1/sigma) U^T``.
+
     Raises
     ------
     SingularityError
@@ -42,7 +59,18 @@ def pinv(J, rcond: float = 1e-10) -> np.ndarray:
 
 
 def transpose(J) -> np.ndarray:
-    """Jacobian transpose, the inversion-free option of Theorem 1 (eq. 12)."""
+    """Jacobian transpose, the inversion-free option of Theorem 1 (eq. 12).
+
+    Parameters
+    ----------
+    J : array_like, shape (m, n)
+        Matrix used in place of its inverse, typically ``J_s`` (eqs. 27, 33, 39).
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+        ``J^T`` (a view when ``J`` is already an ndarray).
+    """
     return np.asarray(J).T
 
 
@@ -50,6 +78,19 @@ def dls(J, damping: float = 0.01) -> np.ndarray:
     """Damped least-squares inverse ``J^T (J J^T + lambda^2 I)^-1`` (eq. 48).
 
     Its 2-norm is at most ``1 / (2 lambda)`` at any configuration.
+
+    Parameters
+    ----------
+    J : array_like, shape (m, n)
+        Matrix to invert, typically the task Jacobian ``J_s``.
+    damping : float, optional
+        Damping factor ``lambda`` of eq. 48 (same units as the singular values of ``J``);
+        default 0.01.
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+        The damped least-squares inverse.
     """
     J = np.asarray(J)
     m = J.shape[0]
@@ -63,6 +104,19 @@ def adjugate_saturated(J, eps: float = 1e6) -> np.ndarray:
     semi-definite, ``A = U diag(s) U^T``, so ``adj(A) = U diag(prod_{j != i} s_j) U^T`` exists
     and is computed stably even where ``det(A) = 0``; ``det(A) >= 0`` and the saturation clips
     ``1/det`` to ``eps``. Away from singularities it equals the pseudoinverse.
+
+    Parameters
+    ----------
+    J : array_like, shape (m, n)
+        Matrix to invert, typically the task Jacobian ``J_s``.
+    eps : float, optional
+        Saturation level of ``1 / det(J J^T)`` (the ``eps`` of eq. 49): where
+        ``det(J J^T) <= 1 / eps`` the factor is held at ``eps``; default 1e6.
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+        ``J^T adj(J J^T) sat(det(J J^T)^-1, eps)``; bounded at singular configurations.
     """
     J = np.asarray(J)
     A = J @ J.T
@@ -80,12 +134,26 @@ def tsvd(J, tol: float = 1e-3) -> np.ndarray:
     """Pseudoinverse by truncated SVD: singular values ``< tol`` are set to zero (Sec. 7.2).
 
     Its 2-norm is at most ``1 / tol``.
+
+    Parameters
+    ----------
+    J : array_like, shape (m, n)
+        Matrix to invert, typically the task Jacobian ``J_s``.
+    tol : float, optional
+        Absolute threshold on the singular values of ``J`` (not relative to the largest);
+        default 1e-3.
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+        ``V diag(1/sigma_i if sigma_i >= tol else 0) U^T``.
     """
     U, S, Vt = np.linalg.svd(np.asarray(J), full_matrices=False)
     Sinv = np.where(S >= tol, 1.0 / np.where(S >= tol, S, 1.0), 0.0)
     return (Vt.T * Sinv) @ U.T
 
 
+#: Names accepted by :func:`make_inverse` (and by the ``inverse`` argument of the laws).
 INVERSES = ("pinv", "transpose", "dls", "adjugate", "tsvd")
 
 
@@ -95,9 +163,21 @@ def make_inverse(kind: str = "pinv", **options):
     Parameters
     ----------
     kind : {'pinv', 'transpose', 'dls', 'adjugate', 'tsvd'}
+        Which inverse: :func:`pinv` (eq. 21), :func:`transpose` (eq. 12), :func:`dls`
+        (eq. 48), :func:`adjugate_saturated` (eq. 49) or :func:`tsvd`; default ``'pinv'``.
     **options
         ``rcond`` (pinv), ``damping`` (dls, the lambda of eq. 48), ``eps`` (adjugate, eq. 49),
-        ``tol`` (tsvd).
+        ``tol`` (tsvd). Options of the other kinds are ignored.
+
+    Returns
+    -------
+    callable
+        ``J -> J^#``, mapping an (m, n) array to an (n, m) array.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When ``kind`` is unknown or the option it uses is not a finite number > 0.
     """
     choice("inverse", kind, INVERSES)
     if kind == "pinv":

@@ -45,19 +45,22 @@ __all__ = ["Measurement", "SlidingModeVS", "ContinuousVS", "CONTROLLERS", "make_
 class Measurement:
     """What the controller receives at one control step.
 
-    Attributes
+    Parameters
     ----------
-    e : ndarray (m,)
+    e : ndarray, shape (m,)
         Task error ``s - s_ref`` (eq. 23).
-    J : ndarray (m, n)
+    J : ndarray, shape (m, n)
         Task Jacobian ``J_s`` from the controller's model (eq. 3).
-    e_dot, e_ddot : ndarray (m,), optional
-        First and second time derivatives of ``e``.
-    q_dot, q_ddot : ndarray (n,), optional
-        Joint velocities and accelerations.
-    de_dt, dde_dt : ndarray (m,), optional
-        Target-motion estimates ``de/dt`` and ``de'/dt`` (eqs. 2 and 4).
-    Jdot_qdot : ndarray (m,), optional
+    e_dot, e_ddot : ndarray, shape (m,), optional
+        First and second time derivatives of ``e``; ``e_dot`` is needed by the 'acc' and
+        'jerk' surfaces, ``e_ddot`` by the 'jerk' surface.
+    q_dot, q_ddot : ndarray, shape (n,), optional
+        Joint velocities (rad/s) and accelerations (rad/s^2), used by the continuous laws
+        with ``target_motion='estimate'`` (eqs. 44, 47).
+    de_dt, dde_dt : ndarray, shape (m,), optional
+        Target-motion estimates ``de/dt`` and ``de'/dt`` (eqs. 2 and 4), used by the
+        continuous laws with ``target_motion='given'``.
+    Jdot_qdot : ndarray, shape (m,), optional
         ``J_s' q'`` from the controller's model (eq. 46).
     """
 
@@ -72,6 +75,18 @@ class Measurement:
     Jdot_qdot: np.ndarray | None = None
 
     def require(self, *names):
+        """Check that the named fields are present and finite.
+
+        Parameters
+        ----------
+        *names : str
+            Field names, e.g. ``"e_dot"``, ``"q_dot"``.
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            When a named field is ``None`` or holds NaN or inf.
+        """
         for name in names:
             value = getattr(self, name)
             if value is None:
@@ -111,11 +126,45 @@ class SlidingModeVS:
         return self.order == "jerk"
 
     def phi(self, m: Measurement) -> np.ndarray:
-        """The constraint vector at this measurement."""
+        """The constraint vector at this measurement.
+
+        Parameters
+        ----------
+        m : Measurement
+            This step's measurement; ``e_dot`` (and ``e_ddot`` for the jerk surface) must be
+            set for the acceleration and jerk laws.
+
+        Returns
+        -------
+        ndarray
+            ``phi_v``, ``phi_a`` or ``phi_j`` (eqs. 23, 29, 35), of the length of ``m.e``.
+        """
         return self.surface.phi(m.e, m.e_dot, m.e_ddot)
 
     def command(self, m: Measurement) -> np.ndarray:
-        """Commanded joint velocity, acceleration or jerk."""
+        """Commanded joint velocity, acceleration or jerk.
+
+        ``-(u+ / c) J_s^# sign(phi)`` with ``c`` = 1, ``Ka`` or ``Kj2`` (eqs. 27-28, 33-34,
+        39-40); ``u+`` comes from ``u_plus_schedule(phi)`` when an adaptive gain is attached
+        (:func:`smcvs.control.adaptive.attach`).
+
+        Parameters
+        ----------
+        m : Measurement
+            This step's measurement: ``e``, ``J`` and the derivatives of ``e`` the surface needs.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Joint velocity (rad/s), acceleration (rad/s^2) or jerk (rad/s^3), per ``order``.
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            When ``J`` does not have ``len(e)`` rows or a needed derivative is missing.
+        smcvs.errors.SingularityError
+            With ``inverse='pinv'`` when ``J`` loses rank.
+        """
         J = as_matrix("J", m.J, (m.e.shape[0], None))
         phi = self.phi(m)
         u_plus = self.u_plus if self.u_plus_schedule is None else self.u_plus_schedule(phi)
@@ -128,15 +177,20 @@ class ContinuousVS:
     Parameters
     ----------
     order : {'vel', 'acc'}
-    Ka : float
-        Time constant of ``e + Ka e' = 0`` (order 'vel').
-    Kj1, Kj2 : float
-        Coefficients of ``e + Kj1 e' + Kj2 e'' = 0`` (order 'acc').
+        Command joint velocities (eq. 43) or joint accelerations (eq. 46).
+    Ka : float, optional
+        Time constant (s, > 0) of ``e + Ka e' = 0``; required for order 'vel', unused for 'acc'.
+    Kj1, Kj2 : float, optional
+        Coefficients (s, s^2; > 0) of ``e + Kj1 e' + Kj2 e'' = 0``; required for order 'acc',
+        unused for 'vel'.
     target_motion : {'given', 'estimate'}
-        Use the measurement's ``de_dt`` / ``dde_dt`` ('given'), or estimate them by eq. 44 /
-        eq. 47 from ``e_dot``, ``e_ddot``, ``q_dot``, ``q_ddot`` ('estimate').
+        Use the measurement's ``de_dt`` / ``dde_dt`` ('given', the default), or estimate them
+        by eq. 44 / eq. 47 from ``e_dot``, ``e_ddot``, ``q_dot``, ``q_ddot`` ('estimate').
     inverse : str
-        Inverse option (default pseudoinverse, as in the paper).
+        Inverse option of :func:`smcvs.control.inverses.make_inverse` (default ``'pinv'``,
+        the pseudoinverse of the paper).
+    **inverse_options
+        Options of that inverse (``rcond``, ``damping``, ``eps``, ``tol``).
     """
 
     def __init__(self, order: str, Ka: float | None = None, Kj1: float | None = None,
@@ -157,10 +211,44 @@ class ContinuousVS:
         return self.order == "acc"
 
     def phi(self, m: Measurement) -> np.ndarray:
-        """The error-equation residual (the SMC's sliding variable, for comparison)."""
+        """The error-equation residual (the SMC's sliding variable, for comparison).
+
+        Parameters
+        ----------
+        m : Measurement
+            This step's measurement, with ``e_dot`` (and ``e_ddot`` for order 'acc').
+
+        Returns
+        -------
+        ndarray
+            ``e + Ka e'`` (order 'vel') or ``e + Kj1 e' + Kj2 e''`` (order 'acc'), of the
+            length of ``m.e``; zero when the error equation holds.
+        """
         return self.surface.phi(m.e, m.e_dot, m.e_ddot)
 
     def command(self, m: Measurement) -> np.ndarray:
+        """Commanded joint velocity (eq. 43) or joint acceleration (eq. 46).
+
+        Parameters
+        ----------
+        m : Measurement
+            This step's measurement. Order 'vel' needs ``de_dt`` ('given') or ``e_dot`` and
+            ``q_dot`` ('estimate', eq. 44); order 'acc' needs ``e_dot``, ``Jdot_qdot`` and
+            ``dde_dt`` ('given') or ``e_ddot`` and ``q_ddot`` ('estimate', eq. 47).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Joint velocity (rad/s) or joint acceleration (rad/s^2).
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            When a needed field of ``m`` is missing or not finite, or ``J`` does not have
+            ``len(e)`` rows.
+        smcvs.errors.SingularityError
+            With ``inverse='pinv'`` when ``J`` loses rank.
+        """
         J = as_matrix("J", m.J, (m.e.shape[0], None))
         Jinv = self._inv(J)
         if self.order == "vel":
@@ -199,6 +287,21 @@ def controller_order(name: str) -> str:
     """Order of the command of a named controller: 'vel', 'acc' or 'jerk'.
 
     The continuous-vel law commands velocities, continuous-acc accelerations.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`CONTROLLERS`, e.g. ``'smc-acc-pinv'``.
+
+    Returns
+    -------
+    str
+        ``'vel'``, ``'acc'`` or ``'jerk'``.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When ``name`` is not a known controller.
     """
     family, order, _ = CONTROLLERS[choice("controller", name, CONTROLLERS)]
     return order
@@ -213,11 +316,29 @@ def make_controller(name: str, Ka: float, Kj1: float, Kj2: float, u_plus: float,
     name : str
         One of :data:`CONTROLLERS`.
     Ka, Kj1, Kj2 : float
-        Error-equation coefficients (Secs. 9.1 ii, 10.1 i).
+        Error-equation coefficients (Secs. 9.1 ii, 10.1 i): ``Ka`` (s) of ``phi_a`` (eq. 29)
+        and of eq. 43, ``Kj1`` (s) and ``Kj2`` (s^2) of ``phi_j`` (eq. 35) and of eq. 46.
+        ``Ka`` must be > 0 for every SMC name, even ``smc-vel-*`` which does not use it.
     u_plus : float
-        Switching gain of the SMC (ignored by the continuous laws).
+        Switching gain ``u+`` of the SMC (> 0; ignored by the continuous laws).
+    target_motion : {'given', 'estimate'}
+        Source of the target-motion terms of the continuous laws (see :class:`ContinuousVS`);
+        ignored by the SMC. Default ``'given'``.
     inverse : str, optional
         Override the name's inverse (e.g. ``'dls'`` for an SMC).
+    **inverse_options
+        Options of the inverse (``rcond``, ``damping``, ``eps``, ``tol``; see
+        :func:`smcvs.control.inverses.make_inverse`).
+
+    Returns
+    -------
+    SlidingModeVS or ContinuousVS
+        The controller, with ``order`` as given by :func:`controller_order`.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When ``name`` is unknown or a gain it needs is not a finite number > 0.
     """
     family, order, inv = CONTROLLERS[choice("controller", name, CONTROLLERS)]
     inv = inverse or inv

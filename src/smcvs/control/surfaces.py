@@ -32,10 +32,13 @@ class SlidingSurface:
     Parameters
     ----------
     order : {'vel', 'acc', 'jerk'}
+        Order of the discontinuous action: ``phi_v = e`` (eq. 23, joint velocities),
+        ``phi_a`` (eq. 29, accelerations) or ``phi_j`` (eq. 35, jerks).
     K1 : float
-        ``Ka`` (acc) or ``Kj1`` (jerk); unused for 'vel'.
+        ``Ka`` (acc, s) or ``Kj1`` (jerk, s), > 0 for those orders; unused for 'vel'.
+        Default 0.
     K2 : float
-        ``Kj2`` (jerk only).
+        ``Kj2`` (jerk only, s^2), > 0 for that order. Default 0.
     """
 
     order: str
@@ -57,18 +60,61 @@ class SlidingSurface:
 
     @classmethod
     def acceleration(cls, Ka: float) -> "SlidingSurface":
-        """``phi_a = e + Ka e'`` (eq. 29)."""
+        """``phi_a = e + Ka e'`` (eq. 29).
+
+        Parameters
+        ----------
+        Ka : float
+            Time constant (s, > 0) of the first-order error equation ``e + Ka e' = 0``.
+
+        Returns
+        -------
+        SlidingSurface
+            The 'acc' surface.
+        """
         return cls("acc", Ka)
 
     @classmethod
     def jerk(cls, Kj1: float, Kj2: float) -> "SlidingSurface":
-        """``phi_j = e + Kj1 e' + Kj2 e''`` from the coefficients directly (Sec. 9.1 ii)."""
+        """``phi_j = e + Kj1 e' + Kj2 e''`` from the coefficients directly (Sec. 9.1 ii).
+
+        Parameters
+        ----------
+        Kj1 : float
+            Coefficient of ``e'`` (s, > 0); ``Ka + Kj`` from the time constants (eq. 35).
+        Kj2 : float
+            Coefficient of ``e''`` (s^2, > 0); ``Ka Kj`` from the time constants (eq. 35).
+
+        Returns
+        -------
+        SlidingSurface
+            The 'jerk' surface.
+        """
         return cls("jerk", Kj1, Kj2)
 
     @classmethod
     def from_time_constants(cls, Ka: float, Kj: float | None = None) -> "SlidingSurface":
         """Surface from the time constants: ``phi_a`` from ``Ka``; with ``Kj`` also,
-        ``phi_j = phi_a + Kj phi_a'`` with ``Kj1 = Ka + Kj``, ``Kj2 = Ka Kj`` (eq. 35)."""
+        ``phi_j = phi_a + Kj phi_a'`` with ``Kj1 = Ka + Kj``, ``Kj2 = Ka Kj`` (eq. 35).
+
+        Parameters
+        ----------
+        Ka : float
+            Time constant (s, > 0) of ``phi_a = e + Ka e'`` (eq. 29).
+        Kj : float, optional
+            Second time constant (s, > 0) of ``phi_j = phi_a + Kj phi_a'`` (eq. 35); ``None``
+            (default) gives the acceleration surface.
+
+        Returns
+        -------
+        SlidingSurface
+            The 'acc' surface without ``Kj``, the 'jerk' surface with it.
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            When ``Ka`` or ``Kj`` is not a finite number > 0.
+        """
         Ka = positive("Ka", Ka)
         if Kj is None:
             return cls.acceleration(Ka)
@@ -93,7 +139,27 @@ class SlidingSurface:
         return tuple(float(-1.0 / x) for x in r)
 
     def phi(self, e, e_dot=None, e_ddot=None) -> np.ndarray:
-        """Evaluate ``phi`` (eqs. 23, 29, 35)."""
+        """Evaluate ``phi`` (eqs. 23, 29, 35).
+
+        Parameters
+        ----------
+        e : array_like, shape (m,)
+            Task error ``s - s_ref`` (eq. 23).
+        e_dot : array_like, shape (m,), optional
+            First time derivative of ``e``; required by the 'acc' and 'jerk' surfaces.
+        e_ddot : array_like, shape (m,), optional
+            Second time derivative of ``e``; required by the 'jerk' surface.
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            The constraint vector ``phi_v``, ``phi_a`` or ``phi_j`` (a new array).
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            When a derivative the order needs is missing, or a length or value is invalid.
+        """
         e = as_vector("e", e)
         if self.order == "vel":
             return e.copy()

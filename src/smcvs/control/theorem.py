@@ -23,7 +23,18 @@ __all__ = ["sign", "sliding_mode_action", "gain_bound_transpose", "gain_bound_pi
 
 
 def sign(phi) -> np.ndarray:
-    """Sign function of SMC, with ``sign(0) = 0``."""
+    """Sign function of SMC, with ``sign(0) = 0``.
+
+    Parameters
+    ----------
+    phi : array_like
+        Constraint values (any shape), e.g. the sliding variable ``phi`` of eq. 12.
+
+    Returns
+    -------
+    ndarray
+        Element-wise sign of ``phi`` (-1, 0 or +1), same shape.
+    """
     return np.sign(phi)
 
 
@@ -41,6 +52,22 @@ def sliding_mode_action(Lg_phi, phi, u_plus: float, inverse="transpose", **optio
     inverse : str or callable
         ``'transpose'`` (eq. 12), ``'pinv'`` (eq. 21) or any option of
         :func:`smcvs.control.inverses.make_inverse`; or a callable ``J -> J^#``.
+    **options
+        Keyword options of the inverse when ``inverse`` is a name (``rcond``, ``damping``,
+        ``eps``, ``tol``: see :func:`smcvs.control.inverses.make_inverse`); ignored for a
+        callable.
+
+    Returns
+    -------
+    ndarray, shape (n_u,)
+        The control action ``u``.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When the shapes disagree, an input is not finite, or ``u_plus <= 0``.
+    smcvs.errors.SingularityError
+        With ``inverse='pinv'`` when ``Lg_phi`` loses row rank.
     """
     Lg = as_matrix("Lg_phi", Lg_phi, (None, None))
     phi = as_vector("phi", phi, Lg.shape[0])
@@ -52,7 +79,18 @@ def sliding_mode_action(Lg_phi, phi, u_plus: float, inverse="transpose", **optio
 def gain_bound_transpose(Lf_phi, Lg_phi) -> float:
     """Lower bound of ``u+`` for the transpose law: ``||L_f phi||_1 / eig_min(L_g phi L_g phi^T)`` (eq. 13).
 
-    Returns ``inf`` when ``L_g phi`` is not full row rank.
+    Parameters
+    ----------
+    Lf_phi : array_like, shape (N,)
+        Lie derivative of the constraints along the drift ``f`` (eq. 14), the part of ``phi'``
+        the control does not act on (disturbances, target motion).
+    Lg_phi : array_like, shape (N, n_u)
+        Lie derivative of the constraints along the input fields (eq. 14).
+
+    Returns
+    -------
+    float
+        The bound; ``inf`` when ``L_g phi`` is not full row rank.
     """
     Lg = as_matrix("Lg_phi", Lg_phi, (None, None))
     Lf = as_vector("Lf_phi", Lf_phi, Lg.shape[0])
@@ -62,10 +100,41 @@ def gain_bound_transpose(Lf_phi, Lg_phi) -> float:
 
 
 def gain_bound_pinv(Lf_phi) -> float:
-    """Lower bound of ``u+`` for the pseudoinverse law: ``||L_f phi||_1`` (eq. 22)."""
+    """Lower bound of ``u+`` for the pseudoinverse law: ``||L_f phi||_1`` (eq. 22).
+
+    Parameters
+    ----------
+    Lf_phi : array_like, shape (N,)
+        Lie derivative of the constraints along the drift ``f`` (eq. 14).
+
+    Returns
+    -------
+    float
+        ``sum_i |(L_f phi)_i|``.
+    """
     return float(np.abs(as_vector("Lf_phi", Lf_phi)).sum())
 
 
 def chattering_band(ts: float, u_plus: float, m: int = 1) -> np.ndarray:
-    """Chattering band ``Delta phi = Ts u+ 1`` of the pseudoinverse law (eq. 41), length ``m``."""
+    """Chattering band ``Delta phi = Ts u+ 1`` of the pseudoinverse law (eq. 41), length ``m``.
+
+    Parameters
+    ----------
+    ts : float
+        Sampling time ``Ts`` (s) of the Euler-discretised law, > 0.
+    u_plus : float
+        Switching gain ``u+`` of eq. 21, > 0.
+    m : int, optional
+        Number of constraints (length of ``phi``); default 1.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        The band of each constraint, all equal to ``Ts u+``.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When ``ts`` or ``u_plus`` is not a finite number > 0.
+    """
     return np.full(int(m), positive("ts", ts) * positive("u_plus", u_plus))

@@ -74,7 +74,8 @@ def smc_torque(e, e_dot, J_s, M, Ka: float, u_plus: float, inverse="pinv") -> np
     u_plus : float
         Switching gain (> 0), larger than ``||L_f phi_a||_1`` of eq. 52.
     inverse : str or callable
-        ``J_s^+`` by default (``'pinv'``); any option of :func:`make_inverse`, or ``J -> J^#``.
+        ``J_s^+`` by default (``'pinv'``); any option of
+        :func:`~smcvs.control.inverses.make_inverse`, or ``J -> J^#``.
 
     Returns
     -------
@@ -102,6 +103,7 @@ def smc_torque_rate(e, e_dot, e_ddot, J_s, M, Kj1: float, Kj2: float,
     e, e_dot, e_ddot : array_like, shape (m,)
         Task error and its first two time derivatives.
     J_s : array_like, shape (m, n)
+        Task Jacobian (eq. 3), full row rank.
     M : array_like, shape (n, n)
         Inertia matrix or its estimate.
     Kj1, Kj2 : float
@@ -134,7 +136,12 @@ def computed_torque(qdd_c, M, n=None) -> np.ndarray:
     M : array_like, shape (n, n)
         Inertia matrix or its estimate.
     n : array_like, shape (n,), optional
-        Estimate of ``H q' + F_v q' + F_s + G`` (eq. 50); none (zero) by default.
+        Estimate of ``H q' + F_v q' + F_s + G`` (eq. 50), in N m; none (zero) by default.
+
+    Returns
+    -------
+    tau : ndarray, shape (n,)
+        Joint torques (N m).
     """
     qdd_c = as_vector("qdd_c", qdd_c)
     M = as_matrix("M", M, (qdd_c.shape[0], qdd_c.shape[0]))
@@ -181,9 +188,15 @@ class SmcTorque(_TorqueLaw):
     Parameters
     ----------
     Ka : float
+        Time constant (s, > 0) of the surface ``phi_a = e + Ka e'`` (eq. 29).
     u_plus : float
+        Switching gain ``u+`` (> 0), larger than ``||L_f phi_a||_1`` of eq. 52; replaced each
+        step by ``u_plus_schedule(phi)`` when an adaptive gain is attached.
     inverse : str
-        ``'pinv'`` (eq. 53 as printed) or another option of :func:`make_inverse`.
+        ``'pinv'`` (eq. 53 as printed) or another option of
+        :func:`~smcvs.control.inverses.make_inverse`.
+    **inverse_options
+        Options of that inverse (``rcond``, ``damping``, ``eps``, ``tol``).
     """
 
     def __init__(self, Ka: float, u_plus: float, inverse: str = "pinv", **inverse_options):
@@ -192,7 +205,27 @@ class SmcTorque(_TorqueLaw):
         super().__init__(u_plus, inverse, **inverse_options)
 
     def step(self, e, e_dot, e_ddot, J_s, M, u_plus: float | None = None) -> np.ndarray:
-        """Torque for this sample (``e_ddot`` is ignored; accepted for a uniform interface)."""
+        """Torque for this sample (``e_ddot`` is ignored; accepted for a uniform interface).
+
+        Parameters
+        ----------
+        e, e_dot : array_like, shape (m,)
+            Task error and its time derivative.
+        e_ddot : array_like, shape (m,) or None
+            Ignored.
+        J_s : array_like, shape (m, n)
+            Task Jacobian (eq. 3) from the controller's model.
+        M : array_like, shape (n, n)
+            Inertia matrix or its estimate ``M_hat``.
+        u_plus : float, optional
+            Gain for this step only; default the fixed ``u_plus``, or the attached
+            ``u_plus_schedule(phi)``.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Joint torques (N m) of eq. 53; also stored in ``last_command``.
+        """
         e = as_vector("e", e)
         gain = self._gain(self.surface.phi(e, e_dot), u_plus)
         tau = smc_torque(e, e_dot, J_s, M, self.Ka, gain, self._inv)
@@ -200,7 +233,25 @@ class SmcTorque(_TorqueLaw):
         return tau
 
     def torque(self, m: Measurement, M, n=None) -> np.ndarray:
-        """Eq. 53 from a :class:`Measurement` (``n`` is not used: gravity etc. are unknown)."""
+        """Eq. 53 from a :class:`~smcvs.control.laws.Measurement` (``n`` is not used).
+
+        Gravity, Coriolis and friction are disturbances the gain dominates, not compensated.
+
+        Parameters
+        ----------
+        m : Measurement
+            This step's measurement; ``e``, ``e_dot`` and ``J`` are used.
+        M : array_like, shape (n, n)
+            Inertia matrix or its estimate ``M_hat``.
+        n : array_like, shape (n,), optional
+            Non-linear effects estimate; ignored (accepted for the interface of
+            :meth:`ComputedTorqueVS.torque`).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Joint torques (N m).
+        """
         return self.step(m.e, m.e_dot, None, m.J, M)
 
 
@@ -210,16 +261,20 @@ class SmcTorqueRate(_TorqueLaw):
     Parameters
     ----------
     Kj1, Kj2 : float
-        Surface coefficients (eq. 35).
+        Surface coefficients (s, s^2; > 0) of ``phi_j = e + Kj1 e' + Kj2 e''`` (eq. 35).
     u_plus : float
-        Switching gain.
+        Switching gain ``u+`` (> 0), larger than ``||L_f phi_j||_1`` of eq. 56; replaced each
+        step by ``u_plus_schedule(phi)`` when an adaptive gain is attached.
     ts : float
         Control period (s); the rate of eq. 57 is held over it (Euler integration, the exact
         integral of a zero-order-held rate).
     tau0 : array_like, shape (n,), optional
         Initial torque (e.g. a gravity estimate, or 0). Default: zeros, sized on first step.
     inverse : str
-        ``'pinv'`` (eq. 57 as printed) or another option of :func:`make_inverse`.
+        ``'pinv'`` (eq. 57 as printed) or another option of
+        :func:`~smcvs.control.inverses.make_inverse`.
+    **inverse_options
+        Options of that inverse (``rcond``, ``damping``, ``eps``, ``tol``).
 
     Notes
     -----
@@ -239,7 +294,28 @@ class SmcTorqueRate(_TorqueLaw):
     @classmethod
     def from_time_constants(cls, Ka: float, Kj: float, u_plus: float, ts: float,
                             tau0=None, inverse: str = "pinv") -> "SmcTorqueRate":
-        """Build from the two time constants: ``Kj1 = Ka + Kj``, ``Kj2 = Ka Kj`` (eq. 35)."""
+        """Build from the two time constants: ``Kj1 = Ka + Kj``, ``Kj2 = Ka Kj`` (eq. 35).
+
+        Parameters
+        ----------
+        Ka, Kj : float
+            Time constants (s, > 0) of ``phi_j = phi_a + Kj phi_a'`` with
+            ``phi_a = e + Ka e'``.
+        u_plus : float
+            Switching gain ``u+`` (> 0).
+        ts : float
+            Control period (s, > 0).
+        tau0 : array_like, shape (n,), optional
+            Initial torque (N m); default zeros, sized on the first step.
+        inverse : str
+            Option of :func:`~smcvs.control.inverses.make_inverse` (default ``'pinv'``); its
+            options cannot be passed here and take their defaults.
+
+        Returns
+        -------
+        SmcTorqueRate
+            The torque-rate law with those coefficients.
+        """
         s = SlidingSurface.from_time_constants(Ka, Kj)
         return cls(s.K1, s.K2, u_plus, ts, tau0, inverse)
 
@@ -249,11 +325,41 @@ class SmcTorqueRate(_TorqueLaw):
         return None if self._tau is None else self._tau.copy()
 
     def reset(self, tau0=None) -> None:
-        """Set the integrator state (None: zeros on the next step)."""
+        """Set the integrator state (None: zeros on the next step).
+
+        Parameters
+        ----------
+        tau0 : array_like, shape (n,), optional
+            New held torque (N m); ``None`` (default) to size it as zeros on the next step.
+        """
         self._tau = None if tau0 is None else as_vector("tau0", tau0).copy()
 
     def step(self, e, e_dot, e_ddot, J_s, M, u_plus: float | None = None) -> np.ndarray:
-        """Integrate eq. 57 over one period and return the torque to apply (shape (n,))."""
+        """Integrate eq. 57 over one period and return the torque to apply (shape (n,)).
+
+        Parameters
+        ----------
+        e, e_dot, e_ddot : array_like, shape (m,)
+            Task error and its first two time derivatives.
+        J_s : array_like, shape (m, n)
+            Task Jacobian (eq. 3) from the controller's model.
+        M : array_like, shape (n, n)
+            Inertia matrix or its estimate ``M_hat``.
+        u_plus : float, optional
+            Gain for this step only; default the fixed ``u_plus``, or the attached
+            ``u_plus_schedule(phi)``.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The held torque ``tau_k = tau_{k-1} + Ts tau'_k`` (N m), a copy; the rate
+            ``tau'_k`` is stored in ``last_command``.
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            When ``tau0`` does not have length n, or an input is invalid.
+        """
         e = as_vector("e", e)
         gain = self._gain(self.surface.phi(e, e_dot, e_ddot), u_plus)
         rate = smc_torque_rate(e, e_dot, e_ddot, J_s, M, self.Kj1, self.Kj2, gain, self._inv)
@@ -266,7 +372,23 @@ class SmcTorqueRate(_TorqueLaw):
         return self._tau.copy()
 
     def torque(self, m: Measurement, M, n=None) -> np.ndarray:
-        """Eq. 57 integrated, from a :class:`Measurement` (``n`` is not used)."""
+        """Eq. 57 integrated, from a :class:`~smcvs.control.laws.Measurement` (``n`` unused).
+
+        Parameters
+        ----------
+        m : Measurement
+            This step's measurement; ``e``, ``e_dot``, ``e_ddot`` and ``J`` are used.
+        M : array_like, shape (n, n)
+            Inertia matrix or its estimate ``M_hat``.
+        n : array_like, shape (n,), optional
+            Non-linear effects estimate; ignored (accepted for the interface of
+            :meth:`ComputedTorqueVS.torque`).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The held torque after this step (N m), as :meth:`step`.
+        """
         return self.step(m.e, m.e_dot, m.e_ddot, m.J, M)
 
 
@@ -304,18 +426,49 @@ class ComputedTorqueVS:
 
     @property
     def needs_second_order(self) -> bool:
+        """True when the wrapped law uses ``e''`` (its own flag, else: it is a jerk law)."""
         return bool(getattr(self.law, "needs_second_order", self.order == "jerk"))
 
     @property
     def last_u_plus(self) -> float | None:
+        """The wrapped law's last gain (``last_u_plus``, else its fixed ``u_plus``, else None)."""
         law = self.law
         return getattr(law, "last_u_plus", getattr(law, "u_plus", None))
 
     def phi(self, m: Measurement) -> np.ndarray:
+        """The wrapped law's constraint vector at this measurement.
+
+        Parameters
+        ----------
+        m : Measurement
+            This step's measurement.
+
+        Returns
+        -------
+        ndarray
+            ``law.phi(m)`` (``phi_a`` or ``phi_j``, eqs. 29, 35).
+        """
         return self.law.phi(m)
 
     def torque(self, m: Measurement, M, n=None) -> np.ndarray:
-        """``tau = M q''_c + n`` for this measurement."""
+        """``tau = M q''_c + n`` for this measurement.
+
+        Parameters
+        ----------
+        m : Measurement
+            This step's measurement, passed to the law's ``command``.
+        M : array_like, shape (n, n)
+            Inertia matrix or its estimate ``M_hat``.
+        n : array_like, shape (n,), optional
+            Estimate ``n_hat`` of the non-linear effects ``H q' + F_v q' + F_s + G`` (eq. 50),
+            e.g. :meth:`smcvs.robot.dynamics.RobotDynamics.nle`; zero by default.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Joint torques (N m). The law's raw output (acceleration, or jerk before
+            integration) is stored in ``last_command``.
+        """
         u = self.law.command(m)
         self.last_command = u
         if self.order == "jerk":
