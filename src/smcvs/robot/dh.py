@@ -34,6 +34,8 @@ class DHRobot:
     qd_max : ndarray, shape (n,), optional
         Maximum joint speeds (rad/s).
     name : str
+        Human-readable name of the chain (default ``"robot"``), copied into the Pinocchio model
+        by :func:`smcvs.robot.dynamics.build_pinocchio_model`.
     """
 
     d: np.ndarray
@@ -66,7 +68,20 @@ class DHRobot:
         return self.d.shape[0]
 
     def with_lengths(self, d=None, a=None) -> "DHRobot":
-        """A copy with other link lengths (used to model DH errors, eq. 63)."""
+        """A copy with other link lengths (used to model DH errors, eq. 63).
+
+        Parameters
+        ----------
+        d : array_like, shape (n,), optional
+            New DH offsets ``d_i`` (m); the current ones when omitted.
+        a : array_like, shape (n,), optional
+            New DH lengths ``a_i`` (m); the current ones when omitted.
+
+        Returns
+        -------
+        DHRobot
+            The same chain (angles, offsets, base, tool, limits, name) with these lengths.
+        """
         return DHRobot(self.d if d is None else d, self.a if a is None else a, self.alpha,
                        self.offset, self.base, self.tool, self.qlim, self.qd_max, self.name)
 
@@ -74,7 +89,20 @@ class DHRobot:
         return as_vector("q", q, self.n)
 
     def link_transform(self, i: int, qi: float) -> np.ndarray:
-        """``A_i`` of link ``i`` (0-based) at joint value ``qi``."""
+        """``A_i`` of link ``i`` (0-based) at joint value ``qi``.
+
+        Parameters
+        ----------
+        i : int
+            Link index, 0-based (``i = 0`` is the paper's joint 1 / KUKA's A1).
+        qi : float
+            Joint angle (rad) in the convention of ``q``; ``theta_i = qi + offset[i]``.
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            ``Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, DH frame ``i+1`` in DH frame ``i``.
+        """
         th = qi + self.offset[i]
         ct, st = math.cos(th), math.sin(th)
         ca, sa = math.cos(self.alpha[i]), math.sin(self.alpha[i])
@@ -84,7 +112,18 @@ class DHRobot:
                          [0.0, 0.0, 0.0, 1.0]])
 
     def fkine_all(self, q) -> np.ndarray:
-        """Frames ``F_M_i`` for i = 0..n (shape (n+1, 4, 4)); the last one excludes the tool."""
+        """Frames ``F_M_i`` for i = 0..n (shape (n+1, 4, 4)); the last one excludes the tool.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+
+        Returns
+        -------
+        ndarray, shape (n+1, 4, 4)
+            ``F_M_0 = base``, then ``F_M_i = base A_1 ... A_i``.
+        """
         q = self._q(q)
         T = np.empty((self.n + 1, 4, 4))
         T[0] = self.base
@@ -93,11 +132,34 @@ class DHRobot:
         return T
 
     def fkine(self, q) -> np.ndarray:
-        """Pose of the tool frame in the world frame, ``F_M_E`` (4x4)."""
+        """Pose of the tool frame in the world frame, ``F_M_E`` (4x4).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            ``base A_1(q_1) ... A_n(q_n) tool``.
+        """
         return self.fkine_all(q)[-1] @ self.tool
 
     def jacob0(self, q) -> np.ndarray:
-        """Geometric Jacobian (6xn) of the tool frame in the world frame, rows ``[v; w]``."""
+        """Geometric Jacobian (6xn) of the tool frame in the world frame, rows ``[v; w]``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+
+        Returns
+        -------
+        ndarray, shape (6, n)
+            ``[v; w] = J0 @ qd`` with ``v`` the velocity of the tool-frame origin and ``w``
+            the angular velocity, both in the world frame F.
+        """
         return self._jacob0(self.fkine_all(q))
 
     def _jacob0(self, T) -> np.ndarray:
@@ -110,7 +172,19 @@ class DHRobot:
         return J
 
     def jacobe(self, q) -> np.ndarray:
-        """Geometric Jacobian (6xn) expressed in the tool frame, ``eJe``."""
+        """Geometric Jacobian (6xn) expressed in the tool frame, ``eJe``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+
+        Returns
+        -------
+        ndarray, shape (6, n)
+            :meth:`jacob0` with both row blocks rotated into the tool frame by ``R^T``
+            (``R`` the rotation of ``F_M_E``); the ``eJe`` of ``J_s = L_s cVe eJe``.
+        """
         T = self.fkine_all(q)
         R = (T[-1] @ self.tool)[:3, :3]
         J0 = self._jacob0(T)
@@ -122,6 +196,19 @@ class DHRobot:
         Column i of ``J0`` is ``[z_i x (p_e - p_i); z_i]``; with ``w_i`` the angular velocity
         of frame i and ``v_i`` the velocity of its origin, ``dz_i = w_i x z_i`` and
         ``d(p_e - p_i) = v_e - v_i``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+        qd : array_like, shape (n,)
+            Joint velocities (rad/s) along which the derivative is taken.
+
+        Returns
+        -------
+        ndarray, shape (6, n)
+            ``dJ0/dt``, so that ``J0 qdd + dJ0/dt qd`` is ``[a; alpha]``, the acceleration of
+            the tool-frame origin and the angular acceleration, in the world frame F.
         """
         q, qd = self._q(q), as_vector("qd", qd, self.n)
         T = self.fkine_all(q)
@@ -142,7 +229,21 @@ class DHRobot:
         return Jd
 
     def jacobe_dot(self, q, qd) -> np.ndarray:
-        """Time derivative of :meth:`jacobe` along ``qd``: ``d(R^T J0)/dt = R^T (dJ0 - [w]x J0)``."""
+        """Time derivative of :meth:`jacobe` along ``qd``: ``d(R^T J0)/dt = R^T (dJ0 - [w]x J0)``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+        qd : array_like, shape (n,)
+            Joint velocities (rad/s) along which the derivative is taken.
+
+        Returns
+        -------
+        ndarray, shape (6, n)
+            ``d(eJe)/dt``, each row block computed as above with ``w = J0[3:] @ qd`` the tool's
+            angular velocity in F.
+        """
         q, qd = self._q(q), as_vector("qd", qd, self.n)
         R = self.fkine(q)[:3, :3]
         J0 = self.jacob0(q)
@@ -151,14 +252,36 @@ class DHRobot:
         return np.vstack((R.T @ (Jd[:3] - W @ J0[:3]), R.T @ (Jd[3:] - W @ J0[3:])))
 
     def within_limits(self, q) -> bool:
-        """True when ``q`` lies within ``qlim`` (always True without limits)."""
+        """True when ``q`` lies within ``qlim`` (always True without limits).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad) in the convention of ``qlim``; the limits are inclusive.
+
+        Returns
+        -------
+        bool
+            Whether every joint satisfies ``qlim[0] <= q <= qlim[1]``.
+        """
         if self.qlim is None:
             return True
         q = np.asarray(q, dtype=float)
         return bool(np.all(q >= self.qlim[0]) and np.all(q <= self.qlim[1]))
 
     def within_speed_limits(self, qd) -> bool:
-        """True when ``|qd| <= qd_max`` (always True without speed limits)."""
+        """True when ``|qd| <= qd_max`` (always True without speed limits).
+
+        Parameters
+        ----------
+        qd : array_like, shape (n,)
+            Joint velocities (rad/s).
+
+        Returns
+        -------
+        bool
+            Whether every joint satisfies ``|qd_i| <= qd_max_i``.
+        """
         if self.qd_max is None:
             return True
         return bool(np.all(np.abs(np.asarray(qd, dtype=float)) <= self.qd_max))

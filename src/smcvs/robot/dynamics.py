@@ -134,7 +134,23 @@ class DynamicParameters:
         return len(self.links)
 
     def with_payload(self, mass: float, com=(0.0, 0.0, 0.0), inertia=None) -> "DynamicParameters":
-        """A copy with another payload (tool frame; ``inertia`` about its COM, default 0)."""
+        """A copy with another payload (tool frame; ``inertia`` about its COM, default 0).
+
+        Parameters
+        ----------
+        mass : float
+            Payload mass (kg, >= 0; 0 for none).
+        com : array_like, shape (3,), optional
+            Its centre of mass in the tool frame (m); default the tool-frame origin.
+        inertia : array_like, shape (3, 3), optional
+            Its inertia tensor about the centre of mass, tool-frame axes (kg m^2); default
+            zero (a point mass).
+
+        Returns
+        -------
+        DynamicParameters
+            The same links and friction with this payload.
+        """
         inertia = np.zeros((3, 3)) if inertia is None else inertia
         return replace(self, payload=RigidBody(mass, com, inertia))
 
@@ -207,11 +223,29 @@ def build_pinocchio_model(robot: DHRobot, params: DynamicParameters,
     is merged into the last link through ``tool``. Frames ``"link1"`` .. ``"link<n>"`` are the DH
     frames 1..n and ``"tool"`` is ``0M_n @ tool``.
 
+    Parameters
+    ----------
+    robot : DHRobot
+        The kinematic chain: DH table, joint offsets, ``base``, ``tool``, and the joint and
+        speed limits (copied into the model when set).
+    params : DynamicParameters
+        Link inertias (one per joint of ``robot``), armature and payload; the friction
+        coefficients are not part of the model (see :class:`RobotDynamics`).
+    gravity : array_like, shape (3,), optional
+        Gravity in the world frame F (m/s^2); default :data:`GRAVITY`, ``[0, 0, -9.81]``.
+
     Returns
     -------
     model : pinocchio.Model
+        The chain with revolute ``RZ`` joints ``"joint1"`` .. ``"joint<n>"``.
     tool_frame : int
         Index of the operational frame ``"tool"`` (``0M_n @ tool``).
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When ``robot`` is not a :class:`~smcvs.robot.dh.DHRobot`, ``params`` has another number
+        of links, or ``gravity`` is not a finite 3-vector.
     """
     if not isinstance(robot, DHRobot):
         raise ParameterError("robot", robot, "must be a DHRobot")
@@ -297,17 +331,23 @@ class RobotDynamics:
     @classmethod
     def from_dh(cls, robot: DHRobot | None = None, params: DynamicParameters | None = None, *,
                 gravity=GRAVITY, friction: bool = True) -> "RobotDynamics":
-        """Dynamics of a DH chain (default: :func:`KukaKR6R900` with the packaged estimates).
+        """Dynamics of a DH chain (default: the KR6 R900 with the packaged estimates).
 
         Parameters
         ----------
         robot : DHRobot, optional
+            The kinematic chain; default :func:`~smcvs.robot.kuka.KukaKR6R900`.
         params : DynamicParameters, optional
-            Default :func:`load_parameters()` (KR6 R900 estimates, 6 kg payload).
+            Default :func:`load_parameters` (KR6 R900 estimates, 6 kg payload).
         gravity : array_like, shape (3,)
-            Gravity in the world frame F (m/s^2).
+            Gravity in the world frame F (m/s^2); default :data:`GRAVITY`.
         friction : bool
-            False drops F_v and F_s.
+            False drops F_v and F_s (default True: keep those of ``params``).
+
+        Returns
+        -------
+        RobotDynamics
+            The dynamics with the tool frame of ``robot`` carrying ``F_ee``.
         """
         robot = KukaKR6R900() if robot is None else robot
         params = load_parameters() if params is None else params
@@ -322,7 +362,33 @@ class RobotDynamics:
         """Dynamics from a URDF file (your own inertial data).
 
         The URDF's joint zero and axis signs define ``q``; they need not match the DH ``q`` of
-        :func:`KukaKR6R900`. Friction defaults to the URDF's ``<dynamics damping friction>``.
+        :func:`~smcvs.robot.kuka.KukaKR6R900`. Friction defaults to the URDF's
+        ``<dynamics damping friction>``.
+
+        Parameters
+        ----------
+        path : str or Path
+            The URDF file.
+        tool_frame : str, optional
+            Name of the frame whose Jacobian maps ``F_ee``; default the model's last frame.
+        viscous, coulomb : array_like, shape (n,), optional
+            F_v (N m s/rad) and the static friction levels of F_s (N m); default the URDF's
+            ``damping`` and ``friction``.
+        coulomb_width : float
+            Velocity scale (rad/s, > 0) of ``F_s = coulomb * tanh(qd / coulomb_width)``;
+            default 0.01.
+        gravity : array_like, shape (3,)
+            Gravity in the world frame of the URDF (m/s^2); default :data:`GRAVITY`.
+
+        Returns
+        -------
+        RobotDynamics
+            The dynamics of the URDF's chain.
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            When the file cannot be read as a URDF, or an argument is invalid.
         """
         try:
             model = pin.buildModelFromUrdf(str(path))
@@ -410,44 +476,153 @@ class RobotDynamics:
     def M(self, q, out=None) -> np.ndarray:
         """Inertia matrix M(q) of eq. 50 (n x n, symmetric, includes the armature).
 
-        ``out`` (n x n float64) receives the result without a new allocation.
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+        out : ndarray, shape (n, n), optional
+            float64 array that receives the result without a new allocation.
+
+        Returns
+        -------
+        ndarray, shape (n, n)
+            ``M(q)`` (``out`` itself when given).
         """
         return self._mass(self._v("q", q), out)
 
     def gravity(self, q) -> np.ndarray:
-        """Gravity torques G(q) of eq. 50."""
+        """Gravity torques G(q) of eq. 50.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            ``G(q)`` (N m), the torques that hold the arm still against gravity.
+        """
         return pin.computeGeneralizedGravity(self._model, self._data, self._v("q", q))
 
     def coriolis(self, q, qd) -> np.ndarray:
-        """Centrifugal and Coriolis torques ``H(q, qd) qd`` of eq. 50."""
+        """Centrifugal and Coriolis torques ``H(q, qd) qd`` of eq. 50.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+        qd : array_like, shape (n,)
+            Joint velocities (rad/s).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            ``H(q, qd) qd`` (N m).
+        """
         q, qd = self._v("q", q), self._v("qd", qd)
         return self._bias(q, qd) - pin.computeGeneralizedGravity(self._model, self._data, q)
 
     def coriolis_matrix(self, q, qd) -> np.ndarray:
-        """A matrix H(q, qd) with ``H qd`` = :meth:`coriolis` and ``Mdot - 2H`` skew-symmetric."""
+        """A matrix H(q, qd) with ``H qd`` = :meth:`coriolis` and ``Mdot - 2H`` skew-symmetric.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+        qd : array_like, shape (n,)
+            Joint velocities (rad/s).
+
+        Returns
+        -------
+        ndarray, shape (n, n)
+            Pinocchio's Coriolis matrix (N m s/rad).
+        """
         return pin.computeCoriolisMatrix(self._model, self._data, self._v("q", q),
                                          self._v("qd", qd)).copy()
 
     def friction(self, qd) -> np.ndarray:
-        """``F_v qd + F_s(qd)`` with ``F_s = F_c tanh(qd / coulomb_width)`` (eq. 50)."""
+        """``F_v qd + F_s(qd)`` with ``F_s = F_c tanh(qd / coulomb_width)`` (eq. 50).
+
+        Parameters
+        ----------
+        qd : array_like, shape (n,)
+            Joint velocities (rad/s).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Friction torques of eq. 50 (N m), each of the sign of ``qd_i``.
+        """
         return self._friction(self._v("qd", qd))
 
     def nle(self, q, qd) -> np.ndarray:
-        """Non-linear effects ``H qd + F_v qd + F_s + G`` (eq. 50 without M qdd and F_ee)."""
+        """Non-linear effects ``H qd + F_v qd + F_s + G`` (eq. 50 without M qdd and F_ee).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+        qd : array_like, shape (n,)
+            Joint velocities (rad/s).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The torques (N m), e.g. the ``n`` of
+            :func:`smcvs.control.torque.computed_torque`.
+        """
         q, qd = self._v("q", q), self._v("qd", qd)
         return self._bias(q, qd) + self._friction(qd)
 
     def Mdot(self, q, qd) -> np.ndarray:
-        """Time derivative of M(q) along qd: ``Mdot = H + H^T`` (appears in eq. 54)."""
+        """Time derivative of M(q) along qd: ``Mdot = H + H^T`` (appears in eq. 54).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+        qd : array_like, shape (n,)
+            Joint velocities (rad/s).
+
+        Returns
+        -------
+        ndarray, shape (n, n)
+            ``dM/dt`` (kg m^2/s), with ``H`` of :meth:`coriolis_matrix`.
+        """
         H = pin.computeCoriolisMatrix(self._model, self._data, self._v("q", q), self._v("qd", qd))
         return H + H.T
 
     def jacobian(self, q) -> np.ndarray:
-        """Geometric Jacobian (6 x n, rows ``[v; w]``, world frame) of the tool frame."""
+        """Geometric Jacobian (6 x n, rows ``[v; w]``, world frame) of the tool frame.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+
+        Returns
+        -------
+        ndarray, shape (6, n)
+            Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian: velocity of the tool-frame
+            origin and angular velocity, in F (equals :meth:`smcvs.robot.dh.DHRobot.jacob0`
+            for a model built by :meth:`from_dh`).
+        """
         return self._jacobian(self._v("q", q)).copy()
 
     def fkine(self, q) -> np.ndarray:
-        """Pose ``F_M_tool`` (4 x 4) from the Pinocchio model."""
+        """Pose ``F_M_tool`` (4 x 4) from the Pinocchio model.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            Homogeneous transform of the tool frame in the world frame F.
+        """
         pin.framesForwardKinematics(self._model, self._data, self._v("q", q))
         return self._data.oMf[self._tool].homogeneous.copy()
 
@@ -457,30 +632,91 @@ class RobotDynamics:
         Parameters
         ----------
         q, qd, qdd : array_like, shape (n,)
+            Joint angles (rad), velocities (rad/s) and accelerations (rad/s^2).
         f_ee : array_like, shape (6,), optional
             Wrench ``[f; m]`` exerted by the tool on the environment (world frame, about the
             tool-frame origin).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            ``tau`` (N m), friction and the wrench term ``J^T F_ee`` included.
         """
         q, qd, qdd = self._v("q", q), self._v("qd", qd), self._v("qdd", qdd)
         tau = pin.rnea(self._model, self._data, q, qd, qdd) + self._friction(qd)
         return tau + self._wrench_torque(q, f_ee)
 
     def forward_dynamics(self, q, qd, tau, f_ee=None) -> np.ndarray:
-        """Joint accelerations solving eq. 50 for qdd (articulated-body algorithm)."""
+        """Joint accelerations solving eq. 50 for qdd (articulated-body algorithm).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+        qd : array_like, shape (n,)
+            Joint velocities (rad/s).
+        tau : array_like, shape (n,)
+            Applied joint torques (N m).
+        f_ee : array_like, shape (6,), optional
+            Wrench ``[f; m]`` exerted by the tool on the environment (world frame, about the
+            tool-frame origin); none by default.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            ``qdd = M^-1 (tau - H qd - F_v qd - F_s - G - J^T F_ee)`` (rad/s^2).
+        """
         q, qd, tau = self._v("q", q), self._v("qd", qd), self._v("tau", tau)
         rhs = tau - self._friction(qd) - self._wrench_torque(q, f_ee)
         return pin.aba(self._model, self._data, q, qd, rhs).copy()
 
     # ---- energy -----------------------------------------------------------------------------
     def kinetic_energy(self, q, qd) -> float:
-        """``qd^T M qd / 2`` (J), armature included."""
+        """``qd^T M qd / 2`` (J), armature included.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+        qd : array_like, shape (n,)
+            Joint velocities (rad/s).
+
+        Returns
+        -------
+        float
+            Kinetic energy (J).
+        """
         qd = self._v("qd", qd)
         return 0.5 * float(qd @ self._mass(self._v("q", q)) @ qd)
 
     def potential_energy(self, q) -> float:
-        """Gravitational potential energy ``-sum m_i g^T c_i`` (J, zero at the world origin)."""
+        """Gravitational potential energy ``-sum m_i g^T c_i`` (J, zero at the world origin).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+
+        Returns
+        -------
+        float
+            Potential energy (J), ``c_i`` the link centres of mass in F.
+        """
         return float(pin.computePotentialEnergy(self._model, self._data, self._v("q", q)))
 
     def energy(self, q, qd) -> float:
-        """Kinetic plus potential energy (J)."""
+        """Kinetic plus potential energy (J).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles (rad).
+        qd : array_like, shape (n,)
+            Joint velocities (rad/s).
+
+        Returns
+        -------
+        float
+            :meth:`kinetic_energy` + :meth:`potential_energy` (J).
+        """
         return self.kinetic_energy(q, qd) + self.potential_energy(q)

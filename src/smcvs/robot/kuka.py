@@ -38,6 +38,21 @@ QD_MAX_DEG = np.array([360.0, 300.0, 360.0, 381.0, 388.0, 615.0])
 def KukaKR6R900(d=None, a=None) -> DHRobot:
     """The KR6 R900 sixx model of the paper (optionally with other link lengths ``d``, ``a``).
 
+    Parameters
+    ----------
+    d : array_like, shape (6,), optional
+        DH offsets ``d_i`` (m); default Table I (``DH_D``). Pass perturbed values to model
+        DH errors (eq. 63).
+    a : array_like, shape (6,), optional
+        DH lengths ``a_i`` (m); default Table I (``DH_A``).
+
+    Returns
+    -------
+    DHRobot
+        Table I with the joint offsets ``[0, pi, -pi/2, 0, 0, 0]``, the ceiling base
+        ``F_M_0 = Trans(0, 0, 1.415 m)``, ``tool = I`` (the flange is DH frame 6) and the
+        arm's joint and speed limits in rad and rad/s.
+
     Examples
     --------
     >>> import smcvs
