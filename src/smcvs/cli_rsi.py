@@ -30,8 +30,8 @@ def register(subparsers) -> None:
     """Add ``servo`` and ``rsi-emulator`` to an argparse ``subparsers`` object.
 
     ``servo`` runs the RSI servo runner (the external PC of paper Sec. 11) and sets ``func`` to
-    :func:`servo_command`; ``rsi-emulator`` emulates the KUKA controller's RSI side on loopback
-    and sets ``func`` to :func:`emulator_command`.
+    ``servo_command``; ``rsi-emulator`` emulates the KUKA controller's RSI side on loopback
+    and sets ``func`` to ``emulator_command``.
 
     Parameters
     ----------

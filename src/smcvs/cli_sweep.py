@@ -43,7 +43,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     Returns
     -------
     argparse.ArgumentParser
-        The new ``sweep`` subparser; its ``func`` default is :func:`handle`.
+        The new ``sweep`` subparser; its ``func`` default is ``handle``.
     """
     p = subparsers.add_parser(
         "sweep", help="run a parameter sweep (robustness map) from a TOML spec",
@@ -160,7 +160,7 @@ def main(argv=None) -> int:
     Returns
     -------
     int
-        The exit status of :func:`handle`.
+        The exit status of ``handle``.
     """
     parser = argparse.ArgumentParser(prog="smcvs")
     sub = parser.add_subparsers(dest="command", required=True)

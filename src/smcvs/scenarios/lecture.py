@@ -14,16 +14,16 @@ Examples (``EXAMPLES``, also ``smcvs lecture --list``):
     y'' + a(t) y'^2 cos 3y = u with 1 <= a <= 2, nominal model, sliding controller, phase portrait
     and trajectory (lecture, "Robust Control via Sliding Mode").
 ``gain-bound``
-    k >= (H/h_min)(eta + F + H|u_hat|) ("Bounds on Sliding Gain") evaluated along the underwater
+    ``k >= (H/h_min)(eta + F + H|u_hat|)`` ("Bounds on Sliding Gain") evaluated along the underwater
     vehicle trajectory and compared with the lecture's k = 15.
 ``underwater``
-    m y'' + b y'|y'| + c g = u tracking y_d = sin t: switching controller, its chattering, the
-    boundary-layer version (Phi = 0.05) and the precision |y~| <= Phi/lambda^(n-1) ("Chattering",
-    "Continuous Approximations of Switching Control Laws").
+    ``m y'' + b y'|y'| + c g = u`` tracking y_d = sin t: switching controller, its chattering,
+    the boundary-layer version (Phi = 0.05) and the precision ``|y~| <= Phi/lambda^(n-1)``
+    ("Chattering", "Continuous Approximations of Switching Control Laws").
 ``two-link``
-    robust inverse dynamics with s = q~' + Lambda q~, v_s = rho s/||s|| and its epsilon-smoothed form
-    ("Robust Inverse Dynamics over Mechanical System via Sliding Mode Control") on a planar
-    two-link arm with parametric error and a disturbance.
+    robust inverse dynamics with s = q~' + Lambda q~, ``v_s = rho s/||s||`` and its
+    epsilon-smoothed form ("Robust Inverse Dynamics over Mechanical System via Sliding Mode
+    Control") on a planar two-link arm with parametric error and a disturbance.
 ``kr6``
     the same on the six-joint KR6 R900 model (packaged inertial estimates), with a wrong
     inertial model, the payload and friction unknown to the controller and a disturbance.
@@ -123,7 +123,7 @@ def integrate(f: Callable, x0, t, method: str = "rk4") -> np.ndarray:
 
     Returns
     -------
-    ndarray, shape (N + 1, *x0.shape)
+    ndarray, shape (N + 1, ``*x0.shape``)
         The state at each grid time.
 
     Raises
@@ -408,7 +408,7 @@ def sat(z):
 def switching(s, phi: float | None = None):
     """``sign(s)``, or ``sat(s / phi)`` inside a boundary layer of thickness ``phi`` > 0.
 
-    Lecture, "Continuous Approximations of Switching Control Laws": B(t) = {x : |s| <= Phi}.
+    Lecture, "Continuous Approximations of Switching Control Laws": ``B(t) = {x : |s| <= Phi}``.
 
     Parameters
     ----------
@@ -466,7 +466,7 @@ def sliding_gain_bound(eta, F, H, u_hat, h_min, h_hat=None, form: str = "printed
     Parameters
     ----------
     eta : float or array_like
-        Reaching rate eta > 0 of the sliding condition (1/2) d(s^2)/dt <= -eta |s|.
+        Reaching rate eta > 0 of the sliding condition ``(1/2) d(s^2)/dt <= -eta |s|``.
     F, H : float or array_like
         Bounds on the errors of f^ and h^ (>= 0); arrays are evaluated element-wise.
     u_hat : float or array_like
@@ -736,8 +736,8 @@ class SecondOrderParams(_Params):
     """Parameters of the ``second-order`` example (lecture, "Robust Control via Sliding Mode").
 
     The nominal model is f^ = -a_hat y'^2 cos 3y with a_hat = (a_min + a_max)/2 = 1.5, so
-    F = max(a_max - a_hat, a_hat - a_min) y'^2 |cos 3y| = 0.5 y'^2 |cos 3y|. The lecture simulates
-    a constant ``a_true = 1.2``; the example also runs a time-varying
+    ``F = max(a_max - a_hat, a_hat - a_min) y'^2 |cos 3y| = 0.5 y'^2 |cos 3y|``. The lecture
+    simulates a constant ``a_true = 1.2``; the example also runs a time-varying
     ``a(t) = a_hat + a_amp sin(a_freq t)`` spanning the whole interval.
 
     Parameters
@@ -818,7 +818,7 @@ class SecondOrderParams(_Params):
             raise ParameterError("a_amp", self.a_amp, "a_hat +- a_amp must stay in [a_min, a_max]")
 
     def F(self, y, dy):
-        """Bound |f^ - f| <= F(y, y') of the nominal-model error.
+        """Bound ``|f^ - f| <= F(y, y')`` of the nominal-model error.
 
         Parameters
         ----------
@@ -909,7 +909,7 @@ def run_second_order(p: SecondOrderParams | None = None) -> "LectureResult":
     LectureResult
         Named ``"second-order"``; ``summary["portrait"]`` counts converged and escaped
         trajectories, ``summary["trajectory"]`` gives for the ``constant`` and ``varying``
-        cases the reaching time and its bound |s(0)|/eta. The arrays hold the portrait
+        cases the reaching time and its bound ``|s(0)|/eta``. The arrays hold the portrait
         (prefix ``"portrait_"``) and each case's ``t``, ``x``, ``u`` and ``s``.
     """
     p = p or SecondOrderParams()
@@ -980,7 +980,7 @@ def sine_trajectory(t):
 
 @dataclass(frozen=True)
 class UnderwaterParams(_Params):
-    """Underwater vehicle m y'' + b y'|y'| + c g = u (lecture, "Bounds on Sliding Gain").
+    """Underwater vehicle ``m y'' + b y'|y'| + c g = u`` (lecture, "Bounds on Sliding Gain").
 
     True parameters ``m = m0 + m1 sin t``, ``b = b0 + b1 sin t``, ``c = c0 + c1 sin t``; guesses
     ``m_hat, b_hat, c_hat``; surface s = y~' + lam y~ (n = 2), gain ``k``, reaching rate ``eta``,
@@ -1008,7 +1008,7 @@ class UnderwaterParams(_Params):
     k : float, optional
         Switching gain k > 0 of u = u^ + (k/h^) sign(s). Default 15.
     eta : float, optional
-        Reaching rate eta > 0 of the sliding condition (reaching-time bound |s(0)|/eta and
+        Reaching rate eta > 0 of the sliding condition (reaching-time bound ``|s(0)|/eta`` and
         the gain bounds). Default 0.1.
     Phi : float, optional
         Boundary-layer thickness Phi > 0 of the smoothed law, in units of s. Default 0.05.
@@ -1078,7 +1078,7 @@ class UnderwaterParams(_Params):
 
 
 def underwater_plant(p: UnderwaterParams) -> Callable:
-    """``plant(x, t, u)``: y'' = (-b y'|y'| - c g + u)/m with the time-varying m, b, c.
+    """``plant(x, t, u)``: ``y'' = (-b y'|y'| - c g + u)/m`` with the time-varying m, b, c.
 
     (The lecture's printed reformulation ``(b/m) y'|y'| - (b/c) g`` has typos; its code, used
     here, is right.)
@@ -1256,7 +1256,7 @@ def run_underwater(p: UnderwaterParams | None = None) -> "LectureResult":
         Named ``"underwater"``; ``summary["switching"]`` and ``summary["boundary_layer"]``
         give the reaching time, the settled tracking error and the sign changes of the
         switching term, plus for the boundary layer the precision epsilon = Phi/lambda and
-        whether |y~| <= epsilon holds. The arrays hold each run's ``t``, ``x``, ``u``, ``s``,
+        whether ``|y~| <= epsilon`` holds. The arrays hold each run's ``t``, ``x``, ``u``, ``s``,
         ``e`` (prefixes ``"switching_"`` and ``"boundary_"``).
     """
     p = p or UnderwaterParams()
@@ -1304,7 +1304,7 @@ class GainBoundParams(UnderwaterParams):
     k : float, optional
         Switching gain k > 0 of u = u^ + (k/h^) sign(s). Default 15.
     eta : float, optional
-        Reaching rate eta > 0 of the sliding condition (reaching-time bound |s(0)|/eta and
+        Reaching rate eta > 0 of the sliding condition (reaching-time bound ``|s(0)|/eta`` and
         the gain bounds). Default 0.1.
     Phi : float, optional
         Boundary-layer thickness Phi > 0 of the smoothed law, in units of s. Default 0.05.
@@ -1602,7 +1602,7 @@ def robust_inverse_dynamics(model, q, qd, q_d, qd_d, qdd_d, Lambda, rho: float,
     used as a baseline. The lecture writes
     ``v_s = (k/sigma_max) M^-1 s/||s||`` and then ``= rho s/||s||``; the scalar ``rho`` form
     (the boxed controller) is used. With B = M^-1 M^ and w = (I - B) v_n - M^-1 (nle^ - nle -
-    delta), the sliding condition s^T s' <= -eta ||s|| holds when
+    delta), the sliding condition ``s^T s' <= -eta ||s||`` holds when
     ``rho * lambda_min(sym B) >= ||w|| + eta`` (see :func:`sliding_requirement`).
 
     Parameters
@@ -1618,7 +1618,7 @@ def robust_inverse_dynamics(model, q, qd, q_d, qd_d, qdd_d, Lambda, rho: float,
     rho : float
         Robust gain (rad/s^2), >= 0 (0 is plain inverse dynamics with a PD-like outer loop).
     epsilon : float, optional
-        Boundary-layer radius on ||s|| (rad/s), >= 0.
+        Boundary-layer radius on ``||s||`` (rad/s), >= 0.
     K : ndarray, shape (n, n), optional
         Linear gain on s (1/s); none by default.
 
@@ -1749,8 +1749,8 @@ def sliding_requirement(plant: ManipulatorPlant, controller: RobustInverseDynami
     """Gain the sliding condition needs at each sample, ``(||w|| + eta) / lambda_min(sym B)``.
 
     With B = M^-1 M^, v_n = q_d'' + Lambda q~' and w = (I - B) v_n - M^-1 (nle^ - nle - delta),
-    s' = w - B v_s (lecture, "Sliding condition"), so rho * lambda_min(sym B) >= ||w|| + eta
-    guarantees s^T s' <= -eta ||s|| outside the boundary layer.
+    s' = w - B v_s (lecture, "Sliding condition"), so ``rho * lambda_min(sym B) >= ||w|| + eta``
+    guarantees ``s^T s' <= -eta ||s||`` outside the boundary layer.
 
     Parameters
     ----------
@@ -1764,7 +1764,7 @@ def sliding_requirement(plant: ManipulatorPlant, controller: RobustInverseDynami
     t : array_like, shape (N,)
         Sample times (s).
     eta : float
-        Reaching rate eta > 0 of the condition s^T s' <= -eta ||s||.
+        Reaching rate eta > 0 of the condition ``s^T s' <= -eta ||s||``.
 
     Returns
     -------
@@ -1772,7 +1772,7 @@ def sliding_requirement(plant: ManipulatorPlant, controller: RobustInverseDynami
         The gain rho needed at each sample (rad/s^2); inf where sym B is not positive
         definite.
     w_norm : ndarray, shape (N,)
-        ||w|| at each sample.
+        ``||w||`` at each sample.
     lam_min_B : ndarray, shape (N,)
         Smallest eigenvalue of sym B = (B + B^T)/2 at each sample.
     """
@@ -1802,7 +1802,7 @@ class TwoLinkParams(_Params):
     Disturbance delta(t) = [d1 sin(w t), d2 cos(w t)] with ``delta_amp`` = (d1, d2) N m and
     ``delta_freq`` = w. Desired q_d = q_center + q_amp sin(omega t); q(0) = q_d(0) + q0_offset,
     q'(0) = 0. Surface Lambda = diag(lam); gain rho (rad/s^2), boundary layer epsilon (rad/s).
-    rho = 40 exceeds the requirement (||w|| + eta)/lambda_min(sym B), about 36 at most along the
+    rho = 40 exceeds the requirement ``(||w|| + eta)/lambda_min(sym B)``, about 36 at most along the
     smoothed run (reported as ``rho_required_max``).
 
     Parameters
@@ -1829,7 +1829,7 @@ class TwoLinkParams(_Params):
     rho : float, optional
         Robust gain (rad/s^2), > 0. Default 40.
     epsilon : float, optional
-        Boundary-layer radius on ||s|| of the smoothed law (rad/s), > 0. Default 0.05.
+        Boundary-layer radius on ``||s||`` of the smoothed law (rad/s), > 0. Default 0.05.
     eta : float, optional
         Reaching rate eta > 0 used for the reported gain requirement. Default 0.1.
     tf : float, optional
@@ -1899,8 +1899,8 @@ def run_two_link(p: TwoLinkParams | None = None) -> "LectureResult":
     """Robust inverse dynamics on the two-link arm: switching, smoothed, computed torque.
 
     The baseline ``computed-torque`` is the same inverse dynamics with rho = 0 and K = Lambda
-    (Kp = Lambda^2, Kd = 2 Lambda). Precision of the smoothed law once ||s|| <= epsilon:
-    |q~_i| <= epsilon/lambda_i, so ||q~|| <= epsilon/min(lam) (``err_bound``).
+    (Kp = Lambda^2, Kd = 2 Lambda). Precision of the smoothed law once ``||s|| <= epsilon``:
+    ``|q~_i| <= epsilon/lambda_i``, so ``||q~|| <= epsilon/min(lam)`` (``err_bound``).
 
     Parameters
     ----------
@@ -1972,7 +1972,7 @@ class KR6Params(_Params):
     q(0), Sec. 10.1 ii, clear of the wrist singularity q5 = 0 and of the joint limits);
     q(0) = q_d(0) + q0_offset, q'(0) = 0. Surface Lambda = diag(lam); gain rho (rad/s^2),
     boundary layer epsilon (rad/s). rho = 60 exceeds the requirement
-    (||w|| + eta)/lambda_min(sym B), about 46 at most along the smoothed run (reported as
+    ``(||w|| + eta)/lambda_min(sym B)``, about 46 at most along the smoothed run (reported as
     ``rho_required_max``).
 
     Integration: :class:`smcvs.sim.dynamic_plant.DynamicPlant` (semi-implicit, 10 sub-steps a
@@ -2008,7 +2008,7 @@ class KR6Params(_Params):
     rho : float, optional
         Robust gain (rad/s^2), > 0. Default 60.
     epsilon : float, optional
-        Boundary-layer radius on ||s|| of the smoothed law (rad/s), > 0. Default 0.05.
+        Boundary-layer radius on ``||s||`` of the smoothed law (rad/s), > 0. Default 0.05.
     eta : float, optional
         Reaching rate eta > 0 used for the reported gain requirement. Default 0.1.
     tf : float, optional

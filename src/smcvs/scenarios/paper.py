@@ -81,9 +81,9 @@ class Scenario:
         Switching gain u^+ > 0 of an SMC that uses the transpose J_s^T (Secs. 9.1 vi,
         10.1 iv: 3 and 2). Default 3.
     refine_q0 : bool, optional
-        Refine ``q0`` by Newton steps (:func:`refine_q0`) so that e(0) = 0 exactly, as the
-        tracking task needs (DESIGN.md sec. 4); the printed q(0) is rounded to 0.01 rad.
-        Default False.
+        Refine ``q0`` by Newton steps (:func:`smcvs.scenarios.paper.refine_q0`) so that
+        e(0) = 0 exactly, as the tracking task needs (DESIGN.md sec. 4); the printed q(0) is
+        rounded to 0.01 rad. Default False.
     section : str, optional
         The paper section the conditions come from (``"9.1"``, ``"10.1"``), for reports.
         Default ``""``.
@@ -254,7 +254,7 @@ class RunSetup:
         and the low-level loop error of eqs. 59/60 if any.
     q0 : numpy.ndarray, shape (6,)
         The initial joint configuration actually used (rad): ``scenario.q0``, refined by
-        :func:`refine_q0` when ``scenario.refine_q0``.
+        :func:`smcvs.scenarios.paper.refine_q0` when ``scenario.refine_q0``.
     belief : object, optional
         What the controller believes of the task: a ``smcvs.sim.errors.ModelBelief`` when
         model errors are active, an ``smcvs.sim.loop.IdealBelief`` otherwise; ``None`` (the
