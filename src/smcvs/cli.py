@@ -96,9 +96,9 @@ def _reproduce(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """Build the ``smcvs`` argument parser with all its subcommands.
 
-    The parser has the built-in subcommands ``run`` (one closed-loop simulation of a Sec. 9-10
-    scenario or a Sec. 11 experiment) and ``reproduce`` (the paper's simulations, Secs. 9-10),
-    plus the subcommands of every optional plugin module listed in ``_PLUGINS`` that can be
+    The built-in subcommands include ``run`` (one closed-loop simulation of a Sec. 9-10
+    scenario or a Sec. 11 experiment) and ``reproduce`` (the paper's simulations, Secs. 9-10);
+    to them are added the subcommands of every optional plugin module listed in ``_PLUGINS`` that can be
     imported (each plugin's ``register(subparsers)`` adds its own). A plugin module that is
     missing is skipped; an import error inside a present plugin propagates.
 
