@@ -98,9 +98,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     The built-in subcommands include ``run`` (one closed-loop simulation of a Sec. 9-10
     scenario or a Sec. 11 experiment) and ``reproduce`` (the paper's simulations, Secs. 9-10);
-    to them are added the subcommands of every optional plugin module listed in ``_PLUGINS`` that can be
-    imported (each plugin's ``register(subparsers)`` adds its own). A plugin module that is
-    missing is skipped; an import error inside a present plugin propagates.
+    to them are added the subcommands of every optional plugin module listed in ``_PLUGINS``
+    that can be imported (each plugin's ``register(subparsers)`` adds its own). A plugin
+    module that is missing is skipped; an import error inside a present plugin propagates.
 
     Returns
     -------
