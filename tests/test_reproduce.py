@@ -15,11 +15,9 @@ def _claims(out):
     return {c["id"]: c for c in json.loads((out / "claims.json").read_text())["claims"]}
 
 
-@pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reproduce")
-    assert main(["reproduce", "--quick", "--out", str(out)]) == 0
-    return out
+@pytest.fixture
+def quick(quick_reproduction):
+    return quick_reproduction  # conftest.py: one quick reproduction per session
 
 
 def test_quick_reproduction_writes_figures_and_claims(quick):

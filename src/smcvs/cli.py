@@ -15,7 +15,7 @@ from .control.laws import CONTROLLERS
 from .errors import ParameterError, SmcvsError
 
 #: Optional subcommand modules, each with ``register(subparsers)``.
-_PLUGINS = ("smcvs.cli_sweep", "smcvs.cli_lecture", "smcvs.cli_rsi")
+_PLUGINS = ("smcvs.cli_sweep", "smcvs.cli_lecture", "smcvs.cli_rsi", "smcvs.cli_animate")
 
 
 def _run(args) -> int:
@@ -93,6 +93,12 @@ def _reproduce(args) -> int:
     return 0
 
 
+def _write_report(args) -> int:
+    from .study.report import write_report
+    print(f"report: {write_report(args.dir)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the ``smcvs`` argument parser with all its subcommands.
 
@@ -150,6 +156,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="comma-separated subset of: simulation (Secs. 9-10.2), robustness "
                     "(10.3), experiment (11), torque (7.4), adaptive (7.3); default all")
     rp.set_defaults(func=_reproduce)
+    rr = sub.add_parser("report", help="write DIR/report.html from a stored reproduction",
+                        description="Write DIR/report.html: one offline page with the claims, "
+                        "figures, commands, run parameters and versions stored by "
+                        "'smcvs reproduce --out DIR' (nothing is re-run).")
+    rr.add_argument("dir", metavar="DIR", help="folder written by smcvs reproduce --out")
+    rr.set_defaults(func=_write_report)
     for mod in _PLUGINS:
         try:
             module = importlib.import_module(mod)

@@ -255,16 +255,55 @@ def figures(out: Path, sig: dict):
                         "tracking: ||e|| (ideal case)", fig / "tracking_error_norm.png")
 
 
+def _tagged(rows: list[dict], part: str) -> list[dict]:
+    """Mark each claim row with the part of the reproduction that produced it."""
+    for r in rows:
+        r["part"] = part
+    return rows
+
+
 #: Parts of the reproduction, in order: Secs. 9-10.2, Sec. 10.3, Sec. 11, Sec. 7.4, Sec. 7.3.
 PARTS = ("simulation", "robustness", "experiment", "torque", "adaptive")
 
 
 def reproduce(out, quick: bool = False, workers: int | None = None, log=None,
               parts=PARTS) -> dict:
-    """Run the reproduction into ``out``; return the claims table (list of rows).
+    """Run the reproduction into ``out``; return the claims table, summaries and metadata.
 
     ``parts`` selects among :data:`PARTS`; the claims table and ``meta.part_times`` (wall time
     of each part, s) cover the parts that ran.
+
+    Parameters
+    ----------
+    out : str or Path
+        Output directory (created if absent): ``runs/``, ``figures/``, ``claims.md``,
+        ``claims.json`` and each part's summaries.
+    quick : bool
+        Shortened runs (:data:`QUICK_DURATIONS` for Secs. 9-10.2, and each part's own quick
+        settings), for tests; claims that need converged runs are then reported, not judged.
+    workers : int, optional
+        Parallel runs (processes, or fast-path runs advanced together), passed to every
+        part; default each part's own (one a core; at most two for torque and adaptive).
+    log : callable, optional
+        ``log(message)``, called with progress lines; default a line on stderr.
+    parts : sequence of str
+        Which parts run, among :data:`PARTS` (``"simulation"``: Secs. 9-10.2,
+        ``"robustness"``: Sec. 10.3, ``"experiment"``: Sec. 11, ``"torque"``: Sec. 7.4,
+        ``"adaptive"``: Sec. 7.3); default all.
+
+    Returns
+    -------
+    dict
+        ``claims``: the claims-table rows (``id``, ``section``, ``paper``, ``ours``,
+        ``holds``, ``note`` and the ``part`` that produced it); ``summaries``: the Secs.
+        9-10.2 run summaries by scenario and controller (empty without ``"simulation"``);
+        ``meta``: ``quick``, ``version``, ``wall_time``, ``parts``, ``part_times`` and the
+        run ``durations``, among others.
+
+    Raises
+    ------
+    ParameterError
+        If a name in ``parts`` is not in :data:`PARTS` (before anything runs).
     """
     from .. import __version__
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
@@ -300,30 +339,33 @@ def reproduce(out, quick: bool = False, workers: int | None = None, log=None,
             (out / "summaries.json").write_text(json.dumps(summ, indent=2) + "\n")
             return summ, got
         summaries, got = timed("simulation", simulation)
-        rows += got
+        rows += _tagged(got, "simulation")
     if "robustness" in parts:
         from .robustness import robustness_study
         robust = timed("robustness", lambda: robustness_study(out, quick=quick, workers=workers,
                                                               log=log))
-        rows += robust["claims"]
+        rows += _tagged(robust["claims"], "robustness")
         (out / "robustness.json").write_text(json.dumps(
             {"single": robust["single"], "combined": robust["combined"]}, indent=2) + "\n")
     if "experiment" in parts:
         from .experiment import reproduce_experiments
-        rows += timed("experiment", lambda: reproduce_experiments(out, quick=quick,
-                                                                  workers=workers, log=log))
+        rows += _tagged(timed("experiment", lambda: reproduce_experiments(
+            out, quick=quick, workers=workers, log=log)), "experiment")
     if "torque" in parts:
         from .torque import torque_study
-        rows += timed("torque", lambda: torque_study(out, quick=quick, workers=workers, log=log))
+        rows += _tagged(timed("torque", lambda: torque_study(
+            out, quick=quick, workers=workers, log=log)), "torque")
     if "adaptive" in parts:
         from .adaptive import adaptive_study
-        rows += timed("adaptive", lambda: adaptive_study(out, quick=quick, workers=workers,
-                                                         log=log))
+        rows += _tagged(timed("adaptive", lambda: adaptive_study(
+            out, quick=quick, workers=workers, log=log)), "adaptive")
+    from .report import environment, write_report
     meta = {"quick": quick, "version": __version__, "wall_time": time.perf_counter() - start,
-            "parts": list(parts), "part_times": times,
+            "parts": list(parts), "part_times": times, "environment": environment(),
             "durations": {s: get_scenario(s).duration if not quick else QUICK_DURATIONS[s]
                           for s in ("positioning", "tracking")}}
     write_claims(out, rows, meta)
+    log(f"report: {write_report(out)}")
     log(f"claims: {sum(r['holds'] is True for r in rows)} hold, "
         f"{sum(r['holds'] is False for r in rows)} do not, "
         f"{sum(r['holds'] is None for r in rows)} reported -> {out / 'claims.md'}")
