@@ -13,14 +13,15 @@ values gave the same band with ``J_s^+`` and a wider one with ``J_s^T``):
 ``K_bar = 1e4`` (1/s per unit of phi), ``eps(t) = 4 u+(t) Ts`` (Plestan et al.'s experimental
 choice), ``mu = u_min = 1e-3 u+(0)``.
 
-Metrics (per run): ``phi_band`` = max_i max |phi_i| over the last quarter (as in the core
-summary); ``phi_median_last_quarter`` its typical value (median of ||phi||_inf over the last quarter);
-``phi_max_after`` = max ||phi||_inf for t >= ``SETTLE`` (after the gain's first
+Metrics (per run): ``phi_band`` = ``max_i max |phi_i|`` over the last quarter (as in the core
+summary); ``phi_median_last_quarter`` its typical value (median of ``||phi||_inf`` over the last
+quarter); ``phi_max_after`` = ``max ||phi||_inf`` for t >= ``SETTLE`` (after the gain's first
 descent; tracking starts on the surface, so there is no reaching phase);
-``chattering_amplitude`` = mean over the last quarter of max_i |phi_i,k+1 - phi_i,k| (the
-step of the switching, ~ Ts u+ for J_s^+); the gain's min / median / max after ``SETTLE``;
-``needed_gain`` = max_k ||(phi_k+1 - phi_k)/Ts + u+_k sign(phi_k)||_inf, the disturbance
-``|L_f phi|`` the gain had to dominate (exact for J_s^+, where ``L_g phi u = -u+ sign(phi)``).
+``chattering_amplitude`` = mean over the last quarter of ``max_i |phi_i,k+1 - phi_i,k|`` (the
+step of the switching, ~ ``Ts u+`` for ``J_s^+``); the gain's min / median / max after
+``SETTLE``; ``needed_gain`` = ``max_k ||(phi_k+1 - phi_k)/Ts + u+_k sign(phi_k)||_inf``, the
+disturbance ``|L_f phi|`` the gain had to dominate (exact for ``J_s^+``, where
+``L_g phi u = -u+ sign(phi)``).
 """
 
 from __future__ import annotations
@@ -60,6 +61,24 @@ def needed_gain(phi, u_plus, ts: float, gamma: float = 1.0) -> np.ndarray:
     For a law whose input term is ``L_g phi u = -gamma u+ sign(phi)`` (``J_s^+``: gamma = 1;
     eq. 53/57 with ``M_hat = (1 + m) M``: gamma = 1 + m) this is the drift ``|L_f phi|`` of the
     step: sliding holds while ``gamma u+`` exceeds it.
+
+    Parameters
+    ----------
+    phi : array_like (N, m)
+        The recorded constraint ``phi``, one row a sample.
+    u_plus : float or array_like (N,)
+        The switching gain ``u+``: fixed, or its value at each sample (an adaptive gain's
+        history).
+    ts : float
+        Sampling time ``Ts`` of the run (s).
+    gamma : float
+        Scalar input gain of the law (see above); default 1.
+
+    Returns
+    -------
+    ndarray (N - 1,)
+        The infinity norm of the drift estimate at each step (empty for fewer than two
+        samples).
     """
     phi = np.asarray(phi, dtype=float)
     u = np.broadcast_to(np.asarray(u_plus, dtype=float), (phi.shape[0],))
@@ -70,7 +89,33 @@ def needed_gain(phi, u_plus, ts: float, gamma: float = 1.0) -> np.ndarray:
 
 
 def gain_metrics(t, phi, u_plus, ts: float, settle: float = SETTLE, eps=None) -> dict:
-    """Band, chattering amplitude and gain statistics of one run (see the module notes)."""
+    """Band, chattering amplitude and gain statistics of one run (see the module notes).
+
+    Parameters
+    ----------
+    t : array_like (N,)
+        Sample times (s).
+    phi : array_like (N, m)
+        The recorded constraint ``phi``.
+    u_plus : float or array_like (N,)
+        The switching gain, fixed or at each sample.
+    ts : float
+        Sampling time ``Ts`` (s).
+    settle : float
+        Start of the "after" window (s), at most half the run; default :data:`SETTLE`.
+    eps : array_like (N,), optional
+        The adaptive law's target band ``eps(t)`` at each sample; adds
+        ``fraction_outside_eps_after`` and ``max_phi_over_eps_after``.
+
+    Returns
+    -------
+    dict
+        ``phi_band``, ``phi_median_last_quarter``, ``phi_max_after``,
+        ``chattering_amplitude``, ``u_plus_min_after`` / ``_median_after`` / ``_max_after``,
+        ``t_u_plus_max_after``, ``u_plus_final``, ``needed_gain_max_after`` (with gamma = 1,
+        so exact for ``J_s^+`` only) and ``settle`` (the window start used); empty for fewer
+        than four samples.
+    """
     t, phi = np.asarray(t), np.asarray(phi)
     u = np.broadcast_to(np.asarray(u_plus, dtype=float), t.shape)
     n = len(t)
@@ -109,6 +154,9 @@ def run_adaptive(scenario: Scenario, controller: str, gain: AdaptiveGain | str |
     Parameters
     ----------
     scenario : Scenario
+        The task conditions (:class:`smcvs.scenarios.paper.Scenario`): its ``ts`` and
+        ``duration`` set the run, and its fixed gain for ``controller`` (Secs. 9.1 vi,
+        10.1 iv) is the fixed-gain case and the start of a gain built from a name.
     controller : str
         An SMC of :data:`smcvs.control.laws.CONTROLLERS` (``smc-*``).
     gain : AdaptiveGain, str or None
@@ -118,11 +166,31 @@ def run_adaptive(scenario: Scenario, controller: str, gain: AdaptiveGain | str |
     out : path, optional
         Write ``summary.json`` and ``signals.npz`` (with ``u_plus`` and ``eps`` arrays).
     errors : ModelErrors, optional
+        Modelling errors of Sec. 10.3 in the controller's belief
+        (:class:`smcvs.sim.errors.ModelErrors`); default none.
+    robot : KukaKR6R900, optional
+        The true robot; default a new :class:`smcvs.robot.KukaKR6R900`.
+    progress : callable, optional
+        ``progress(k, n)``, passed to :func:`smcvs.sim.loop.simulate`.
+    **params
+        Adaptation parameters overriding :data:`ADAPTIVE_PARAMS` when ``gain`` is a name
+        (``rate``, ``band_factor``, ``epsilon``, ``u_min``, ``u_max``, ``mu``; see
+        :func:`smcvs.control.adaptive.make_adaptive_gain`); unused otherwise.
 
     Returns
     -------
-    summary, result, gain
-        The core summary plus ``adaptive`` (the gain's parameters) and ``gain_metrics``.
+    summary : dict
+        The core summary plus ``adaptive`` (the gain's parameters, None for the fixed gain)
+        and ``gain_metrics`` (:func:`gain_metrics`, plus ``max_error_last_quarter``).
+    result : SimResult
+        The recorded run; ``extra["u_plus"]`` (and ``extra["eps"]``) hold the gain history.
+    gain : AdaptiveGain or None
+        The gain used (built from its name if one was given).
+
+    Raises
+    ------
+    ParameterError
+        If ``controller`` is not an SMC.
     """
     robot = robot or KukaKR6R900()
     if not controller.startswith("smc-"):
@@ -192,9 +260,27 @@ def adaptive_study(out, quick: bool = False, workers: int | None = None, log=Non
     """Fixed vs adaptive switching gain on the tracking task; return the claim rows.
 
     Writes ``runs/adaptive/<case>/`` (summary.json, signals.npz), ``adaptive.json`` (all the
-    summaries) and ``figures/adaptive_*.png`` (the gain's time history, ||phi||_inf against
-    eps(t) and the fixed gain's band) into ``out``. ``quick`` shortens the runs to
+    summaries) and ``figures/adaptive_*.png`` (the gain's time history, ``||phi||_inf`` against
+    ``eps(t)`` and the fixed gain's band) into ``out``. ``quick`` shortens the runs to
     :data:`QUICK_DURATION` seconds. Rows are marked "beyond the paper" in their section.
+
+    Parameters
+    ----------
+    out : str or Path
+        The reproduction's output directory.
+    quick : bool
+        Run :data:`QUICK_DURATION` s instead of the tracking task's 15 s (for tests).
+    workers : int, optional
+        Parallel processes; default ``min(2, cores)``; 1 runs in this process.
+    log : callable, optional
+        ``log(message)``, called with a progress line as each run finishes; default silent.
+
+    Returns
+    -------
+    list of dict
+        The claims-table rows (``id``, ``section``, ``paper``, ``ours``, ``holds``,
+        ``note``) in the format of :mod:`smcvs.study.reproduce`: one per SMC of
+        :data:`ADAPTIVE_CONTROLLERS`, plus one (reported only) for the increase-only law.
     """
     from ..plots import torque as P   # plots read recorded arrays only
 

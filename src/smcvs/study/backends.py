@@ -82,7 +82,22 @@ class LocalBackend:
                                       initializer=_init_worker, initargs=(os.getpid(),))
 
     def submit(self, run, attempt: int) -> cf.Future:
-        """Start ``run`` on a worker (on a fresh pool if a worker died and broke this one)."""
+        """Start ``run`` on a worker (on a fresh pool if a worker died and broke this one).
+
+        Parameters
+        ----------
+        run : Run
+            The run (:class:`smcvs.study.spec.Run`): its ``params`` are sent to
+            :func:`smcvs.study.worker.execute` in the worker process.
+        attempt : int
+            How many times the run has been started, this one included (1 first); not used
+            locally, part of the interface shared with :class:`DaskBackend`.
+
+        Returns
+        -------
+        concurrent.futures.Future
+            Resolves to the result dict of :func:`smcvs.study.worker.execute`.
+        """
         try:
             return self._pool.submit(execute, self.run_function, run.params)
         except BrokenProcessPool:
@@ -92,12 +107,43 @@ class LocalBackend:
             return self._pool.submit(execute, self.run_function, run.params)
 
     def wait(self, futures, timeout: float) -> set:
-        """Return the futures among ``futures`` that finish within ``timeout`` seconds."""
+        """Return the futures among ``futures`` that finish within ``timeout`` seconds.
+
+        Parameters
+        ----------
+        futures : iterable of concurrent.futures.Future
+            The runs in flight.
+        timeout : float
+            Longest wait (s); returns as soon as one of them finishes.
+
+        Returns
+        -------
+        set of concurrent.futures.Future
+            The finished ones (empty after a timeout).
+        """
         done, _ = cf.wait(list(futures), timeout=timeout, return_when=cf.FIRST_COMPLETED)
         return done
 
     def outcome(self, future: cf.Future):
-        """``("done", result)`` or ``("retry", why)`` when the worker process died."""
+        """``("done", result)`` or ``("retry", why)`` when the worker process died.
+
+        Parameters
+        ----------
+        future : concurrent.futures.Future
+            A finished future of :meth:`submit`.
+
+        Returns
+        -------
+        tuple of (str, object)
+            ``("done", result_dict)``, or ``("retry", "worker process died")`` when the pool
+            broke under the run.
+
+        Raises
+        ------
+        Exception
+            Any other exception of the future (e.g. the run function cannot be imported in
+            the worker): a broken installation stops the sweep.
+        """
         exc = future.exception()
         if exc is None:
             return "done", future.result()
@@ -106,7 +152,15 @@ class LocalBackend:
         raise exc
 
     def close(self, kill: bool = False) -> None:
-        """Shut the pool down; with ``kill``, terminate the runs in flight first."""
+        """Shut the pool down; with ``kill``, terminate the runs in flight first.
+
+        Parameters
+        ----------
+        kill : bool
+            Terminate the worker processes (SIGTERM) before shutting down, so that Ctrl-C
+            does not wait for the runs in flight; their pending futures are cancelled.
+            Default False: wait for the workers to exit.
+        """
         if kill:
             # ProcessPoolExecutor has no public way to stop running calls before Python 3.14
             # (terminate_workers); the workers hold no state worth keeping.
@@ -137,7 +191,22 @@ class DaskBackend:
         self._live = set()
 
     def submit(self, run, attempt: int):
-        """Submit ``run`` to the scheduler (a fresh key for each attempt)."""
+        """Submit ``run`` to the scheduler (a fresh key for each attempt).
+
+        Parameters
+        ----------
+        run : Run
+            The run (:class:`smcvs.study.spec.Run`); its id and ``attempt`` name the task
+            (``smcvs-run-<run_id>-<token>-<attempt>``), so that a retry is never mistaken for
+            the earlier attempt's result.
+        attempt : int
+            How many times the run has been started, this one included (1 first).
+
+        Returns
+        -------
+        distributed.Future
+            Resolves to the result dict of :func:`smcvs.study.worker.execute`.
+        """
         future = self.client.submit(execute, self.run_function, run.params, pure=False,
                                     key=f"smcvs-run-{run.run_id}-{self._token}-{attempt}")
         self._completed.add(future)
@@ -145,7 +214,20 @@ class DaskBackend:
         return future
 
     def wait(self, futures, timeout: float) -> list:
-        """Return the futures that finished (polling for at most ``timeout`` seconds)."""
+        """Return the futures that finished (polling for at most ``timeout`` seconds).
+
+        Parameters
+        ----------
+        futures : collection of distributed.Future
+            The runs in flight; finished futures not among them are dropped.
+        timeout : float
+            Longest wait (s), polled every 50 ms.
+
+        Returns
+        -------
+        list of distributed.Future
+            The finished ones among ``futures`` (empty after a timeout).
+        """
         deadline = time.monotonic() + timeout
         while not self._completed.has_ready() and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -153,7 +235,28 @@ class DaskBackend:
 
     def outcome(self, future):
         """``("done", result)``, or ``("done", failed result)`` after ``KilledWorker``, or
-        ``("retry", why)`` for a cancelled or lost future."""
+        ``("retry", why)`` for a cancelled or lost future.
+
+        The future is released on the cluster in every case.
+
+        Parameters
+        ----------
+        future : distributed.Future
+            A finished future of :meth:`submit`.
+
+        Returns
+        -------
+        tuple of (str, object)
+            ``("done", result_dict)``; ``("done", failed)`` with the reason
+            ``KILLED_REASON`` when Dask gave up on the run; ``("retry", "future
+            cancelled")`` or ``("retry", "future lost")``.
+
+        Raises
+        ------
+        Exception
+            Any other error of the task (e.g. the run function cannot be imported on the
+            workers).
+        """
         from distributed import KilledWorker
 
         self._live.discard(future)
@@ -170,7 +273,14 @@ class DaskBackend:
             future.release()
 
     def close(self, kill: bool = False) -> None:
-        """Disconnect; with ``kill``, cancel the runs not finished (the cluster stays up)."""
+        """Disconnect; with ``kill``, cancel the runs not finished (the cluster stays up).
+
+        Parameters
+        ----------
+        kill : bool
+            Cancel the tasks of this sweep that are still pending or running before
+            disconnecting; default False.
+        """
         try:
             if kill and self._live:
                 self.client.cancel(list(self._live))

@@ -156,6 +156,25 @@ def run_experiment(name: str, controller: str, errors=None, overrides: dict | No
     out : path, optional
         Write ``summary.json``, ``signals.npz`` and (``figures=True``) ``run.png`` and
         ``paths.png`` there.
+    progress : callable, optional
+        ``progress(k, n)``, called by :func:`smcvs.sim.multirate.simulate_multirate` every
+        few hundred server ticks.
+    robot : KukaKR6R900, optional
+        The true robot; default a new :class:`smcvs.robot.KukaKR6R900`.
+    figures : bool
+        With ``out``, also draw the run's figures (``run.png``: errors, ``phi`` and the
+        commands; ``paths.png``: image-plane and camera paths); default True.
+
+    Returns
+    -------
+    summary : dict
+        :func:`smcvs.study.metrics.summarize` of the measured (filtered) error plus the
+        twin's fields: ``true`` (the same maxima on the true error), steady per-component
+        errors over the last ``STEADY_WINDOW`` (5 s), ``pose_estimation_error``,
+        ``vision_frames``, ``min_dot_border_distance_px``, ``timing`` and ``image``.
+    result : SimResult
+        The recorded signals; ``extra`` holds the twin's arrays (``e_true``,
+        ``pose_error``, ``uv``, ...).
 
     Raises
     ------
@@ -207,6 +226,20 @@ def save_experiment(out, summary: dict, result) -> Path:
 
 
 def load_experiment_signals(path) -> dict:
+    """Read the ``signals.npz`` of a twin run directory written by :func:`run_experiment`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The run's directory (not the archive itself).
+
+    Returns
+    -------
+    dict
+        ``{name: ndarray}``: the :class:`smcvs.sim.loop.SimResult` arrays (``t``, ``q``,
+        ``e``, ``phi``, ...) and the twin's extra arrays (``e_true``, ``pose_error``,
+        ``uv``, ...), loaded into memory.
+    """
     with np.load(Path(path) / "signals.npz") as data:
         return {k: data[k] for k in data.files}
 
@@ -429,6 +462,27 @@ def reproduce_experiments(out, quick: bool = False, workers: int | None = None,
 
     Writes ``out/runs/<scenario>/<controller>[+jacobian]/`` (one directory a run),
     ``out/figures/fig14..fig18*.png`` and ``out/experiment_summaries.json``.
+
+    Parameters
+    ----------
+    out : str or Path
+        The reproduction's output directory (created if absent).
+    quick : bool
+        Shorten the runs to :data:`QUICK_OVERRIDES` (for tests); the claims that need
+        converged runs are then reported, not judged.
+    workers : int, optional
+        Parallel processes; default one a core, at most one a run of
+        :data:`EXPERIMENT_RUNS`.
+    log : callable, optional
+        ``log(message)``, called with a progress line as each run finishes; default a line
+        on stderr.
+
+    Returns
+    -------
+    list of dict
+        The claims-table rows (``id``, ``section``, ``paper``, ``ours``, ``holds``,
+        ``note``) of Secs. 11.2-11.3 and of the IBVS and eye-to-hand runs, in the format of
+        :mod:`smcvs.study.reproduce`.
     """
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     out = Path(out)

@@ -10,7 +10,23 @@ __all__ = ["path_deviation", "summarize"]
 
 
 def path_deviation(points) -> float:
-    """Largest distance (m) of a 3-D path from the straight segment between its end points."""
+    """Largest distance (m) of a 3-D path from the straight segment between its end points.
+
+    For PBVS the ideal camera path is that straight line (Sec. 9.2, Fig. 2): this measures how
+    far a run strays from it.
+
+    Parameters
+    ----------
+    points : array_like (N, 3)
+        The path's positions (m), in order, e.g. the camera positions ``result.camera[:, :3]``.
+
+    Returns
+    -------
+    float
+        The largest distance of a point from the segment joining the first and last points
+        (m); 0 for fewer than two points, the largest distance from the start when both ends
+        coincide.
+    """
     P = np.asarray(points, dtype=float)
     if len(P) < 2:
         return 0.0
@@ -30,6 +46,29 @@ def _max(x) -> float:
 def summarize(result, setup, robot) -> dict:
     """The run's ``summary.json`` content.
 
+    Parameters
+    ----------
+    result : SimResult
+        The recorded run (:class:`smcvs.sim.loop.SimResult`), one row a sample.
+    setup : RunSetup
+        What the run was built from (:class:`smcvs.scenarios.paper.RunSetup`, or a setup with
+        the same ``scenario``, ``controller_name`` and ``parameters``): the scenario's
+        ``ts``, ``duration`` and name, and ``parameters["u_plus"]`` for the eq. 41 band.
+    robot : KukaKR6R900
+        The true robot, for the joint position and speed limits
+        (``within_limits``, ``within_speed_limits``).
+
+    Returns
+    -------
+    dict
+        JSON-ready fields: the run's identity (``controller``, ``scenario``, ``ts``,
+        ``duration``, ``errors``, ``status``, ``message``), its length (``steps``,
+        ``simulated_time``), the error metrics below, the eq. 41 chattering band
+        ``ts * u_plus`` of an SMC (None for a continuous law), the limit checks, the largest
+        joint speed, ``wall_time`` and ``parameters``.
+
+    Notes
+    -----
     ``max_error_norm`` is the max over time of ``||e||`` (6-vector, mixed m and rad, as in
     Figs. 10-12); ``max_translation_error`` / ``max_rotation_error`` the max norms of its
     translation / rotation halves; ``phi_band`` the max over components of ``max |phi_i|``

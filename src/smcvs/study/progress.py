@@ -51,7 +51,13 @@ class Progress:
         return self.total - self.ok - self.failed
 
     def add(self, status: str) -> None:
-        """Count one finished run (``"ok"`` or ``"failed"``) and redraw."""
+        """Count one finished run (``"ok"`` or ``"failed"``) and redraw.
+
+        Parameters
+        ----------
+        status : str
+            The stored status of the run: ``"ok"`` counts as done, anything else as failed.
+        """
         if status == "ok":
             self.ok += 1
         else:
@@ -76,7 +82,14 @@ class Progress:
                 f"ETA {_duration(eta) if eta is not None else '--'}")
 
     def refresh(self, force: bool = False) -> None:
-        """Redraw (on a terminal) or write a line if ``interval`` has passed (elsewhere)."""
+        """Redraw (on a terminal) or write a line if ``interval`` has passed (elsewhere).
+
+        Parameters
+        ----------
+        force : bool
+            Write the line even if ``interval`` has not passed since the last one (used at
+            the end of a sweep). Nothing is written when the bar is disabled.
+        """
         if not self.enabled:
             return
         now = time.monotonic()

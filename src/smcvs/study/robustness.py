@@ -159,7 +159,35 @@ def _norm(path):
 
 
 def robustness_study(out, quick: bool = False, workers: int | None = None, log=print) -> dict:
-    """Run the Sec. 10.3 study into ``out``; return ``{"claims", "single", "combined"}``."""
+    """Run the Sec. 10.3 study into ``out``; return ``{"claims", "single", "combined"}``.
+
+    Runs the tracking task with every controller of
+    :data:`smcvs.study.reproduce.COMPARISON` under each case of :data:`CASES` (Figs. 10-11)
+    and under :data:`COMBINED` at Ts = 1 ms and 0.1 ms (Fig. 12), into
+    ``out/robustness/<case>/<controller>/`` and ``out/robustness/combined-ts<Ts>/<controller>/``,
+    and draws ``out/figures/fig10_robustness.png``, ``fig11_robustness.png`` and
+    ``fig12_sampling_time.png``.
+
+    Parameters
+    ----------
+    out : str or Path
+        The reproduction's output directory.
+    quick : bool
+        Shorten every run to 3 s (for tests); the claims are then judged on short runs.
+    workers : int, optional
+        Parallel processes; default one a core, at most one a run.
+    log : callable
+        ``log(message)``, called with a progress line as each run finishes; default
+        :func:`print`.
+
+    Returns
+    -------
+    dict
+        ``claims``: the claims-table rows of Sec. 10.3 (format of
+        :mod:`smcvs.study.reproduce`); ``single``: the summaries by case, then controller;
+        ``combined``: the summaries by Ts (as a string, ``"0.001"``, ``"0.0001"``), then
+        controller.
+    """
     out = Path(out)
     jobs = _jobs(out, quick)
     S: dict = {case: {} for case in CASES}

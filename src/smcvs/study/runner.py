@@ -26,13 +26,48 @@ ENGINES = ("fast", "reference")
 
 def run(scenario: Scenario, controller: str, out=None, progress=None, robot=None, errors=None,
         engine: str = "fast"):
-    """Simulate ``controller`` on ``scenario`` (with optional :class:`ModelErrors`);
+    """Simulate ``controller`` on ``scenario`` (with optional modelling errors);
     return ``(summary, result)``.
 
     ``engine='fast'`` (default) runs the compiled fast path (:mod:`smcvs.sim.fast`, the same
     trajectories) and falls back to the reference loop for a setup it does not support;
     ``engine='reference'`` runs :func:`smcvs.sim.loop.simulate`. The summary says which ran
     (``"engine"``, and ``"engine_note"`` with the reason of a fallback).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The task conditions (:class:`smcvs.scenarios.paper.Scenario`: Sec. 9.1 positioning,
+        Sec. 10.1 tracking, or a variant); its ``ts`` and ``duration`` set the run.
+    controller : str
+        A controller name of :data:`smcvs.control.laws.CONTROLLERS` (DESIGN.md sec. 3), e.g.
+        ``"smc-acc-pinv"`` (eq. 34) or ``"continuous-vel"`` (eq. 43).
+    out : str or Path, optional
+        Directory to write ``summary.json`` and ``signals.npz`` into (:func:`save_run`);
+        default nothing is written.
+    progress : callable, optional
+        ``progress(k, n)``, called by the simulation loop as it advances (step ``k`` of
+        ``n``).
+    robot : KukaKR6R900, optional
+        The true robot; default a new :class:`smcvs.robot.KukaKR6R900` (Table I).
+    errors : ModelErrors, optional
+        The modelling errors of Sec. 10.3 (:class:`smcvs.sim.errors.ModelErrors`, eqs. 59-64
+        and the Jacobian error) in the controller's belief; default none.
+    engine : {'fast', 'reference'}
+        Which loop runs (see above).
+
+    Returns
+    -------
+    summary : dict
+        :func:`smcvs.study.metrics.summarize` of the run plus ``engine`` (and
+        ``engine_note``).
+    result : SimResult
+        The recorded signals (:class:`smcvs.sim.loop.SimResult`).
+
+    Raises
+    ------
+    ParameterError
+        For an unknown ``engine`` or ``controller``.
     """
     engine = choice("engine", engine, ENGINES)
     robot = robot or KukaKR6R900()
@@ -57,6 +92,26 @@ def run(scenario: Scenario, controller: str, out=None, progress=None, robot=None
 
 
 def save_run(out, summary: dict, result) -> Path:
+    """Write a run's ``summary.json`` and ``signals.npz`` into the directory ``out``.
+
+    Parameters
+    ----------
+    out : str or Path
+        The run's directory (created with its parents if absent); existing files are
+        replaced.
+    summary : dict
+        The run's summary; NumPy arrays and scalars in it are written as JSON lists and
+        numbers (indented, one key a line).
+    result : SimResult
+        The recorded signals; :meth:`smcvs.sim.loop.SimResult.arrays` (``t``, ``q``, ``qd``,
+        ``qdd``, ``camera``, ``target``, ``e``, ``e_dot``, ``phi``, ``command``, one row a
+        sample) go to the compressed archive.
+
+    Returns
+    -------
+    Path
+        ``out``.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_jsonable) + "\n")
@@ -65,11 +120,36 @@ def save_run(out, summary: dict, result) -> Path:
 
 
 def load_signals(path) -> dict:
+    """Read the ``signals.npz`` of a run directory written by :func:`save_run`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The run's directory (not the archive itself).
+
+    Returns
+    -------
+    dict
+        ``{name: ndarray}`` for every array of the archive (``t``, ``q``, ``e``, ``phi``, ...
+        and any extra arrays a study added), loaded into memory.
+    """
     with np.load(Path(path) / "signals.npz") as data:
         return {k: data[k] for k in data.files}
 
 
 def load_summary(path) -> dict:
+    """Read the ``summary.json`` of a run directory written by :func:`save_run`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The run's directory.
+
+    Returns
+    -------
+    dict
+        The summary, as :func:`run` returned it (arrays as lists).
+    """
     return json.loads((Path(path) / "summary.json").read_text())
 
 

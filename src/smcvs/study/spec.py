@@ -151,7 +151,16 @@ DEFAULT_REGISTRY = Registry(
 
 @dataclass(frozen=True)
 class Run:
-    """One run of a sweep: its stable id and the parameters given to the run function."""
+    """One run of a sweep: its stable id and the parameters given to the run function.
+
+    Parameters
+    ----------
+    run_id : str
+        :func:`run_id` of ``params``: 16 hex digits, the store's primary key.
+    params : dict
+        The parameter dict handed to the run function (``scenario``, ``controller``, ``ts``,
+        ``duration``, ``seed``, ``errors``, ``gains``; see the module notes).
+    """
 
     run_id: str
     params: dict
@@ -159,9 +168,9 @@ class Run:
 
 @dataclass(frozen=True)
 class Spec:
-    """A validated sweep specification.
+    """A validated sweep specification, as :func:`parse_spec` returns it.
 
-    Attributes
+    Parameters
     ----------
     runs : tuple of Run
         The runs, in a deterministic order, without duplicates.
@@ -174,17 +183,56 @@ class Spec:
 
 
 def canonical_json(params: Mapping) -> str:
-    """Return the canonical JSON text of ``params`` (sorted keys, no spaces, exact floats)."""
+    """Return the canonical JSON text of ``params`` (sorted keys, no spaces, exact floats).
+
+    Parameters
+    ----------
+    params : mapping
+        A run's parameters: JSON-serialisable, finite numbers only.
+
+    Returns
+    -------
+    str
+        The text whose SHA-256 gives :func:`run_id`; equal parameter dicts give equal text.
+
+    Raises
+    ------
+    ValueError
+        If a value is NaN or infinite.
+    """
     return json.dumps(params, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
 def run_id(params: Mapping) -> str:
-    """Return the stable id of a run: 16 hex digits of the SHA-256 of its canonical JSON."""
+    """Return the stable id of a run: 16 hex digits of the SHA-256 of its canonical JSON.
+
+    Parameters
+    ----------
+    params : mapping
+        A run's parameters (see :func:`canonical_json`).
+
+    Returns
+    -------
+    str
+        The first 16 lower-case hex digits of the digest: the same parameters give the same
+        id in every process and Python version.
+    """
     return hashlib.sha256(canonical_json(params).encode()).hexdigest()[:16]
 
 
 def registry_for(run_function: str) -> Registry:
     """Return the ``REGISTRY`` of the run function's module, else :data:`DEFAULT_REGISTRY`.
+
+    Parameters
+    ----------
+    run_function : str
+        ``"package.module:function"``; only the module part is imported.
+
+    Returns
+    -------
+    Registry
+        The module's ``REGISTRY`` when it is a :class:`Registry`, else
+        :data:`DEFAULT_REGISTRY`.
 
     Raises
     ------
@@ -211,6 +259,17 @@ def load_spec(path, registry: Registry | None = None, run_function: str | None =
         Known names; default :func:`registry_for` of the run function.
     run_function : str, optional
         Overrides the spec's ``sweep.run_function``.
+
+    Returns
+    -------
+    Spec
+        The expanded runs and the run function, as :func:`parse_spec` gives them.
+
+    Raises
+    ------
+    ParameterError
+        If the file cannot be read (``name='spec'``), or for any error :func:`parse_spec`
+        finds.
     """
     try:
         text = Path(path).read_text()

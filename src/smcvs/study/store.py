@@ -96,6 +96,12 @@ class Store:
     def claim(self, run_function: str) -> None:
         """Tie the store to ``run_function``; refuse a store filled by another one.
 
+        Parameters
+        ----------
+        run_function : str
+            ``"package.module:function"`` of the sweep; recorded in table ``meta`` on the
+            first claim, compared with the recorded one afterwards.
+
         Raises
         ------
         ParameterError

@@ -71,9 +71,9 @@ TABLE_NAME = "results.csv"
 
 @dataclass(frozen=True)
 class SweepReport:
-    """What a sweep did.
+    """What a sweep did, as :func:`run_sweep` and :func:`run_spec` return it.
 
-    Attributes
+    Parameters
     ----------
     total : int
         Runs in the sweep.
@@ -82,7 +82,8 @@ class SweepReport:
     skipped : int
         Runs already stored when the sweep started (not run again).
     table : Path or None
-        The results table, when one was written.
+        The results table, when one was written (:func:`run_spec` sets it; :func:`run_sweep`
+        leaves None).
     """
 
     total: int

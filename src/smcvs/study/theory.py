@@ -21,14 +21,57 @@ __all__ = ["drift_from_samples", "gain_requirements"]
 
 
 def drift_from_samples(phi: np.ndarray, ts: float, u_plus: float) -> np.ndarray:
-    """``L_f phi`` at every sample but the last, from a J+ SMC run (see module docstring)."""
+    """``L_f phi`` at every sample but the last, from a J+ SMC run (see module docstring).
+
+    Parameters
+    ----------
+    phi : ndarray (N, m)
+        The recorded constraint ``phi`` (eq. 14's sliding variable), one row a sample.
+    ts : float
+        Sampling time ``Ts`` of the run (s).
+    u_plus : float
+        The run's fixed switching gain ``u+``.
+
+    Returns
+    -------
+    ndarray (N - 1, m)
+        ``(phi_{k+1} - phi_k) / Ts + sign(phi_k) u+``: the drift estimate, first order in
+        ``Ts`` and exact only with the pseudoinverse law (``L_g phi u = -sign(phi) u+``).
+    """
     return np.diff(phi, axis=0) / ts + np.sign(phi[:-1]) * u_plus
 
 
 def gain_requirements(sig: dict, ts: float, u_plus: float, oracle, skip: float = 0.0,
                       every: int = 100) -> dict:
     """Largest ``||L_f phi||_1`` (eq. 22) and ``||L_f phi||_1 / eig_min(J J^T)`` (eq. 13) along
-    the run, ignoring the first ``skip`` seconds (the reaching phase)."""
+    the run, ignoring the first ``skip`` seconds (the reaching phase).
+
+    Parameters
+    ----------
+    sig : dict
+        The run's recorded signals as :func:`smcvs.study.runner.load_signals` gives them:
+        ``t`` (N,), ``phi`` (N, m) and ``q`` (N, n) at least.
+    ts : float
+        Sampling time ``Ts`` of the run (s).
+    u_plus : float
+        The run's switching gain ``u+`` (with ``J_s^+``).
+    oracle : TaskOracle
+        The run's true task (:class:`smcvs.sim.oracle.TaskOracle`), to evaluate ``J_s`` at
+        the recorded configurations against the desired pose at each time.
+    skip : float
+        Seconds ignored at the start (the reaching phase); default 0.
+    every : int
+        ``J_s J_s^T`` is evaluated at every ``every``-th kept sample only (it costs a
+        Jacobian each); default 100.
+
+    Returns
+    -------
+    dict
+        ``pinv_bound`` (max ``||L_f phi||_1``, the eq. 22 bound), ``pinv_bound_median``,
+        ``pinv_bound_met`` (fraction of kept samples where ``||L_f phi||_1 < u+``),
+        ``transpose_bound`` (max ``||L_f phi||_1 / eig_min(J_s J_s^T)`` over the
+        subsample, the eq. 13 bound) and ``eig_min_JJt`` (smallest eigenvalue met).
+    """
     Lf = drift_from_samples(sig["phi"], ts, u_plus)
     t = sig["t"][:-1]
     keep = t >= skip

@@ -81,7 +81,47 @@ QUICK_FIGURES = ("eq53-gravity-unknown", "eq57-no-coulomb", "ct-acc-exact")
 
 @dataclass
 class TorqueSetup:
-    """Everything a torque-level run needs (see :func:`build_torque_run`)."""
+    """Everything a torque-level run needs (see :func:`build_torque_run`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The task conditions (:class:`smcvs.scenarios.paper.Scenario`); ``ts`` is also the
+        torque period.
+    controller_name : str
+        One of :data:`TORQUE_CONTROLLERS`.
+    law : object
+        The torque law: ``SmcTorque`` (eq. 53), ``SmcTorqueRate`` (eq. 57) or
+        ``ComputedTorqueVS`` (a kinematic SMC through computed torque), from
+        :mod:`smcvs.control.torque`.
+    oracle : TaskOracle
+        The true task (:class:`smcvs.sim.oracle.TaskOracle`): e, J_s and their derivatives
+        against the true target.
+    plant : DynamicPlant
+        The true arm (:class:`smcvs.sim.dynamic_plant.DynamicPlant`, eq. 50) at q(0), q'(0).
+    dynamics_belief : DynamicsBelief
+        The controller's ``M_hat`` and ``n_hat``
+        (:class:`smcvs.sim.dynamic_loop.DynamicsBelief`).
+    belief : object
+        The controller's kinematic belief: a :class:`smcvs.sim.errors.ModelBelief` when
+        ``errors`` are active, else an ideal one.
+    q0 : ndarray (n,)
+        The initial configuration used (rad), refined when the scenario asks for it.
+    errors : ModelErrors
+        Kinematic modelling errors of Sec. 10.3 (:class:`smcvs.sim.errors.ModelErrors`);
+        default none.
+    gamma : float or None
+        The scalar input gain of ``L_g phi u = -gamma u+ sign(phi)`` (``1 + m`` with
+        ``M_hat = (1 + m) M``), or None when the input matrix is not a scalar (per-joint
+        pattern, unknown payload, inexact computed-torque inner loop, kinematic errors);
+        default 1.
+    qdd0 : ndarray (n,) or None
+        The initial measured joint acceleration (rad/s^2) for the jerk-level
+        computed-torque variant (on its sliding surface), else None.
+    parameters : dict
+        JSON-ready record of the run's inputs (scenario, controller, gain, errors, dynamics
+        belief, friction, ``tau0``, q(0), q'(0), ...) for ``summary.json``.
+    """
 
     scenario: Scenario
     controller_name: str
@@ -123,8 +163,11 @@ def build_torque_run(scenario: Scenario, controller: str, *, errors: ModelErrors
     errors : ModelErrors, optional
         Kinematic modelling errors of Sec. 10.3 (the low-level ones do not apply: there is no
         low-level loop).
-    mass_error, pattern : float, str
-        The controller's inertia error (:class:`DynamicsBelief`).
+    mass_error : float
+        The controller's relative inertia error ``m`` (0.2 is +20 %, > -1).
+    pattern : {'uniform', 'joint'}
+        How ``m`` enters ``M_hat``: ``(1 + m) M``, or ``S M S`` joint by joint
+        (:class:`smcvs.sim.dynamic_loop.DynamicsBelief`).
     nle : {'none', 'gravity', 'rigid', 'full'}
         ``n_hat`` of the computed-torque variants (ignored by eqs. 53/57, which use none).
     payload_known : bool
@@ -141,6 +184,22 @@ def build_torque_run(scenario: Scenario, controller: str, *, errors: ModelErrors
         and :data:`smcvs.study.adaptive.ADAPTIVE_PARAMS`).
     substeps : int
         Plant integration sub-steps per period.
+    robot : KukaKR6R900, optional
+        The kinematic model of the true task; default a new :class:`smcvs.robot.KukaKR6R900`.
+        The dynamic plant always uses the packaged KR6 R900 parameters.
+
+    Returns
+    -------
+    TorqueSetup
+        The law, oracle, plant, beliefs, initial state, input gain ``gamma`` and the record of
+        parameters.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown ``controller``, ``plant_friction``, ``tau0``, ``pattern`` or ``nle``,
+        ``mass_error <= -1``, a negative ``u_plus``, or low-level errors in ``errors``
+        (there is no low-level loop).
     """
     kind, kin, _ = TORQUE_CONTROLLERS[choice("controller", controller, TORQUE_CONTROLLERS)]
     choice("plant_friction", plant_friction, PLANT_FRICTION)
@@ -203,6 +262,20 @@ def build_torque_run(scenario: Scenario, controller: str, *, errors: ModelErrors
 def torque_metrics(tau, ts: float) -> dict:
     """Torque size and chattering.
 
+    Parameters
+    ----------
+    tau : array_like (N, n)
+        The applied joint torques (N m), one row a control period.
+    ts : float
+        The control period (s).
+
+    Returns
+    -------
+    dict
+        The fields below; empty for fewer than two samples.
+
+    Notes
+    -----
     ``max_abs_torque`` (N m, overall and per joint); ``torque_rms`` per joint;
     ``torque_chattering`` = max over joints of the mean ``|tau_k+1 - tau_k|`` over the last
     quarter (N m a sample; the switching amplitude of eq. 53 is twice the torque) and the same
@@ -227,12 +300,33 @@ def sliding_metrics(t, phi, u_plus, ts: float, gamma: float | None = 1.0) -> dic
     """Is the sliding mode kept? ``band = 2 Ts gamma u+`` (eq. 41's ``Ts u+`` plus a drift of at
     most ``Ts |L_f phi| < Ts gamma u+`` per step while the gain is sufficient).
 
+    Parameters
+    ----------
+    t : array_like (N,)
+        Sample times (s).
+    phi : array_like (N, m)
+        The recorded constraint ``phi``.
+    u_plus : float or array_like (N,)
+        The switching gain, fixed or at each sample.
+    ts : float
+        Sampling time ``Ts`` (s).
+    gamma : float or None
+        The law's scalar input gain (:class:`TorqueSetup`); None when there is none, then
+        the band is taken with gamma = 1 and ``needed_gain_max`` is not computed.
+
+    Returns
+    -------
+    dict
+        The fields below (only ``sliding_kept`` = False for fewer than two samples).
+
+    Notes
+    -----
     Returns ``band`` (at the run's median gain), ``t_reach`` (first sample with
     ``||phi||_inf <= band``), ``phi_max_after_reach``, ``sliding_kept`` (never above the band
     after reaching, the band taken at each sample's gain), ``t_last_exit`` (the last sample
     above the band after reaching, None if none), ``kept_second_half`` (inside the band over
     the whole second half of the run) and, when ``gamma`` is known, ``needed_gain_max`` (max
-    ``|L_f phi|`` met after reaching, :func:`needed_gain`).
+    ``|L_f phi|`` met after reaching, :func:`~smcvs.study.adaptive.needed_gain`).
     """
     t, phi = np.asarray(t), np.asarray(phi)
     u = np.broadcast_to(np.asarray(u_plus, dtype=float), t.shape)
@@ -268,6 +362,8 @@ def run_torque(scenario: Scenario, controller: str, errors: ModelErrors | None =
     Parameters
     ----------
     scenario : Scenario
+        The task conditions (:class:`smcvs.scenarios.paper.Scenario`, Sec. 10.1 for
+        ``tracking``); its ``ts`` is also the torque period.
     controller : str
         One of :data:`TORQUE_CONTROLLERS`.
     errors : ModelErrors, optional
@@ -276,6 +372,9 @@ def run_torque(scenario: Scenario, controller: str, errors: ModelErrors | None =
         The controller's inertia error ``m`` (``M_hat = (1 + m) M`` by default).
     out : path, optional
         Write ``summary.json`` and ``signals.npz`` (the core arrays plus ``tau`` and ``u_plus``).
+    progress : callable, optional
+        ``progress(k, n)``, passed to :func:`smcvs.sim.dynamic_loop.simulate_dynamic` (every
+        500 steps).
     **options
         Of :func:`build_torque_run` (``pattern``, ``nle``, ``payload_known``,
         ``plant_friction``, ``tau0``, ``u_plus``, ``adaptive``, ``substeps``).
@@ -347,10 +446,29 @@ def _job(job):
 def torque_study(out, quick: bool = False, workers: int | None = None, log=None) -> list[dict]:
     """Torque-level control of the tracking task; return the claim rows.
 
-    Runs :data:`CASES` (and the kinematic smc-acc-pinv run for comparison) into
+    Runs ``CASES`` (and the kinematic smc-acc-pinv run for comparison) into
     ``out/runs/torque/<case>/``, writes ``out/torque.json`` (all summaries) and the figures
     ``out/figures/torque_<case>.png`` (errors, phi with its band, torques and their last 50 ms)
     and ``torque_errors.png``. ``quick`` shortens the runs to :data:`QUICK_DURATION` s.
+
+    Parameters
+    ----------
+    out : str or Path
+        The reproduction's output directory.
+    quick : bool
+        Run :data:`QUICK_DURATION` s instead of the tracking task's 15 s and draw only
+        three of the case figures (for tests).
+    workers : int, optional
+        Parallel processes; default ``min(2, cores)``; 1 runs in this process.
+    log : callable, optional
+        ``log(message)``, called with a progress line as each run finishes; default silent.
+
+    Returns
+    -------
+    list of dict
+        The claims-table rows (``id``, ``section``, ``paper``, ``ours``, ``holds``,
+        ``note``) of Sec. 7.4 on the dynamic plant, in the format of
+        :mod:`smcvs.study.reproduce`.
     """
     from ..plots import torque as P   # plots read recorded arrays only
 

@@ -33,10 +33,23 @@ MAX_REASON = 500
 def resolve(path: str) -> Callable:
     """Import and return the function named ``"package.module:function"``.
 
+    Parameters
+    ----------
+    path : str
+        Dotted module path and function name separated by a colon, e.g.
+        ``"smcvs.study.runner:run_one"``.
+
+    Returns
+    -------
+    callable
+        The function.
+
     Raises
     ------
     ImportError, AttributeError
         When the module or the function does not exist.
+    TypeError
+        When the name exists but is not callable.
     """
     module_name, _, func_name = path.partition(":")
     func = getattr(importlib.import_module(module_name), func_name)
@@ -47,6 +60,14 @@ def resolve(path: str) -> Callable:
 
 def execute(run_function: str, params: dict) -> dict:
     """Run ``run_function(params)`` and return the outcome as a plain dict.
+
+    Parameters
+    ----------
+    run_function : str
+        ``"package.module:function"`` of the run function (see the module notes for its
+        contract), imported with :func:`resolve` in the worker.
+    params : dict
+        One run's parameters (``params`` of a :class:`smcvs.study.spec.Run`), passed unchanged.
 
     Returns
     -------
