@@ -71,8 +71,9 @@ class RsiMessageError(SmcvsError, ValueError):
     Parameters
     ----------
     kind : str
-        What was wrong, one of :data:`MESSAGE_ERRORS` (``"not_xml"``, ``"bad_ipoc"``,
-        ``"missing_element"``, ...); the runner and the emulator count anomalies by it.
+        What was wrong, one of :data:`~smcvs.rsi.messages.MESSAGE_ERRORS` (``"not_xml"``,
+        ``"bad_ipoc"``, ``"missing_element"``, ...); the runner and the emulator count
+        anomalies by it.
     detail : str
         Human-readable detail; only its first 200 characters are kept, so that a hostile
         datagram cannot flood the log.
@@ -249,7 +250,7 @@ class RsiCodec:
         Parameters
         ----------
         data : bytes
-            One UDP payload from the controller (at most :data:`MAX_DATAGRAM` bytes).
+            One UDP payload from the controller (at most :data:`~smcvs.rsi.messages.MAX_DATAGRAM` bytes).
 
         Returns
         -------
@@ -372,7 +373,7 @@ class RsiCodec:
         Parameters
         ----------
         data : bytes
-            One UDP payload from the PC (at most :data:`MAX_DATAGRAM` bytes).
+            One UDP payload from the PC (at most :data:`~smcvs.rsi.messages.MAX_DATAGRAM` bytes).
 
         Returns
         -------

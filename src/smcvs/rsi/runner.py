@@ -212,7 +212,7 @@ class RunnerOptions:
         datagram, else ``AIPos``), relative ones are increments per cycle.
     limits : SafetyLimits
         Joint range, maximum correction per cycle, accepted acceleration and braking
-        deceleration of the command; default :meth:`SafetyLimits.kr6r900`.
+        deceleration of the command; default :meth:`SafetyLimits.kr6r900() <smcvs.rsi.safety.SafetyLimits.kr6r900>`.
     stale_after : float, optional
         Age (s) after which the control thread's last command is stale and the runner holds;
         default 3 control periods.
@@ -354,7 +354,7 @@ class ServoCore:
         Set by the control thread to make the server hold at once (the reason, e.g. a
         controller error), None to resume.
     snapshot : Snapshot or None
-        The latest :class:`Snapshot` the server published; None before the session starts.
+        The latest :class:`~smcvs.rsi.runner.Snapshot` the server published; None before the session starts.
 
     Raises
     ------
@@ -738,7 +738,7 @@ class ServoRunner:
         Runner settings; default ``RunnerOptions()`` (KR C4 at 4 ms, absolute corrections).
     bind : (host, port), optional
         Where to listen; default ``(IP_NUMBER, PORT)`` of the configuration. Port 0 picks a
-        free port (see :attr:`address`).
+        free port (then read it from the runner's ``address`` attribute).
 
     Examples
     --------
