@@ -158,7 +158,9 @@ def error_norm_figure(series: dict, title: str, path) -> Path:
     return _save(fig, path)
 
 
-_STYLE = {"continuous": "-", "pinv": "--", "transpose": ":"}
+#: The paper's line styles of Figs. 10-12: continuous solid blue, J+ dashed magenta, J^T
+#: dotted red.
+_STYLE = {"continuous": ("-", "tab:blue"), "pinv": ("--", "m"), "transpose": (":", "r")}
 
 
 def error_norm_panels(panels: dict, title: str, path) -> Path:
@@ -171,7 +173,8 @@ def error_norm_panels(panels: dict, title: str, path) -> Path:
     for a, (case, series) in zip(ax.flat, panels.items()):
         for label, (t, en) in series.items():
             kind = "continuous" if label.startswith("continuous") else label.rsplit("-", 1)[-1]
-            a.semilogy(t, np.maximum(en, 1e-16), _STYLE.get(kind, "-"), label=label)
+            style, colour = _STYLE.get(kind, ("-", None))
+            a.semilogy(t, np.maximum(en, 1e-16), style, color=colour, label=label)
         a.set_ylim(bottom=1e-7)  # e(0) = 0 exactly would squash the scale
         a.set(title=case, xlabel="t (s)", ylabel="||e||")
         a.grid(True, which="both", alpha=0.3)
