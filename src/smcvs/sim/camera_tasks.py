@@ -59,24 +59,85 @@ class _EyeInHand:
         self.desired_cMo = self.csMo  # the object as the desired camera sees it
 
     def camera_pose(self, q) -> np.ndarray:
-        """``F_M_C(q)``."""
+        """``F_M_C(q)``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            True joint positions (rad).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            Pose of the camera frame C in the base/world frame F.
+        """
         return self.pbvs.camera_pose(q)
 
     def moving_pose(self, q) -> np.ndarray:
-        """The frame whose path is recorded: the camera."""
+        """The frame whose path is recorded: the camera.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            True joint positions (rad).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            ``F_M_C(q)``.
+        """
         return self.camera_pose(q)
 
     def desired_pose(self, t: float) -> np.ndarray:
-        """``F_M_C*(t) = F_M_O(t) inv(C*_M_O)``."""
+        """``F_M_C*(t) = F_M_O(t) inv(C*_M_O)``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            Desired camera pose in F at ``t`` (it moves with the target).
+        """
         return self.target.pose(t) @ self.oMcs
 
     def cMo(self, q, t: float) -> np.ndarray:
-        """True pose of the object in the camera, ``inv(F_M_C(q)) F_M_O(t)``."""
+        """True pose of the object in the camera, ``inv(F_M_C(q)) F_M_O(t)``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            True joint positions (rad).
+        t : float
+            Time (s) at which the target pose is taken.
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            Pose of the object frame O in the camera frame C, from which the image is rendered.
+        """
         return self.poses(q, t)[0]
 
     def poses(self, q, t: float):
         """``(cMo, F_M_C)``: the true object pose in the camera and the recorded frame, with one
-        forward-kinematics pass."""
+        forward-kinematics pass.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            True joint positions (rad).
+        t : float
+            Time (s) at which the target pose is taken.
+
+        Returns
+        -------
+        cMo : ndarray, shape (4, 4)
+            True pose of the object frame O in the camera frame C.
+        fMc : ndarray, shape (4, 4)
+            Camera pose in F (the recorded frame).
+        """
         fMc = self.camera_pose(q)
         return inv(fMc) @ self.target.pose(t), fMc
 
@@ -85,6 +146,20 @@ class _EyeInHand:
 
         The object's displacement ``inv(F_M_O(t)) F_M_O(t +- h)`` (known to whoever displays
         it) is applied to the measured ``cMo``; central difference of the error in time.
+
+        Parameters
+        ----------
+        cMo : ndarray, shape (4, 4)
+            Measured (estimated) pose of the object frame O in the camera frame C.
+        t : float
+            Time (s) of the measurement.
+        h : float, optional
+            Half-width (s) of the central difference in time, default 1e-3.
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            ``de/dt`` (the term of eq. 2 due to the target motion); zeros for a still target.
         """
         if not self.target.moving:
             return np.zeros(self.m)
@@ -107,8 +182,10 @@ class EyeInHandPBVS(_EyeInHand):
     Parameters
     ----------
     robot : DHRobot
+        The true arm (``fkine``, ``jacobe``); the controller's model is derived from it by
+        :meth:`model`.
     cMe : ndarray (4, 4)
-        Camera mounting (Sec. 11.1 iv).
+        Camera mounting: pose of the end effector in the camera frame (Sec. 11.1 iv).
     target : object
         ``pose(t) -> F_M_O`` and ``moving``.
     csMo : ndarray (4, 4)
@@ -119,13 +196,66 @@ class EyeInHandPBVS(_EyeInHand):
     m = 6
 
     def feature(self, cMo, uv=None, camera=None) -> FeaturePBVS:
+        """The PBVS feature of eq. 58 from a pose of the object in the camera.
+
+        Parameters
+        ----------
+        cMo : ndarray, shape (4, 4)
+            Pose of the object frame O in the camera frame C (estimated, or true); not
+            validated.
+        uv : ndarray, shape (4, 2), optional
+            Dot pixels; unused (PBVS needs only the pose), accepted for the common task
+            interface.
+        camera : CameraParameters, optional
+            Unused, as ``uv``.
+
+        Returns
+        -------
+        FeaturePBVS
+            The feature of ``C*_M_C = C*_M_O inv(cMo)``.
+        """
         return FeaturePBVS(self.csMo @ inv(cMo), check=False)
 
     def error(self, feature) -> np.ndarray:
+        """Task error ``e = s - s_ref`` with ``s_ref = 0`` (eq. 23).
+
+        Parameters
+        ----------
+        feature : FeaturePBVS
+            The feature from :meth:`feature`.
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            ``[c*t_c (m), thetau (rad)]``.
+        """
         return feature.error()
 
     def model(self, errors):
-        """The controller's ``J_s(q_reading, feature)``."""
+        """The controller's ``J_s(q_reading, feature)``.
+
+        ``J_s = L_s cVe_hat eJe_hat(q_hat)`` (eq. 3) with the joint reading ``q_hat`` of eq. 64,
+        the DH lengths of eq. 63 and the camera mounting of eq. 62, then the Jacobian error of
+        Sec. 11.3; ``L_s`` is the measured feature's.
+
+        Parameters
+        ----------
+        errors : ModelErrors
+            Modelling errors of the controller's model; each active one must be in
+            ``errors_supported`` (the low-level ones are accepted here and applied by the loop
+            to the command).
+
+        Returns
+        -------
+        callable
+            ``jacobian(q, feature) -> ndarray (6, n)``: the controller's ``J_s`` at the true
+            joint positions ``q`` (rad) and the latest measured ``feature``.
+
+        Raises
+        ------
+        ParameterError
+            If an active error is not modelled for this task (e.g. ``target-motion``).
+        """
         _check_errors(errors, self.errors_supported, self.kind)
         task = self._model_task(errors)
 
@@ -147,7 +277,7 @@ class EyeInHandIBVS(_EyeInHand):
     robot, cMe, target, csMo
         As :class:`EyeInHandPBVS`.
     points : ndarray (4, 3)
-        Dot centres in the object frame.
+        Dot centres in the object frame (m), in model order (e.g. ``MarkerTarget.points``).
     """
 
     kind = "ibvs-eye-in-hand"
@@ -161,6 +291,29 @@ class EyeInHandIBVS(_EyeInHand):
         self.s_ref = FeaturePoints.from_pose(self.points, self.csMo).s
 
     def feature(self, cMo, uv=None, camera=None) -> FeaturePoints:
+        """The point feature: normalized coordinates of the dots, depths from ``cMo``.
+
+        Parameters
+        ----------
+        cMo : ndarray, shape (4, 4)
+            Pose of the object frame O in the camera frame C (the pose estimate); it gives the
+            depths ``Z_i`` of the dots and, without ``uv``, their coordinates too.
+        uv : ndarray, shape (N, 2), optional
+            Measured dot pixels, in the order of ``points``; None: the exact projections at
+            ``cMo``.
+        camera : CameraParameters, optional
+            Intrinsics that convert ``uv`` to normalized coordinates; required with ``uv``.
+
+        Returns
+        -------
+        FeaturePoints
+            ``s = [x_1, y_1, ..., x_N, y_N]`` with the depths of ``cMo``.
+
+        Raises
+        ------
+        ParameterError
+            If a dot is at or behind the camera plane at ``cMo``.
+        """
         cP = self.points @ cMo[:3, :3].T + cMo[:3, 3]
         if np.any(cP[:, 2] <= 0.0):
             raise ParameterError("cMo", cMo, "a dot is behind the camera")
@@ -169,10 +322,45 @@ class EyeInHandIBVS(_EyeInHand):
         return FeaturePoints.from_pixels(uv, camera, cP[:, 2])
 
     def error(self, feature) -> np.ndarray:
+        """Task error ``e = s - s_ref`` (eq. 23), ``s_ref`` the dots at the desired pose.
+
+        Parameters
+        ----------
+        feature : FeaturePoints
+            The feature from :meth:`feature`.
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            Error of the normalized coordinates, stacked ``[x_1, y_1, ..., x_N, y_N]``
+            (``m = 2N``: 8 for the four dots).
+        """
         return feature.error(self.s_ref)
 
     def model(self, errors):
-        """The controller's ``J_s = L_s cVe eJe`` (eq. 3) with the point interaction matrix."""
+        """The controller's ``J_s = L_s cVe eJe`` (eq. 3) with the point interaction matrix.
+
+        ``L_s`` is the measured feature's (current depths of the pose estimate); ``cVe`` and
+        ``eJe`` come from the controller's model (eqs. 62-64). No Jacobian error: ``jacobian``
+        is not in ``errors_supported`` for IBVS.
+
+        Parameters
+        ----------
+        errors : ModelErrors
+            Modelling errors of the controller's model; each active one must be in
+            ``errors_supported``.
+
+        Returns
+        -------
+        callable
+            ``jacobian(q, feature) -> ndarray (m, n)``: the controller's ``J_s`` at the true
+            joint positions ``q`` (rad) and the latest measured ``feature``.
+
+        Raises
+        ------
+        ParameterError
+            If an active error is not modelled for this task.
+        """
         _check_errors(errors, self.errors_supported, self.kind)
         task = self._model_task(errors)
 
@@ -192,6 +380,8 @@ class EyeToHandPBVS:
     Parameters
     ----------
     robot : DHRobot
+        The true arm (``fkine``, ``jacob0``); the controller's model is derived from it by
+        :meth:`model`.
     fMc : ndarray (4, 4)
         Pose of the static camera in F.
     eMo : ndarray (4, 4)
@@ -212,35 +402,166 @@ class EyeToHandPBVS:
         self.target = None
 
     def camera_pose(self, q) -> np.ndarray:
+        """Pose ``F_M_C`` of the static camera, whatever the configuration.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions (rad); unused (the camera does not move with the arm).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            The camera pose in F given at construction.
+        """
         return self.eth.fMc
 
     def moving_pose(self, q) -> np.ndarray:
-        """The frame whose path is recorded: the marker frame ``F_M_O(q)``."""
+        """The frame whose path is recorded: the marker frame ``F_M_O(q)``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            True joint positions (rad).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            Pose of the marker frame O in F.
+        """
         return self.eth.fMo(q)
 
     def desired_pose(self, t: float) -> np.ndarray:
-        """Desired marker pose in F, ``F_M_C c*M_o``."""
+        """Desired marker pose in F, ``F_M_C c*M_o``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s); unused (the goal is still).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            Desired pose of the marker frame O in F.
+        """
         return self.eth.fMc @ self.cdMo
 
     def cMo(self, q, t: float) -> np.ndarray:
+        """True pose of the markers in the static camera, ``cMf F_M_E(q) eMo``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            True joint positions (rad).
+        t : float
+            Time (s); unused (the markers move only with the arm).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            Pose of the marker frame O in the camera frame C, from which the image is rendered.
+        """
         return self.eth.cMo(q)
 
     def poses(self, q, t: float):
-        """``(cMo, F_M_O)`` with one forward-kinematics pass."""
+        """``(cMo, F_M_O)`` with one forward-kinematics pass.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            True joint positions (rad).
+        t : float
+            Time (s); unused.
+
+        Returns
+        -------
+        cMo : ndarray, shape (4, 4)
+            True pose of the marker frame O in the camera frame C.
+        fMo : ndarray, shape (4, 4)
+            Pose of O in F (the recorded frame).
+        """
         fMo = self.eth.fMo(q)
         return self.eth.cMf @ fMo, fMo
 
     def target_rate(self, cMo, t: float, h: float = 1e-3) -> np.ndarray:
-        """No target motion: the camera and the desired marker pose are still."""
+        """No target motion: the camera and the desired marker pose are still.
+
+        Parameters
+        ----------
+        cMo : ndarray, shape (4, 4)
+            Measured pose of the markers in the camera; unused.
+        t : float
+            Time (s); unused.
+        h : float, optional
+            Time step (s) of the eye-in-hand tasks' central difference; unused.
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            Zeros.
+        """
         return np.zeros(self.m)
 
     def feature(self, cMo, uv=None, camera=None) -> FeaturePBVS:
+        """The PBVS feature from the pose of the markers in the static camera.
+
+        Parameters
+        ----------
+        cMo : ndarray, shape (4, 4)
+            Pose of the marker frame O in the camera frame C (estimated, or true); not
+            validated.
+        uv : ndarray, shape (4, 2), optional
+            Dot pixels; unused, accepted for the common task interface.
+        camera : CameraParameters, optional
+            Unused, as ``uv``.
+
+        Returns
+        -------
+        FeaturePBVS
+            The feature of ``C*_M_C = c*M_o inv(cMo)`` (the object frame plays the fixed
+            frame).
+        """
         return FeaturePBVS(self.cdMo @ inv(cMo), check=False)
 
     def error(self, feature) -> np.ndarray:
+        """Task error ``e = s - s_ref`` with ``s_ref = 0`` (eq. 23).
+
+        Parameters
+        ----------
+        feature : FeaturePBVS
+            The feature from :meth:`feature`.
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            ``[c*t_c (m), thetau (rad)]``.
+        """
         return feature.error()
 
     def model(self, errors):
+        """The controller's ``J_s = -L_s cV_F J_O(q_hat)`` (eq. 3 for a static camera).
+
+        ``J_O`` from the controller's DH lengths (eq. 63) at the joint reading ``q_hat``
+        (eq. 64), then the Jacobian error of Sec. 11.3; the camera pose ``F_M_C`` and the
+        marker mounting ``eMo`` are taken as known exactly.
+
+        Parameters
+        ----------
+        errors : ModelErrors
+            Modelling errors of the controller's model; each active one must be in
+            ``errors_supported`` (no camera-mounting errors in this configuration).
+
+        Returns
+        -------
+        callable
+            ``jacobian(q, feature) -> ndarray (6, n)``: the controller's ``J_s`` at the true
+            joint positions ``q`` (rad) and the latest measured ``feature``.
+
+        Raises
+        ------
+        ParameterError
+            If an active error is not modelled for this task.
+        """
         _check_errors(errors, self.errors_supported, self.kind)
         eth = EyeToHand(errors.model_robot(self.robot), self.eth.fMc, self.eth.eMo)
 
@@ -291,7 +612,19 @@ class ScreenCircleTarget:
         self.stop = stop
 
     def angle(self, t: float) -> float:
-        """``th(t)`` of the trapezoidal velocity profile (rad)."""
+        """``th(t)`` of the trapezoidal velocity profile (rad).
+
+        Parameters
+        ----------
+        t : float
+            Time (s); ``th = 0`` for ``t <= 0``, and ``th`` stays at its final value after
+            ``stop``.
+
+        Returns
+        -------
+        float
+            Angle travelled on the circle since ``t = 0`` (rad).
+        """
         a, w, ta = self.accel, self.speed, self.t_ramp
         if t <= 0.0:
             return 0.0
@@ -305,6 +638,19 @@ class ScreenCircleTarget:
         return 0.5 * a * ta * ta + w * (t - ta)
 
     def pose(self, t: float) -> np.ndarray:
+        """``F_M_O(t) = F_M_O(0) Trans(r (cos th - 1), r sin th, 0)``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            Pose of the object (marker) frame O in F; its orientation stays that of
+            ``fMo0``.
+        """
         th = self.angle(t)
         T = np.eye(4)
         T[0, 3] = self.radius * (np.cos(th) - 1.0)
@@ -312,6 +658,14 @@ class ScreenCircleTarget:
         return self.fMo0 @ T
 
     def describe(self) -> dict:
+        """The target's parameters, for the record of a run.
+
+        Returns
+        -------
+        dict
+            ``kind`` (``'screen-circle'``), ``section`` of the paper, ``radius`` (m),
+            ``speed`` (rad/s), ``accel`` (rad/s^2) and ``stop`` (s or None).
+        """
         return {"kind": "screen-circle", "section": "11.1 ix", "radius": self.radius,
                 "speed": self.speed, "accel": self.accel, "stop": self.stop}
 

@@ -3,7 +3,7 @@
 At every sample ``t_k = k Ts`` the oracle evaluates the true task at the plant's state
 (``q``, ``q'`` and ``q''(t_k^-)``, the acceleration at the end of the previous period, which is
 what differentiating a measured ``q'`` gives), the controller's belief turns it into a
-:class:`smcvs.control.Measurement` (:class:`~smcvs.sim.loop.IdealBelief` or
+:class:`~smcvs.control.laws.Measurement` (:class:`~smcvs.sim.loop.IdealBelief` or
 :class:`~smcvs.sim.errors.ModelBelief` of Sec. 10.3), a :class:`DynamicsBelief` supplies what
 the controller believes of the dynamics (``M_hat``, ``n_hat``), the torque law computes ``tau``
 (eq. 53 directly, eq. 57 integrated, or a kinematic law through a computed-torque inner loop)
@@ -47,18 +47,26 @@ class DynamicsBelief:
     ----------
     model : RobotDynamics
         The controller's dynamic model (the true one, or e.g. one without the payload).
-    mass_error : float
-        Relative inertia error ``m`` (``0.2`` is +20 %).
-    pattern : {'uniform', 'joint'}
-        ``'uniform'``: ``M_hat = (1 + m) M`` (every entry off by the same fraction: the
+    mass_error : float, optional
+        Relative inertia error ``m`` (``0.2`` is +20 %), > -1; default 0.
+    pattern : {'uniform', 'joint'}, optional
+        Default ``'uniform'``. ``'uniform'``: ``M_hat = (1 + m) M`` (every entry off by the same fraction: the
         effective switching gain of eq. 53/57 becomes ``(1 + m) u+``). ``'joint'``:
         ``M_hat = S M S`` with ``S = diag(sqrt(1 + m p))``, ``p = [-1, 1, -1, -1, -1, 1]`` the
         joint sign pattern of Sec. 10.3 (eq. 59): diagonal entries off by ``+-m`` joint by joint,
         still symmetric positive definite, and it couples the constraints (``|m| < 1``).
-    nle : {'none', 'gravity', 'rigid', 'full'}
+    nle : {'none', 'gravity', 'rigid', 'full'}, optional
         The estimate ``n_hat`` of ``H q' + F_v q' + F_s + G`` (eq. 50) given to a computed-torque
-        inner loop: nothing (the SMC torque laws of eqs. 53/57 use none), ``G`` only, the rigid
-        body terms ``H q' + G`` (friction unknown), or the model's full non-linear effects.
+        inner loop: nothing (the SMC torque laws of eqs. 53/57 use none; the default), ``G``
+        only, the rigid body terms ``H q' + G`` (friction unknown), or the model's full
+        non-linear effects.
+
+    Raises
+    ------
+    ParameterError
+        If ``model`` is not a :class:`~smcvs.robot.dynamics.RobotDynamics`, ``mass_error``
+        is ``<= -1`` (or outside ``(-1, 1)`` with ``pattern='joint'``), or ``pattern`` /
+        ``nle`` is not one of the listed names.
     """
 
     def __init__(self, model: RobotDynamics, mass_error: float = 0.0, pattern: str = "uniform",
@@ -78,10 +86,29 @@ class DynamicsBelief:
             self._s = np.sqrt(1.0 + self.mass_error * p)
 
     def describe(self) -> dict:
+        """The belief's parameters, for the record of a run.
+
+        Returns
+        -------
+        dict
+            ``mass_error``, ``pattern`` and ``nle`` as given at construction.
+        """
         return {"mass_error": self.mass_error, "pattern": self.pattern, "nle": self.nle_model}
 
     def M(self, q) -> np.ndarray:
-        """``M_hat(q)``."""
+        """``M_hat(q)``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions (rad) at which the controller evaluates its inertia.
+
+        Returns
+        -------
+        ndarray, shape (n, n)
+            The controller's joint-space inertia matrix (kg m^2): the model's ``M(q)``
+            scaled by ``mass_error`` as ``pattern`` says.
+        """
         M = self.model.M(q)
         if self.mass_error == 0.0:
             return M
@@ -90,7 +117,22 @@ class DynamicsBelief:
         return self._s[:, None] * M * self._s[None, :]
 
     def nle(self, q, qd) -> np.ndarray | None:
-        """``n_hat(q, q')``, or None for ``nle='none'``."""
+        """``n_hat(q, q')``, or None for ``nle='none'``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions (rad).
+        qd : array_like, shape (n,)
+            Joint velocities (rad/s).
+
+        Returns
+        -------
+        ndarray, shape (n,), or None
+            The controller's estimate of the non-linear joint torques (N m) of eq. 50: ``G(q)``
+            for ``'gravity'``, ``H q' + G`` for ``'rigid'``, ``H q' + F_v q' + F_s + G`` for
+            ``'full'``; None for ``'none'``. Not scaled by ``mass_error``.
+        """
         kind = self.nle_model
         if kind == "none":
             return None

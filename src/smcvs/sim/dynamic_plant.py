@@ -22,7 +22,7 @@ with ``substeps`` sub-steps. Two integrators:
     4 evaluations per sub-step. Accurate (4th order) for smooth cases and for checking the
     default (its energy error is ~1e-12 J where the default's is ~0.06 J, see the tests); but
     explicit: unless ``h < ~2.8 / max eig(M^-1 D)`` it limit-cycles around zero velocity
-    where the arm should stick (tanh width 1e-4 rad/s: |qd| ~ 4e-3 instead of 7e-5 rad/s).
+    where the arm should stick (tanh width 1e-4 rad/s: ``|qd| ~ 4e-3`` instead of 7e-5 rad/s).
 
 The external wrench ``F_ee = [f; m]`` is the wrench exerted **by the tool on the environment**
 (world frame F, moment about the tool-frame origin, as in
@@ -128,7 +128,25 @@ class DynamicPlant:
         return self._dyn
 
     def reset(self, q0, qd0=None, t: float = 0.0) -> None:
-        """Restart from a new state (counters are zeroed)."""
+        """Restart from a new state (counters are zeroed).
+
+        The acceleration is set to zero and the status back to ``"running"``, so a failed
+        plant can be reused.
+
+        Parameters
+        ----------
+        q0 : array_like, shape (n,)
+            New joint positions (rad).
+        qd0 : array_like, shape (n,), optional
+            New joint velocities (rad/s); default zero.
+        t : float, optional
+            New simulated time (s), default 0.
+
+        Raises
+        ------
+        ParameterError
+            If ``q0`` or ``qd0`` is not a finite vector of length ``n``.
+        """
         n = self.n
         self._q[:] = as_vector("q0", q0, n)
         self._qd[:] = 0.0 if qd0 is None else as_vector("qd0", qd0, n)

@@ -56,9 +56,40 @@ ERROR_NAMES = {
 
 @dataclass(frozen=True)
 class ModelErrors:
-    """The magnitudes of every modelling error (0 = absent). Fractions for the relative errors
-    (``0.2`` is 20 %), metres for ``camera_translation``, radians for ``camera_rotation`` and
-    ``joint``."""
+    """The magnitudes of every modelling error (0 = absent).
+
+    Fractions for the relative errors (``0.2`` is 20 %), metres for ``camera_translation``,
+    radians for ``camera_rotation`` and ``joint``. The relative errors must be >= 0; the
+    absolute ones may have either sign (the sign patterns ``p`` are fixed). Every field
+    defaults to 0.
+
+    Parameters
+    ----------
+    low_level : float, optional
+        ``c_e`` of eqs. 59-60 as printed (and their velocity analogue): executed command
+        ``u + c_e p o |u|``, applied by the plant's :meth:`lowlevel` hook.
+    low_level_gain : float, optional
+        ``c_e`` in the alternative reading, a per-joint gain error ``u + c_e p o u``.
+    target_motion : float, optional
+        ``t_e`` of eq. 61: ``de/dt + t_e p o |de/dt|`` (and the same on ``de'/dt``) in the
+        continuous laws' target-motion estimate.
+    camera_translation : float, optional
+        ``m_de`` of eq. 62 (m), added as ``m_de [1, -1, 1]`` to the position of ``cMe``.
+    camera_rotation : float, optional
+        ``m_re`` of eq. 62 (rad), added as ``m_re [1, -1, -1]`` to the angles ``[a, b, g]``
+        of ``cMe``'s compact pose.
+    dh : float, optional
+        ``DH_e`` of eq. 63: relative error of the DH lengths ``d`` and ``a``.
+    joint : float, optional
+        ``q_e`` of eq. 64 (rad): the controller reads ``q + q_e p``.
+    jacobian : float, optional
+        ``j_e`` of Sec. 11.3: ``J_s + j_e P o |J_s|`` with ``P = p p^T``.
+
+    Raises
+    ------
+    ParameterError
+        If a relative error is negative or any value is not finite.
+    """
 
     low_level: float = 0.0
     low_level_gain: float = 0.0
@@ -80,6 +111,23 @@ class ModelErrors:
 
     @classmethod
     def from_mapping(cls, values: dict) -> "ModelErrors":
+        """Build from ``{cli name: magnitude}``, e.g. ``{"low-level": 0.2, "joint": 0.1}``.
+
+        Parameters
+        ----------
+        values : dict of str to float
+            Magnitudes keyed by the CLI names of :data:`ERROR_NAMES` (``low-level``,
+            ``camera-translation``, ...); errors left out are 0.
+
+        Returns
+        -------
+        ModelErrors
+
+        Raises
+        ------
+        ParameterError
+            If a name is unknown or a magnitude invalid.
+        """
         kw = {}
         for name, v in values.items():
             if name not in ERROR_NAMES:
@@ -108,11 +156,35 @@ class ModelErrors:
         return hook
 
     def corrupt_target_motion(self, x: np.ndarray) -> np.ndarray:
-        """Eq. 61 on a target-motion estimate."""
+        """Eq. 61 on a target-motion estimate.
+
+        Parameters
+        ----------
+        x : ndarray, shape (6,)
+            True ``de/dt`` or ``de'/dt`` (the PBVS task: six components, one per entry of
+            the sign pattern ``p``).
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            ``x + t_e p o |x|``; ``x`` itself when ``target_motion`` is 0.
+        """
         return x if self.target_motion == 0.0 else x + self.target_motion * P_JOINT * np.abs(x)
 
     def model_cMe(self, cMe: np.ndarray) -> np.ndarray:
-        """Eq. 62 on the compact pose of ``cMe``."""
+        """Eq. 62 on the compact pose of ``cMe``.
+
+        Parameters
+        ----------
+        cMe : ndarray, shape (4, 4)
+            True camera mounting (pose of the end effector in the camera frame).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            The controller's ``cMe``: compact pose ``[x, y, z, a, b, g]`` plus
+            ``[m_de [1, -1, 1], m_re [1, -1, -1]]``; ``cMe`` itself without camera errors.
+        """
         if self.camera_translation == 0.0 and self.camera_rotation == 0.0:
             return cMe
         p = matrix_to_pose(cMe)
@@ -121,18 +193,52 @@ class ModelErrors:
         return pose_to_matrix(p)
 
     def model_robot(self, robot):
-        """Eq. 63 on the controller's DH lengths."""
+        """Eq. 63 on the controller's DH lengths.
+
+        Parameters
+        ----------
+        robot : DHRobot
+            The true arm (anything with ``d``, ``a`` and ``with_lengths(d=..., a=...)``).
+
+        Returns
+        -------
+        DHRobot
+            A copy with ``d + DH_e p_d o |d|`` and ``a + DH_e p_a o |a|``; ``robot`` itself
+            when ``dh`` is 0.
+        """
         if self.dh == 0.0:
             return robot
         return robot.with_lengths(d=robot.d + self.dh * P_D * np.abs(robot.d),
                                   a=robot.a + self.dh * P_A * np.abs(robot.a))
 
     def model_q(self, q: np.ndarray) -> np.ndarray:
-        """Eq. 64 on the controller's joint reading."""
+        """Eq. 64 on the controller's joint reading.
+
+        Parameters
+        ----------
+        q : ndarray, shape (6,)
+            True joint positions (rad).
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            The reading ``q + q_e p`` (rad); ``q`` itself when ``joint`` is 0.
+        """
         return q if self.joint == 0.0 else q + self.joint * P_JOINT
 
     def corrupt_jacobian(self, J: np.ndarray) -> np.ndarray:
-        """Sec. 11.3: ``J + j_e P o |J|`` with ``P = p p^T``."""
+        """Sec. 11.3: ``J + j_e P o |J|`` with ``P = p p^T``.
+
+        Parameters
+        ----------
+        J : ndarray, shape (6, 6)
+            The ``J_s`` of the controller's (possibly already corrupted) model.
+
+        Returns
+        -------
+        ndarray, shape (6, 6)
+            The corrupted ``J_s``; ``J`` itself when ``jacobian`` is 0.
+        """
         if self.jacobian == 0.0:
             return J
         return J + self.jacobian * np.outer(P_JOINT, P_JOINT) * np.abs(J)
@@ -147,6 +253,14 @@ class ModelBelief:
     joint error reaches ``L_s``, as listed in Sec. 10.3); then the Jacobian error of Sec. 11.3.
     ``J_s' q'`` comes from the same corrupted model, and the target-motion estimate is eq. 61 on
     the true one. The measured ``e`` and its derivatives are exact.
+
+    Parameters
+    ----------
+    oracle : TaskOracle
+        The true task (its ``task`` gives the true robot and ``cMe`` the model is derived
+        from; its ``desired_pose`` the desired camera pose).
+    errors : ModelErrors
+        The modelling errors of the controller's model.
     """
 
     def __init__(self, oracle, errors: ModelErrors):
@@ -157,10 +271,34 @@ class ModelBelief:
         self.model_task = PBVSTask(errors.model_robot(true.robot), errors.model_cMe(true.cMe))
 
     def describe(self) -> dict:
+        """The belief's modelling errors, for the record of a run.
+
+        Returns
+        -------
+        dict
+            ``{cli name: magnitude}`` of the non-zero errors (:meth:`ModelErrors.active`).
+        """
         return self.errors.active()
 
     def jacobian(self, q, fMcs, feature=None) -> np.ndarray:
-        """The controller's ``J_s`` at the true configuration ``q``."""
+        """The controller's ``J_s`` at the true configuration ``q``.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,)
+            True joint positions (rad); the model is evaluated at the reading ``q_hat``
+            (eq. 64).
+        fMcs : ndarray, shape (4, 4)
+            Desired camera pose ``F_M_C*`` in F, used to predict the feature at ``q_hat``.
+        feature : FeaturePBVS, optional
+            The true feature at ``q``; its ``L_s`` is used when there is no joint error.
+            Otherwise (or when None) ``L_s`` is that of the feature predicted at ``q_hat``.
+
+        Returns
+        -------
+        ndarray, shape (6, 6)
+            ``L_s(s_hat) cVe_hat eJe_hat(q_hat)`` with the Jacobian error of Sec. 11.3.
+        """
         err = self.errors
         q_hat = err.model_q(q)
         if feature is None or err.joint != 0.0:
@@ -168,7 +306,24 @@ class ModelBelief:
         return err.corrupt_jacobian(self.model_task.jacobian(q_hat, feature=feature))
 
     def jdot_qdot(self, q, qd, fMcs, h: float = 1e-6) -> np.ndarray:
-        """The controller's ``J_s' q'``: central difference of its ``J_s`` along ``q'``."""
+        """The controller's ``J_s' q'``: central difference of its ``J_s`` along ``q'``.
+
+        Parameters
+        ----------
+        q : array_like, shape (6,)
+            True joint positions (rad).
+        qd : array_like, shape (6,)
+            Joint velocities ``q'`` (rad/s): the direction of the difference.
+        fMcs : ndarray, shape (4, 4)
+            Desired camera pose ``F_M_C*`` in F, held fixed (target frozen).
+        h : float, optional
+            Length (rad) of the joint-space step ``q +- h q'/|q'|``, default 1e-6.
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            The model's ``J_s' q'`` (eq. 4); zeros when ``q' = 0``.
+        """
         nrm = float(np.linalg.norm(qd))
         if nrm == 0.0:
             return np.zeros(6)
@@ -176,6 +331,29 @@ class ModelBelief:
         return (self.jacobian(q + dt * qd, fMcs) - self.jacobian(q - dt * qd, fMcs)) @ qd / (2 * dt)
 
     def measurement(self, truth, q, qd, qdd, t) -> Measurement:
+        """The controller's measurement: the true errors with its own ``J_s`` and estimates.
+
+        Parameters
+        ----------
+        truth : TaskState
+            Exact task quantities from :meth:`smcvs.sim.oracle.TaskOracle.evaluate`.
+        q : ndarray, shape (6,)
+            True joint positions (rad).
+        qd : ndarray, shape (6,)
+            Joint velocities (rad/s), passed on as ``q_dot``.
+        qdd : ndarray, shape (6,)
+            Joint accelerations (rad/s^2), passed on as ``q_ddot``.
+        t : float
+            Time (s), for the desired camera pose.
+
+        Returns
+        -------
+        Measurement
+            ``e``, ``e_dot``, ``e_ddot`` of ``truth``; ``J`` and ``Jdot_qdot`` of the
+            corrupted model (the true ones when no kinematic error is active;
+            ``Jdot_qdot`` stays NaN when the truth's is, i.e. without second-order terms);
+            ``de_dt``, ``dde_dt`` corrupted by eq. 61.
+        """
         err = self.errors
         if err.any_model:
             fMcs = self.oracle.desired_pose(t)
@@ -190,7 +368,26 @@ class ModelBelief:
 
 
 def parse_error(text: str) -> tuple[str, float]:
-    """Parse ``NAME=VALUE`` (``VALUE`` a number, or a percentage such as ``20%``)."""
+    """Parse ``NAME=VALUE`` (``VALUE`` a number, or a percentage such as ``20%``).
+
+    Parameters
+    ----------
+    text : str
+        One ``--error`` option of the CLI, e.g. ``"low-level=20%"`` or ``"joint=0.1"``;
+        ``NAME`` is a key of :data:`ERROR_NAMES`, spaces around ``=`` are ignored.
+
+    Returns
+    -------
+    name : str
+        The CLI name of the error.
+    value : float
+        Its magnitude (a percentage divided by 100).
+
+    Raises
+    ------
+    ParameterError
+        If ``=`` is missing, the name is unknown or the value is not a number.
+    """
     if "=" not in text:
         raise ParameterError("--error", text, "must be NAME=VALUE, e.g. low-level=0.2")
     name, value = (s.strip() for s in text.split("=", 1))

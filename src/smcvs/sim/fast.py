@@ -4,7 +4,7 @@ in microseconds per step.
 :func:`simulate_fast` takes exactly what :func:`smcvs.scenarios.paper.build_run` returns and gives
 the same :class:`~smcvs.sim.loop.SimResult` as the reference loop (same fields, statuses and
 messages); :func:`simulate_batch` advances many independent runs in parallel over the cores
-(each run one compiled call of the whole loop, without the GIL). The kernels (:mod:`smcvs.sim._fast_kernels`) follow Pinocchio's
+(each run one compiled call of the whole loop, without the GIL). The kernels (``smcvs.sim._fast_kernels``) follow Pinocchio's
 Model/Data split: :func:`fast_model` reads an immutable set of arrays from the reference objects
 (the DH table, base and tool of the :class:`~smcvs.robot.dh.DHRobot`, ``cMe``, ``cVe``, the
 gains, the error magnitudes: one source of truth), and each run gets its own preallocated
@@ -20,7 +20,7 @@ Anything else (another inverse, an adaptive ``u+``, a user controller, target or
 :class:`Unsupported`; :func:`supported` says why, and callers fall back to the reference loop.
 
 Agreement with the reference: the kernels round like NumPy's OpenBLAS products (see
-:mod:`smcvs.sim._fast_kernels`; :func:`blas_compatible` checks it on this machine), so the
+``smcvs.sim._fast_kernels``; :func:`blas_compatible` checks it on this machine), so the
 trajectories are the reference's up to the inverse of the law. ``J_s`` is square and, past the
 loop's singularity check, nonsingular: by default (``pinv="lu"``) ``J_s^+ = J_s^-1`` comes from
 an LU factorisation, the reference's rule ``sigma_min / sigma_max <= rcond`` from a bound on the
@@ -61,7 +61,41 @@ class Unsupported(ValueError):
 
 @dataclass(frozen=True)
 class FastModel:
-    """The immutable model of one run, as arrays for the kernels (see ``_fast_kernels``)."""
+    """The immutable model of one run, as arrays for the kernels (see ``_fast_kernels``).
+
+    Built by :func:`fast_model`; the slot indices (``I_*``, ``F_*``, ``V_*``) are the
+    constants of ``smcvs.sim._fast_kernels``.
+
+    Parameters
+    ----------
+    ip : ndarray, shape (17,), dtype int64
+        Integer flags: command order, law family, inverse, surface order, second-order terms,
+        target kind, target-motion estimate, which modelling errors are active, speed check,
+        ``pinv`` method, DH error, and whether each ``cVe`` has a zero upper-right block.
+    fp : ndarray, shape (10,)
+        Float parameters: ``Ts`` (s), ``u+``, the surface gains ``K1``, ``K2``, the scalar
+        ``c`` of ``L_g phi = c J_s`` (1, ``Ka`` or ``Kj2``, eqs. 25, 31, 37; 1 for the
+        continuous laws), ``rcond``, the time step of the oracle's differences ``h_t`` (s), the
+        joint step of ``J_s' q'`` (rad), ``min_sigma_ratio``, and the exponent 2 of the
+        ``pow`` call.
+    dh : ndarray, shape (2, 6, 5)
+        DH tables of the true robot and of the controller's robot, per joint
+        ``[d, a, offset, cos alpha, sin alpha]`` (m, m, rad, -, -).
+    mats : ndarray, shape (5, 4, 4)
+        ``base``, ``tool``, ``eMc``, the static ``F_M_C*`` (identity for a moving target)
+        and ``oMcs = inv(C*_M_O)``.
+    cve : ndarray, shape (2, 6, 6)
+        Twist transforms ``cVe`` of the true and of the controller's camera mounting.
+    vecs : ndarray, shape (8, 6)
+        Initial ``q``, ``q'``, ``q''``; the speed stop ``speed_factor * qd_max`` (rad/s);
+        the sign patterns scaled by the errors, ``q_e p``, ``t_e p``, ``c_e p`` and ``c_g p``.
+    jepp : ndarray, shape (6, 6)
+        ``j_e P`` of the Jacobian error (Sec. 11.3), ``P = p p^T``.
+    qd_max : ndarray, shape (6,), or None
+        Joint speed limits of the true robot (rad/s); None: no speed check.
+    speed_factor : float
+        Multiple of ``qd_max`` beyond which a run stops with ``left-workspace``.
+    """
 
     ip: np.ndarray
     fp: np.ndarray
@@ -75,10 +109,13 @@ class FastModel:
 
     @property
     def ts(self) -> float:
+        """Sampling time ``Ts`` of the run (s)."""
         return float(self.fp[K.F_TS])
 
     @property
     def rcond(self) -> float:
+        """``rcond`` of the law's pseudoinverse: ``J_s`` is singular when
+        ``sigma_min / sigma_max <= rcond`` (1e-10 for the transpose, unused)."""
         return float(self.fp[K.F_RCOND])
 
 
@@ -113,10 +150,32 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
                pinv: str = "lu") -> FastModel:
     """Read the model arrays of one run from a :class:`~smcvs.scenarios.paper.RunSetup`.
 
+    Parameters
+    ----------
+    setup : smcvs.scenarios.paper.RunSetup
+        What :func:`~smcvs.scenarios.paper.build_run` returns: its controller, oracle,
+        belief and plant (initial state, low-level hook) are read, not modified.
+    ts : float
+        Sampling time (s), > 0.
+    min_sigma_ratio : float, optional
+        Stop with ``left-workspace`` when the true ``J_s`` has ``sigma_min / sigma_max``
+        below this (as :func:`~smcvs.sim.loop.simulate`); default 1e-6.
+    speed_factor : float, optional
+        Stop with ``left-workspace`` when a joint is faster than ``speed_factor`` times its
+        limit; default 2.
+    pinv : {'lu', 'jacobi', 'lapack'}, optional
+        How the kernels compute ``J_s^+`` (see :func:`simulate_fast`); default ``'lu'``.
+
+    Returns
+    -------
+    FastModel
+
     Raises
     ------
     Unsupported
         When the setup uses something the fast path does not implement.
+    ParameterError
+        If ``ts`` is not > 0 or ``pinv`` is not one of the three names.
     """
     from ..control.laws import ContinuousVS, SlidingModeVS
     from ..robot.dh import DHRobot
@@ -231,7 +290,21 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
 
 
 def supported(setup) -> tuple[bool, str]:
-    """``(True, "")`` when :func:`simulate_fast` can run ``setup``, else ``(False, reason)``."""
+    """``(True, "")`` when :func:`simulate_fast` can run ``setup``, else ``(False, reason)``.
+
+    Parameters
+    ----------
+    setup : smcvs.scenarios.paper.RunSetup
+        The run to check (as for :func:`fast_model`).
+
+    Returns
+    -------
+    ok : bool
+        Whether the fast path implements everything the setup uses.
+    reason : str
+        The message of the :class:`Unsupported` raised by :func:`fast_model`; empty when
+        ``ok``.
+    """
     try:
         fast_model(setup, 1e-3)
     except Unsupported as exc:
@@ -347,23 +420,35 @@ def simulate_batch(setups, ts=None, duration=None, *, reduce=None, threads: int 
     ts, duration : float or sequence of float, optional
         Per run or for all; default: each setup's scenario.
     reduce : callable, optional
-        ``reduce(result, setup)`` is applied to each :class:`SimResult` as soon as its chunk is
-        done and its value is returned instead of the result (e.g. a summary), so that the
-        records of a large batch never sit in memory together.
+        ``reduce(result, setup)`` is applied to each :class:`~smcvs.sim.loop.SimResult` as
+        soon as its chunk is done and its value is returned instead of the result (e.g. a
+        summary), so that the records of a large batch never sit in memory together.
     threads : int, optional
         Parallel runs (default: Numba's thread count, one per core).
-    max_rows : int
+    max_rows : int, optional
         Recorded samples (over all runs) held at once; larger batches run in chunks (51
-        floats, 408 bytes, per sample).
-    fallback : bool
+        floats, 408 bytes, per sample). Default 2 000 000.
+    min_sigma_ratio, speed_factor : float, optional
+        The stop rules of :func:`~smcvs.sim.loop.simulate`, for every run (defaults 1e-6
+        and 2).
+    pinv : {'lu', 'jacobi', 'lapack'}, optional
+        How ``J_s^+`` is computed, for every run (see :func:`simulate_fast`); default
+        ``'lu'``.
+    fallback : bool, optional
         Run setups the fast path does not support with the reference loop (their results
-        have ``extra['engine'] = 'reference'``) instead of raising :class:`Unsupported`.
+        have ``extra['engine'] = 'reference'``) instead of raising :class:`Unsupported`
+        (default True).
 
     Returns
     -------
     list
-        One :class:`SimResult` (or ``reduce`` value) per setup, in order. ``wall_time`` of a
-        batched run is its own compiled call's.
+        One :class:`~smcvs.sim.loop.SimResult` (or ``reduce`` value) per setup, in order.
+        ``wall_time`` of a batched run is its own compiled call's.
+
+    Raises
+    ------
+    Unsupported
+        With ``fallback=False``, for the first setup the fast path does not implement.
     """
     from concurrent.futures import ThreadPoolExecutor
 
@@ -426,6 +511,22 @@ def blas_compatible(trials: int = 200, seed: int = 0) -> bool:
     (bit for bit with ``pinv='lapack'``). Otherwise an SMC that starts exactly on its sliding
     surface (``phi(0)`` is rounding noise) may pick other signs at the first step, and the two
     paths part by about ``Ts u+``.
+
+    The answer of the first call is cached for the process; later calls return it whatever
+    their arguments.
+
+    Parameters
+    ----------
+    trials : int, optional
+        Number of random operand sets tried for each kernel product (4x4 and 6x6 matrix
+        products, ``A @ x``, ``A.T @ x``, dot product, ``x ** 2``); default 200.
+    seed : int, optional
+        Seed of the random operands (standard normal), default 0.
+
+    Returns
+    -------
+    bool
+        True when every product matched NumPy's bit for bit.
     """
     global _BLAS_OK
     if _BLAS_OK is not None:

@@ -1,7 +1,7 @@
 """The fixed-step closed loop: true task -> measurement -> controller -> low-level loop -> plant.
 
 At every sample ``t_k = k Ts`` the oracle evaluates the true task, the controller's *belief*
-turns it into a :class:`smcvs.control.Measurement` (with an ideal belief this is the truth; the
+turns it into a :class:`~smcvs.control.laws.Measurement` (with an ideal belief this is the truth; the
 modelling errors of Sec. 10.3 corrupt it), the controller computes its command, the low-level
 hook executes it and the plant advances by forward Euler. The run stops with a clear status if
 the state or command becomes non-finite, the controller meets a singular Jacobian, or the arm
@@ -22,6 +22,7 @@ from ..spatial import thetau
 
 __all__ = ["IdealBelief", "SimResult", "simulate", "STATUSES"]
 
+#: How a run of the fixed-step loops can end (``SimResult.status``).
 STATUSES = ("ok", "non-finite", "singular", "left-workspace")
 
 
@@ -29,9 +30,37 @@ class IdealBelief:
     """The controller knows the true ``J_s``, ``J_s' q'`` and target motion."""
 
     def describe(self) -> dict:
+        """The belief's modelling errors, for the record of a run.
+
+        Returns
+        -------
+        dict
+            ``{}``: none.
+        """
         return {}
 
     def measurement(self, truth, q, qd, qdd, t) -> Measurement:
+        """The controller's measurement: the truth, unchanged.
+
+        Parameters
+        ----------
+        truth : TaskState
+            Exact task quantities from :meth:`smcvs.sim.oracle.TaskOracle.evaluate`.
+        q : ndarray, shape (n,)
+            Joint positions (rad); unused (``truth`` is already evaluated there).
+        qd : ndarray, shape (n,)
+            Joint velocities (rad/s), passed on as ``q_dot``.
+        qdd : ndarray, shape (n,)
+            Joint accelerations (rad/s^2), passed on as ``q_ddot``.
+        t : float
+            Time (s); unused.
+
+        Returns
+        -------
+        Measurement
+            ``e``, ``J``, ``e_dot``, ``e_ddot``, ``de_dt``, ``dde_dt`` and ``Jdot_qdot`` of
+            ``truth``.
+        """
         return Measurement(e=truth.e, J=truth.J, e_dot=truth.e_dot, e_ddot=truth.e_ddot,
                            q_dot=qd, q_ddot=qdd, de_dt=truth.de_dt, dde_dt=truth.dde_dt,
                            Jdot_qdot=truth.Jdot_qdot)
@@ -39,7 +68,43 @@ class IdealBelief:
 
 @dataclass
 class SimResult:
-    """Recorded signals of one run (one row per sample ``t_k``)."""
+    """Recorded signals of one run (one row per sample ``t_k``).
+
+    A run that stops early keeps only the samples before the stop.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Sample instants ``t_k = k Ts`` (s).
+    q, qd, qdd : ndarray, shape (N, n)
+        Joint positions (rad), velocities (rad/s) and accelerations (rad/s^2) at ``t_k``; in
+        the kinematic loop the executed command of ``t_k`` is already in them (the held
+        velocity of a velocity law, the held acceleration of an acceleration law).
+    camera : ndarray, shape (N, 6)
+        Camera pose ``F_M_C`` as ``[x, y, z]`` (m) and ``thetau`` (rad) (the marker frame for
+        an eye-to-hand task).
+    target : ndarray, shape (N, 3)
+        Position of the desired camera frame ``F_M_C*`` (m) (the desired marker position for
+        an eye-to-hand task).
+    e, e_dot : ndarray, shape (N, m)
+        Task error (eq. 23) and its time derivative (the multi-rate loop records them as the
+        controller saw them).
+    phi : ndarray, shape (N, m)
+        The controller's constraint function vector (eqs. 23, 29, 35), ``phi(Measurement)``.
+    command : ndarray, shape (N, n)
+        The controller's command ``u_c``, before the low-level loop's errors.
+    status : str, optional
+        How the run ended: ``'ok'`` (full length), ``'non-finite'``, ``'singular'`` or
+        ``'left-workspace'`` (``STATUSES``; the multi-rate loop adds
+        ``'tracking-lost'``).
+    message : str, optional
+        Why it stopped, with the time; empty for ``'ok'``.
+    wall_time : float, optional
+        Wall-clock duration of the run (s).
+    extra : dict, optional
+        Loop-specific signals and facts (e.g. ``engine``, ``tau``, ``e_true``); empty by
+        default.
+    """
 
     t: np.ndarray
     q: np.ndarray
@@ -57,6 +122,14 @@ class SimResult:
     extra: dict = field(default_factory=dict)
 
     def arrays(self) -> dict:
+        """The recorded signals by name, without the status fields and ``extra``.
+
+        Returns
+        -------
+        dict of str to ndarray
+            ``t``, ``q``, ``qd``, ``qdd``, ``camera``, ``target``, ``e``, ``e_dot``, ``phi``
+            and ``command`` (the arrays themselves, not copies).
+        """
         return {k: getattr(self, k) for k in ("t", "q", "qd", "qdd", "camera", "target", "e",
                                               "e_dot", "phi", "command")}
 
@@ -102,13 +175,24 @@ def simulate(controller, oracle, plant, ts: float, duration: float, belief=None,
         ``measurement(truth, q, qd, qdd, t) -> Measurement``; :class:`IdealBelief` by default.
     progress : callable, optional
         Called as ``progress(k, n)`` every few hundred steps.
-    min_sigma_ratio : float
+    min_sigma_ratio : float, optional
         The run stops with status ``left-workspace`` when the true ``J_s`` has
-        ``sigma_min / sigma_max`` below this (a singular configuration).
-    speed_factor : float
+        ``sigma_min / sigma_max`` below this (a singular configuration); default 1e-6.
+    speed_factor : float, optional
         ... or when a joint speed exceeds ``speed_factor`` times the arm's limit (the target is
         out of reach: near the workspace boundary the law demands motions the arm cannot make).
-        The limits come from ``oracle.task.robot.qd_max`` (none: no check).
+        The limits come from ``oracle.task.robot.qd_max`` (none: no check); default 2.
+
+    Returns
+    -------
+    SimResult
+        One row per sample; ``status`` one of ``STATUSES``, with the samples up to the
+        stop when the run ends early.
+
+    Raises
+    ------
+    ParameterError
+        If ``ts`` or ``duration`` is not a finite number > 0.
     """
     ts = positive("ts", ts)
     duration = positive("duration", duration)

@@ -19,14 +19,14 @@ Three periodic activities on one clock, as the three threads of Sec. 11.1 ii:
 * **control** (every ``Timing.control`` = Ts): with the latest *available* vision sample the
   controller gets ``e`` low-passed by the first-order IIR filter of Sec. 11.1 vii (pole 0.4)
   and ``e'`` (``e''``) by backward Euler of the filtered signal (Sec. 7.1,
-  :class:`smcvs.control.DerivativeEstimator`); the filter and derivatives are updated once per
+  :class:`~smcvs.control.derivatives.DerivativeEstimator`); the filter and derivatives are updated once per
   new vision sample, with the vision period as their step (equal to Ts in the paper). ``J_s``
-  comes from the controller's own model (:meth:`task.model`, modelling errors applied as in
+  comes from the controller's own model (``task.model``, modelling errors applied as in
   :class:`~smcvs.sim.errors.ModelBelief`) at the current joint reading and the latest feature.
   Before the first vision sample arrives the command is zero (the arm stays at rest).
 
 The continuous laws get their target-motion term from eq. 44 / 47 (``target_motion='estimate'``
-in :func:`smcvs.control.make_controller`: a real experiment has no oracle): ``q'`` (and ``q''``)
+in :func:`~smcvs.control.laws.make_controller`: a real experiment has no oracle): ``q'`` (and ``q''``)
 for that estimate are the joint positions read at the capture instants, passed through the same
 IIR filter and backward Euler, so that ``e' - J_s q'`` compares signals of the same age and lag.
 A controller built with ``target_motion='given'`` (continuous-vel only) instead gets the
@@ -38,7 +38,7 @@ control, then the server step. With the default delay of one vision period and
 ``vision = control``, the control step at ``t_k`` uses the image captured at ``t_{k-1}``: the
 fixed-priority schedule of Sec. 11.1 ii (control before vision when both are released together).
 
-Recorded (one row per control step that had a measurement): the :class:`SimResult` signals with
+Recorded (one row per control step that had a measurement): the :class:`~smcvs.sim.loop.SimResult` signals with
 ``e``, ``e_dot``, ``phi`` as the controller saw them (the paper's plotted, measured signals),
 plus in ``extra`` the true error ``e_true``, the unfiltered measured error ``e_raw``, the age of
 the vision sample used (``sample_age``), the commanded joint positions ``q_c``, and per vision
@@ -85,19 +85,26 @@ def _ticks(name: str, period: float, server: float) -> int:
 class Timing:
     """Periods of the three threads (Sec. 11.1 ii), the processing delay and the axis lag (s).
 
-    Attributes
+    Parameters
     ----------
-    server : float
+    server : float, optional
         Robot position-loop period (4 ms, the RSI cycle).
-    control : float
+    control : float, optional
         Control period Ts (100 ms); a whole multiple of ``server``.
-    vision : float
+    vision : float, optional
         Vision period (100 ms); a whole multiple of ``server``.
-    delay : float
+    delay : float, optional
         Time from image capture to the result being available to the control (>= 0); rounded
         up to the server tick. Default one vision period (see the module notes).
-    axis_tau : float
-        Time constant of the first-order lag of the position-controlled axes (0: ideal).
+    axis_tau : float, optional
+        Time constant of the first-order lag of the position-controlled axes (0: ideal, the
+        default).
+
+    Raises
+    ------
+    ParameterError
+        If a period is not > 0, ``delay`` or ``axis_tau`` is negative, or ``control`` or
+        ``vision`` is not a whole multiple of ``server``.
     """
 
     server: float = 0.004
@@ -116,14 +123,17 @@ class Timing:
 
     @property
     def control_ticks(self) -> int:
+        """Server ticks per control period, ``control / server`` (25 by default)."""
         return _ticks("control", self.control, self.server)
 
     @property
     def vision_ticks(self) -> int:
+        """Server ticks per vision period, ``vision / server`` (25 by default)."""
         return _ticks("vision", self.vision, self.server)
 
     @property
     def delay_ticks(self) -> int:
+        """Processing delay in server ticks, ``delay / server`` rounded up (25 by default)."""
         return int(math.ceil(self.delay / self.server - 1e-9))
 
 
@@ -131,19 +141,31 @@ class Timing:
 class Vision:
     """The camera, the target and the image model of the vision thread.
 
-    Attributes
+    Parameters
     ----------
     camera : CameraParameters
+        Intrinsics and resolution of the simulated camera (e.g.
+        :meth:`CameraParameters.paper_experiment
+        <smcvs.vision.camera.CameraParameters.paper_experiment>`).
     markers : MarkerTarget
-    mode : {'image', 'exact'}
-        Render, track and estimate (``'image'``), or exact projections (inside the image) and
-        the true pose.
-    noise_sigma : float
-        Additive Gaussian pixel noise (grey levels).
-    blur_sigma : float
-        Gaussian blur of the rendered image (pixels).
-    seed : int
-        Seed of the image noise (runs are deterministic).
+        The four-dot target seen by the camera (side and dot radius).
+    mode : {'image', 'exact'}, optional
+        Render, track and estimate (``'image'``, the default), or exact projections (inside
+        the image) and the true pose.
+    noise_sigma : float, optional
+        Standard deviation of the additive Gaussian pixel noise (grey levels), >= 0;
+        default 5.
+    blur_sigma : float, optional
+        Standard deviation of the Gaussian blur of the rendered image (pixels), >= 0;
+        default 1.
+    seed : int, optional
+        Seed of the image noise (runs are deterministic); default 0.
+
+    Raises
+    ------
+    ParameterError
+        If ``mode`` is unknown, a sigma is negative, or ``camera`` / ``markers`` has the
+        wrong type.
     """
 
     camera: CameraParameters
@@ -170,6 +192,12 @@ class VisionPipeline:
     the guess (on the real set-up an operator clicks the dots, as ViSP's dot tracker needs); the
     pose estimate starts from the previous frame's (:func:`~smcvs.vision.pose.estimate_pose`).
 
+    Parameters
+    ----------
+    vision : Vision
+        Camera, markers and image model; its ``seed`` seeds the pipeline's noise generator
+        and its ``blur_sigma`` sets the tracker's centroid margin (``ceil(3 sigma) + 2`` px).
+
     Raises
     ------
     DetectionError, TrackingLost
@@ -187,6 +215,29 @@ class VisionPipeline:
         self.frames = 0
 
     def observe(self, cMo_true):
+        """One vision sample: the image at the true pose, its dots and the estimated pose.
+
+        Parameters
+        ----------
+        cMo_true : ndarray, shape (4, 4)
+            True pose of the object (marker) frame O in the camera frame C at the capture
+            instant.
+
+        Returns
+        -------
+        uv : ndarray, shape (4, 2)
+            Dot pixels in model order: tracked in the rendered image (``mode='image'``) or the
+            exact projections (``mode='exact'``).
+        cMo_est : ndarray, shape (4, 4)
+            The estimated pose (``cMo_true`` itself in ``'exact'`` mode).
+
+        Raises
+        ------
+        DetectionError, TrackingLost
+            When a dot is not found (in ``'exact'`` mode: a dot outside the image).
+        PoseEstimationError
+            When the pose cannot be computed.
+        """
         v = self.vision
         cam, mk = v.camera, v.markers
         self.frames += 1
@@ -280,17 +331,24 @@ def simulate_multirate(controller, task, q0, duration: float, timing: Timing | N
     speed_factor, min_sigma_ratio : float
         Stop with ``left-workspace`` when a joint speed exceeds ``speed_factor`` times its
         limit, or the controller's ``J_s`` has ``sigma_min/sigma_max < min_sigma_ratio``.
-
-    Returns
-    -------
-    SimResult
-        One row per control step with a measurement; ``status`` one of
-        :data:`MULTIRATE_STATUSES`; the extra signals are listed in the module notes.
     qd0 : array_like (n,), optional
         Initial joint velocities (default: at rest); the commanded chain starts there.
     record_server : bool
         Also record, at every server tick, ``server_t``, the held command ``server_u`` and the
         commanded and true joint positions ``server_q_c``, ``server_q`` (for timing checks).
+
+    Returns
+    -------
+    SimResult
+        One row per control step with a measurement; ``status`` one of
+        ``MULTIRATE_STATUSES``; the extra signals are listed in the module notes.
+
+    Raises
+    ------
+    ParameterError
+        If ``timing`` or ``vision`` has the wrong type, ``duration`` is shorter than one
+        control period, the controller's ``order`` is unknown, the task does not model an
+        active error, or a feed-forward of the target motion is asked of a second-order law.
     """
     timing = timing or Timing()
     if not isinstance(timing, Timing):

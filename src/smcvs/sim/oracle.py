@@ -24,7 +24,31 @@ __all__ = ["TaskOracle", "TaskState"]
 
 @dataclass
 class TaskState:
-    """Exact task quantities at one instant."""
+    """Exact task quantities at one instant.
+
+    Parameters
+    ----------
+    feature : FeaturePBVS
+        The true feature ``s`` at ``(q, t)`` (eq. 58).
+    e : ndarray, shape (m,)
+        Task error ``s - s_ref`` (eq. 23).
+    J : ndarray, shape (m, n)
+        Analytic ``J_s = L_s cVe eJe(q)`` (eq. 3).
+    e_dot : ndarray, shape (m,)
+        ``e' = J_s q' + de/dt`` (eq. 2).
+    e_ddot : ndarray, shape (m,)
+        ``e'' = J_s q'' + J_s' q' + de'/dt`` (eq. 4); NaN when the second-order terms were
+        not computed.
+    de_dt : ndarray, shape (m,)
+        Partial ``de/dt`` due to the target motion (zeros for a still target).
+    dde_dt : ndarray, shape (m,)
+        ``de'/dt = 2 l_qt q' + l_tt``, every second-order term due to the target motion
+        (zeros for a still target, NaN when not computed).
+    Jdot_qdot : ndarray, shape (m,)
+        ``J_s' q'`` with the target frozen (NaN when not computed).
+    fMc : ndarray, shape (4, 4)
+        True camera pose ``F_M_C(q)``.
+    """
 
     feature: object
     e: np.ndarray
@@ -46,11 +70,11 @@ class TaskOracle:
         The true robot and camera mounting.
     target : object
         ``pose(t) -> F_M_O`` and ``moving``.
-    csMo : ndarray (4, 4)
+    csMo : ndarray (4, 4), optional
         Desired pose of the object in the desired camera frame (Sec. 10.1 iii); the desired
-        camera pose is ``F_M_C*(t) = F_M_O(t) inv(C*_M_O)``.
-    h_t : float
-        Time step of the central differences in t (s).
+        camera pose is ``F_M_C*(t) = F_M_O(t) inv(C*_M_O)``. Default: identity.
+    h_t : float, optional
+        Time step of the central differences in t (s), default 1e-4.
     """
 
     def __init__(self, task, target, csMo=None, h_t: float = 1e-4):
@@ -61,7 +85,18 @@ class TaskOracle:
         self.h_t = h_t
 
     def desired_pose(self, t: float) -> np.ndarray:
-        """``F_M_C*(t)``."""
+        """``F_M_C*(t)``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            Desired camera pose in F, ``F_M_O(t) inv(C*_M_O)``.
+        """
         return self.target.pose(t) @ self.oMcs
 
     def evaluate(self, q, qd, qdd, t: float, second_order: bool = True) -> TaskState:
@@ -69,6 +104,25 @@ class TaskOracle:
 
         With ``second_order=False`` the second-order terms (``e''``, ``J_s' q'``, ``de'/dt``)
         are left as NaN, which saves three Jacobian evaluations per call.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            True joint positions (rad).
+        qd : array_like, shape (n,)
+            True joint velocities (rad/s).
+        qdd : array_like, shape (n,)
+            True joint accelerations (rad/s^2); they enter only ``e''``.
+        t : float
+            Time (s).
+        second_order : bool, optional
+            Compute the second-order terms (default True); the velocity laws do not need
+            them.
+
+        Returns
+        -------
+        TaskState
+            The exact task quantities at that instant (eqs. 2-4).
         """
         task = self.task
         fMcs = self.desired_pose(t)

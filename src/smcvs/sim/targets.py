@@ -13,7 +13,13 @@ __all__ = ["StaticTarget", "EllipsoidalTarget", "TARGETS"]
 
 
 class StaticTarget:
-    """A still object at ``F_M_O``."""
+    """A still object at ``F_M_O`` (the positioning task of Sec. 9).
+
+    Parameters
+    ----------
+    fMo : array_like, shape (4, 4)
+        Pose of the object frame O in the base/world frame F (homogeneous transform, m).
+    """
 
     moving = False
 
@@ -21,9 +27,28 @@ class StaticTarget:
         self.fMo = as_transform("fMo", fMo)
 
     def pose(self, t: float) -> np.ndarray:
+        """``F_M_O``, the same at every instant.
+
+        Parameters
+        ----------
+        t : float
+            Time (s); unused.
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            The object pose given at construction (not a copy).
+        """
         return self.fMo
 
     def describe(self) -> dict:
+        """The target's parameters, for the record of a run.
+
+        Returns
+        -------
+        dict
+            ``{"kind": "static", "fMo": 4x4 nested list}``.
+        """
         return {"kind": "static", "fMo": self.fMo.tolist()}
 
 
@@ -40,6 +65,19 @@ class EllipsoidalTarget:
     moving = True
 
     def pose(self, t: float) -> np.ndarray:
+        """``F_M_O(t)`` from the compact pose ``[x, y, z, a, b, g]`` above.
+
+        Parameters
+        ----------
+        t : float
+            Time (s) since the start of the tracking task.
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            Pose of the object frame O in the base/world frame F, with
+            ``R = Rx(a) Ry(b) Rz(g)`` (DESIGN.md sec. 3).
+        """
         et, ct, st = math.exp(-t), math.cos(t), math.sin(t)
         r = t - 1.0 + et * ct
         return pose_to_matrix([
@@ -52,6 +90,13 @@ class EllipsoidalTarget:
         ])
 
     def describe(self) -> dict:
+        """The target's parameters, for the record of a run.
+
+        Returns
+        -------
+        dict
+            ``{"kind": "ellipsoidal", "section": "10.1 v"}`` (the motion has no parameters).
+        """
         return {"kind": "ellipsoidal", "section": "10.1 v"}
 
 
