@@ -275,7 +275,8 @@ class RsiCodec:
         """Write a controller datagram (used by the emulator and by tests).
 
         Only the configured SEND elements are written, in configuration order, with
-        ``state_decimals`` digits; configured values that are not given are written as 0.
+        ``state_decimals`` digits; configured values that are not given are written as 0 (an
+        empty text for STRING).
 
         Parameters
         ----------
@@ -348,7 +349,8 @@ class RsiCodec:
         -------
         bytes
             The ASCII datagram ``<Sen Type="SENTYPE">...<IPOC>ipoc</IPOC></Sen>`` with every
-            configured RECEIVE element (values not given written as 0).
+            configured RECEIVE element (values not given written as 0, or an empty text for
+            STRING).
 
         Raises
         ------
