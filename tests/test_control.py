@@ -152,3 +152,14 @@ def test_lowpass_and_backward_euler():
     assert np.isclose(out[-1][2][0], 1.0)  # second difference of t^2/2
     with pytest.raises(ParameterError, match="pole"):
         LowPassIIR(1.0)
+
+
+def test_pinv_of_a_zero_jacobian_is_a_clean_singularity_error():
+    import warnings
+
+    from smcvs.control.inverses import pinv
+    from smcvs.errors import SingularityError
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no 0/0 RuntimeWarning on the way to the error
+        with pytest.raises(SingularityError, match="sigma_min/sigma_max = 0 <"):
+            pinv(np.zeros((6, 6)))

@@ -53,7 +53,8 @@ def pinv(J, rcond: float = 1e-10) -> np.ndarray:
     U, S, Vt = np.linalg.svd(J, full_matrices=False)
     if S[-1] <= rcond * S[0]:
         raise SingularityError(
-            f"J is singular (sigma_min/sigma_max = {S[-1] / S[0]:.3g} < rcond = {rcond:g}): "
+            f"J is singular (sigma_min/sigma_max = "
+            f"{S[-1] / S[0] if S[0] > 0 else 0.0:.3g} < rcond = {rcond:g}): "
             "use inverse='dls', 'adjugate', 'tsvd' or 'transpose'")
     return (Vt.T / S) @ U.T
 

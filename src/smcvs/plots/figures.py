@@ -13,7 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["run_figure", "path_figure", "difference_figure", "error_norm_figure"]
+__all__ = ["run_figure", "path_figure", "difference_figure", "error_norm_figure",
+           "error_norm_panels"]
 
 _AXES = ("x", "y", "z")
 
@@ -164,8 +165,26 @@ _STYLE = {"continuous": ("-", "tab:blue"), "pinv": ("--", "m"), "transpose": (":
 
 
 def error_norm_panels(panels: dict, title: str, path) -> Path:
-    """Figs. 10-12: one panel per case, ||e|| on a log scale, continuous solid, J+ dashed,
-    J^T dotted. ``panels``: case -> {controller: (t, ||e||)}."""
+    """Draw Figs. 10-12: one panel per case, ``||e||`` on a log scale, in the paper's styles.
+
+    Continuous laws solid blue, J+ SMCs dashed magenta, J^T SMCs dotted red; two panels a row.
+
+    Parameters
+    ----------
+    panels : dict
+        Case name (the panel title, e.g. ``"dh"`` or ``"jerk, all errors, Ts = 1 ms"``) ->
+        ``{controller name: (t, ||e||)}`` with ``t`` in s and ``||e||`` the error norm at
+        those times (arrays of equal length). The controller name picks the style.
+    title : str
+        Figure title.
+    path : str or pathlib.Path
+        PNG file to write (its folder is created).
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
     n = len(panels)
     cols = 2 if n > 1 else 1
     rows = (n + cols - 1) // cols
