@@ -151,3 +151,16 @@ def test_report_renders_in_headless_chromium(quick_reproduction, tmp_path):
         assert im.size == (1280, 900)
         lo, hi = im.convert("L").getextrema()
         assert hi - lo > 100  # the page drew something, not a blank screen
+
+
+def test_run_figure_layouts_follow_the_paper(tmp_path):
+    import numpy as np
+
+    from smcvs.plots.figures import run_figure
+    t = np.linspace(0, 1, 50)
+    sig = {"t": t, "e": np.outer(t, np.ones(6)), "qd": np.outer(t, np.ones(6)),
+           "qdd": np.outer(t, np.ones(6)), "phi": np.outer(t, np.ones(6))}
+    assert run_figure(sig, "Fig. 8", tmp_path / "f8.png", "jerk", layout="tracking").stat().st_size
+    assert run_figure(sig, "Fig. 3", tmp_path / "f3.png").stat().st_size
+    with pytest.raises(ParameterError, match="layout"):
+        run_figure(sig, "x", tmp_path / "x.png", layout="grid")

@@ -28,9 +28,15 @@ def _save(fig, path) -> Path:
     return path
 
 
-def run_figure(sig: dict, title: str, path, order: str = "acc") -> Path:
+def run_figure(sig: dict, title: str, path, order: str = "acc",
+               layout: str = "positioning") -> Path:
     """Figs. 3/4/7/8: translation and rotation errors, the integral of the command
     (joint speeds for 'acc' and 'vel', accelerations for 'jerk') and phi.
+
+    The panels follow the paper: Figs. 3-4 (``layout='positioning'``) are a 2 x 2 grid of e_T,
+    e_R, the integral of the command and phi; Figs. 7-8 (``layout='tracking'``) put the
+    integral of the command on the left and the error e (all six components) and phi on the
+    right.
 
     Parameters
     ----------
@@ -45,20 +51,46 @@ def run_figure(sig: dict, title: str, path, order: str = "acc") -> Path:
     order : {'acc', 'vel', 'jerk'}, optional
         The controller's order: ``'jerk'`` draws the joint accelerations, the others (default
         ``'acc'``) the joint speeds.
+    layout : {'positioning', 'tracking'}, optional
+        The paper's panel layout: Figs. 3-4 (default) or Figs. 7-8.
 
     Returns
     -------
     pathlib.Path
         The written PNG.
+
+    Raises
+    ------
+    ParameterError
+        If ``layout`` is not one of the two.
     """
     t = sig["t"]
+    key, lab = ("qdd", r"$\ddot q$ (rad/s²)") if order == "jerk" else ("qd", r"$\dot q$ (rad/s)")
+    if layout == "tracking":
+        fig = plt.figure(figsize=(10, 6.5))
+        grid = fig.add_gridspec(2, 2)
+        left, top, bottom = (fig.add_subplot(grid[:, 0]), fig.add_subplot(grid[0, 1]),
+                             fig.add_subplot(grid[1, 1]))
+        left.plot(t, sig[key])
+        left.set(title="joint " + ("accelerations" if order == "jerk" else "speeds"),
+                 ylabel=lab, xlabel="t (s)")
+        left.legend([f"q{i + 1}" for i in range(sig[key].shape[1])], fontsize=7, ncol=2)
+        top.plot(t, sig["e"])
+        top.set(title="error e (m, rad)")
+        top.legend(["x", "y", "z", "θu x", "θu y", "θu z"], fontsize=6, ncol=2)
+        bottom.plot(t, sig["phi"])
+        bottom.set(title=r"constraint function $\phi$", xlabel="t (s)")
+        fig.suptitle(title)
+        return _save(fig, path)
+    if layout != "positioning":
+        from ..errors import ParameterError
+        raise ParameterError("layout", layout, "must be 'positioning' or 'tracking'")
     fig, ax = plt.subplots(2, 2, figsize=(10, 6.5))
     ax[0, 0].plot(t, sig["e"][:, :3] * 1e3)
     ax[0, 0].set(title="translation error $e_T$", ylabel="mm")
     ax[0, 0].legend(_AXES, fontsize=7)
     ax[0, 1].plot(t, sig["e"][:, 3:])
     ax[0, 1].set(title="rotation error $e_R$ (θu)", ylabel="rad")
-    key, lab = ("qdd", r"$\ddot q$ (rad/s²)") if order == "jerk" else ("qd", r"$\dot q$ (rad/s)")
     ax[1, 0].plot(t, sig[key])
     ax[1, 0].set(title="joint " + ("accelerations" if order == "jerk" else "speeds"), ylabel=lab,
                  xlabel="t (s)")

@@ -229,10 +229,12 @@ def figures(out: Path, sig: dict):
                   "Fig. 2 - positioning: 3D camera path", fig / "fig02_positioning_path.png")
     for num, (scen, s) in {"03": ("positioning", sp), "07": ("tracking", st)}.items():
         for c in ("smc-acc-pinv", "smc-acc-transpose"):
-            F.run_figure(s[c], f"Fig. {int(num)} - {scen}: {c}", fig / f"fig{num}_{scen}_{c}.png", "acc")
+            F.run_figure(s[c], f"Fig. {int(num)} - {scen}: {c}", fig / f"fig{num}_{scen}_{c}.png",
+                         "acc", layout=scen)
     for num, (scen, s) in {"04": ("positioning", sp), "08": ("tracking", st)}.items():
         for c in ("smc-jerk-pinv", "smc-jerk-transpose"):
-            F.run_figure(s[c], f"Fig. {int(num)} - {scen}: {c}", fig / f"fig{num}_{scen}_{c}.png", "jerk")
+            F.run_figure(s[c], f"Fig. {int(num)} - {scen}: {c}", fig / f"fig{num}_{scen}_{c}.png",
+                         "jerk", layout=scen)
     for num, (scen, s) in {"05": ("positioning", sp), "09": ("tracking", st)}.items():
         t = s["continuous-vel"]["t"]
         pairs = {}
