@@ -88,3 +88,17 @@ def test_bad_input():
     assert info.value.name == "s_ref"
     with pytest.raises(ParameterError, match="in front"):
         FeaturePoints.from_points([[0.0, 0.0, -0.5]])
+
+
+def test_camera_task_feature_needs_intrinsics_with_pixels():
+    from smcvs.robot import KukaKR6R900
+    from smcvs.sim.camera_tasks import EyeInHandIBVS
+    from smcvs.sim.targets import StaticTarget
+
+    pts = MarkerTarget(0.17).points
+    task = EyeInHandIBVS(KukaKR6R900(), np.eye(4), StaticTarget(np.eye(4)),
+                         pose_to_matrix([0, 0, 0.5, 0, 0, 0]), pts)
+    cMo = pose_to_matrix([0.01, 0, 0.5, 0, 0, 0])
+    assert task.feature(cMo).s.shape == (8,)
+    with pytest.raises(ParameterError, match="camera"):
+        task.feature(cMo, uv=np.zeros((4, 2)))

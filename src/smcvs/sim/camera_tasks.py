@@ -312,11 +312,14 @@ class EyeInHandIBVS(_EyeInHand):
         Raises
         ------
         ParameterError
-            If a dot is at or behind the camera plane at ``cMo``.
+            If a dot is at or behind the camera plane at ``cMo``, or ``uv`` comes without
+            ``camera``.
         """
         cP = self.points @ cMo[:3, :3].T + cMo[:3, 3]
         if np.any(cP[:, 2] <= 0.0):
             raise ParameterError("cMo", cMo, "a dot is behind the camera")
+        if uv is not None and camera is None:
+            raise ParameterError("camera", camera, "is required with uv (pixels need intrinsics)")
         if uv is None:
             return FeaturePoints(cP[:, 0] / cP[:, 2], cP[:, 1] / cP[:, 2], cP[:, 2])
         return FeaturePoints.from_pixels(uv, camera, cP[:, 2])

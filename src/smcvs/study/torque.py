@@ -292,7 +292,7 @@ def torque_metrics(tau, ts: float) -> dict:
         "torque_rms_joint": np.sqrt((tau ** 2).mean(axis=0)).tolist(),
         "torque_chattering": float(d.mean(axis=0).max()),
         "torque_chattering_joint": d.mean(axis=0).tolist(),
-        "torque_total_variation_per_s": float(d.sum() / (q * ts)),
+        "torque_total_variation_per_s": float(d.sum() / ((q - 1) * ts)),  # q-1 steps
     }
 
 
