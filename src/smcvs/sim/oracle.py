@@ -102,6 +102,9 @@ class TaskOracle:
     def evaluate(self, q, qd, qdd, t: float, second_order: bool = True) -> TaskState:
         """Exact ``e, J_s, e', e''`` and target partials at ``(q, q', q'', t)``.
 
+        ``e' = J_s q' + de/dt`` (eq. 2; eq. 24 as the derivative of ``phi_v = e``) and
+        ``e'' = J_s q'' + J_s' q' + de'/dt`` (eq. 4).
+
         With ``second_order=False`` the second-order terms (``e''``, ``J_s' q'``, ``de'/dt``)
         are left as NaN, which saves three Jacobian evaluations per call.
 

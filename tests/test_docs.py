@@ -1,0 +1,167 @@
+"""The documentation: the equation map against the paper, its object paths, and the build.
+
+* The map (``docs/equations.toml``) lists exactly the numbered equations of Secs. 3-7 of the
+  paper. The expected numbers are parsed from the paper's text (``../shared/paper/`` beside the
+  clone); the list written here is only the fallback when that file is absent, and the
+  cross-check with the text is then skipped.
+* Every dotted path of the map imports, and each implementing object's docstring (or that of
+  its class or module) cites its equation ("eq. 33", "eqs. 33-35", "(33)", ...).
+* ``python -m sphinx -W --keep-going -b html docs OUT`` exits 0: warnings are errors.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import re
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+MAP = DOCS / "equations.toml"
+PAPER = ROOT.parent / "shared" / "paper" / "munoz-benavent-2018-smc-visual-servoing.txt"
+SECTIONS = (3, 4, 5, 6, 7)
+#: Fallback only (the paper's text absent): eqs. 10-22 (Sec. 3), 23-41 (Sec. 4), 42-47 (Sec. 5),
+#: none in Sec. 6, 48-57 (Sec. 7).
+EXPECTED_FALLBACK = tuple(range(10, 58))
+
+
+def load_map() -> list[dict]:
+    return tomllib.loads(MAP.read_text(encoding="utf-8"))["equation"]
+
+
+def paper_equations(text: str) -> dict[int, int]:
+    """``{equation number: top-level section}`` of every numbered equation of the paper's text.
+
+    Sections are the lines ``N. TITLE IN CAPITALS``; an equation number is a ``\\tag{N}`` or a
+    ``(N)`` ending a line (the extraction prints display equations either way).
+    """
+    heads = [(m.start(), int(m.group(1)))
+             for m in re.finditer(r"(?m)^(\d+)\. [A-Z][A-Z ,\-]+$", text)]
+    assert heads, "no section headings found in the paper's text"
+    found: dict[int, int] = {}
+    for m in re.finditer(r"\\tag\{(\d+)\}|\((\d+)\)[ \t]*(?:\$\$)?[ \t]*$", text, re.M):
+        n = int(m.group(1) or m.group(2))
+        before = [sec for pos, sec in heads if pos <= m.start()]
+        if before:
+            found.setdefault(n, before[-1])
+    return found
+
+
+def expected_numbers() -> tuple[int, ...]:
+    if not PAPER.exists():
+        return EXPECTED_FALLBACK
+    found = paper_equations(PAPER.read_text(encoding="utf-8"))
+    return tuple(sorted(n for n, sec in found.items() if sec in SECTIONS))
+
+
+_CITE = re.compile(r"\beqs?(?:\.\s*|\s+)\(?\s*(\d+(?:\s*\)?\s*(?:[-\u2013/,&]|and|or|to)\s*\(?\s*\d+)*)",
+                   re.IGNORECASE)
+
+
+def cited_equations(doc: str) -> set[int]:
+    """Equation numbers a docstring cites: ``eq. 33``, ``Eqs. 33-35``, ``eqs. 27, 33 and 39``,
+    ``eq. 53/57``, ``eq. (3)``, or a bare ``(33)``."""
+    out: set[int] = set()
+    for m in _CITE.finditer(doc or ""):
+        tokens = re.findall(r"\d+|[-\u2013]|to", m.group(1))
+        prev, rng = None, False
+        for tok in tokens:
+            if tok in ("-", "\u2013", "to"):
+                rng = True
+                continue
+            n = int(tok)
+            if rng and prev is not None and prev < n <= prev + 30:
+                out.update(range(prev, n + 1))
+            out.add(n)
+            prev, rng = n, False
+    out.update(int(n) for n in re.findall(r"\((\d+)\)", doc or ""))
+    return out
+
+
+def resolve(path: str):
+    """``(object, [docstrings of the object, its enclosing classes and its module])``."""
+    parts = path.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            module = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        break
+    else:
+        raise ImportError(path)
+    obj, chain = module, []
+    for name in parts[i:]:
+        chain.append(obj)
+        obj = getattr(obj, name)
+    docs = [inspect.getdoc(obj) or ""] + [inspect.getdoc(c) or "" for c in chain[1:]]
+    docs.append(inspect.getdoc(module) or "")
+    return obj, docs
+
+
+def test_paper_parser_finds_every_equation():
+    if not PAPER.exists():
+        pytest.skip(f"paper text absent ({PAPER}); the map is checked against the fallback list")
+    found = paper_equations(PAPER.read_text(encoding="utf-8"))
+    assert sorted(found) == list(range(1, 65))          # eqs. 1-64, each once
+    assert [n for n, s in found.items() if s == 2] == list(range(1, 10))
+    assert expected_numbers() == EXPECTED_FALLBACK      # the fallback list is the text's
+
+
+def test_map_covers_exactly_the_equations_of_secs_3_to_7():
+    numbers = [e["number"] for e in load_map()]
+    assert len(numbers) == len(set(numbers)), "an equation is listed twice"
+    expected = expected_numbers()
+    assert sorted(numbers) == list(expected), (
+        f"missing {sorted(set(expected) - set(numbers))}, extra {sorted(set(numbers) - set(expected))}")
+
+
+def test_every_entry_is_complete():
+    for e in load_map():
+        where = f"eq. {e['number']}"
+        assert e.get("section") and e.get("statement"), where
+        assert int(str(e["section"]).split(".")[0]) in SECTIONS, where
+        assert e["status"] in ("implemented", "not implemented"), where
+        if e["status"] == "implemented":
+            assert e.get("objects"), f"{where}: implemented by nothing"
+        else:
+            assert e.get("reason") and not e.get("objects"), f"{where}: say why not implemented"
+
+
+@pytest.mark.parametrize("entry", load_map(), ids=lambda e: f"eq{e['number']}")
+def test_paths_resolve_and_cite_the_equation(entry):
+    n = entry["number"]
+    for path in entry.get("objects", []):
+        assert path.startswith("smcvs."), path
+        _, docs = resolve(path)
+        cited = set().union(*(cited_equations(d) for d in docs))
+        assert n in cited, f"eq. {n}: neither {path} nor its class or module cites it"
+    for path in entry.get("see", []):
+        resolve(path)
+
+
+def test_citation_parser():
+    assert cited_equations("eqs. 27, 33 and 39") == {27, 33, 39}
+    assert cited_equations("Eqs. 59-64, and (22)") == {22, 59, 60, 61, 62, 63, 64}
+    assert cited_equations("eq. 53/57; eq. (3); eqs. 10\u201311") == {3, 10, 11, 53, 57}
+    assert 41 not in cited_equations("eq41 and Sec. 4.1")
+
+
+def test_docs_build_without_warnings(tmp_path):
+    t0 = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
+         str(DOCS), str(tmp_path / "html")],
+        cwd=ROOT, capture_output=True, text=True, timeout=300)
+    elapsed = time.perf_counter() - t0
+    assert proc.returncode == 0, f"sphinx failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-8000:]}"
+    html = tmp_path / "html"
+    assert (html / "equations.html").exists() and (html / "kuka.html").exists()
+    assert "RSI_MOVECORR" in (html / "kuka.html").read_text(encoding="utf-8")  # README included
+    assert elapsed < 90, f"the docs build took {elapsed:.0f} s"
