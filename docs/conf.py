@@ -52,10 +52,12 @@ numpydoc_attributes_as_param_list = True
 numpydoc_xref_param_type = False
 
 html_theme = "alabaster"
-html_static_path = []
+html_static_path = ["_static"]
+html_css_files = ["smcvs.css"]
 html_title = "smcvs"
 html_theme_options = {
     "description": "Sliding-mode control for robust, smooth visual servoing",
     "fixed_sidebar": True,
+    "page_width": "1140px",
 }
 html_show_sourcelink = False

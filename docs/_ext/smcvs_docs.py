@@ -79,7 +79,7 @@ class EquationMap(SphinxDirective):
         lines = [
             f"{len(eqs)} equations (eqs. {eqs[0]['number']}-{eqs[-1]['number']}): "
             f"{len(done)} implemented, {len(eqs) - len(done)} not implemented.", "",
-            ".. list-table::", "   :header-rows: 1", "   :widths: 6 6 40 48", "",
+            ".. list-table::", "   :header-rows: 1", "   :widths: 6 6 38 50", "   :class: eqmap", "",
             "   * - Eq.", "     - Sec.", "     - Statement", "     - Implemented by",
         ]
         for e in eqs:
