@@ -165,3 +165,19 @@ def test_docs_build_without_warnings(tmp_path):
     assert (html / "equations.html").exists() and (html / "kuka.html").exists()
     assert "RSI_MOVECORR" in (html / "kuka.html").read_text(encoding="utf-8")  # README included
     assert elapsed < 90, f"the docs build took {elapsed:.0f} s"
+
+
+def _python_blocks():
+    for page in sorted(DOCS.rglob("*.md")):
+        if "_build" in page.parts:
+            continue
+        text = page.read_text(encoding="utf-8")
+        for k, m in enumerate(re.finditer(r"(?ms)^```python\n(.*?)^```", text)):
+            yield pytest.param(m.group(1), id=f"{page.relative_to(DOCS)}#{k}")
+
+
+@pytest.mark.parametrize("code", list(_python_blocks()))
+def test_python_examples_of_the_docs_run(code, tmp_path, monkeypatch):
+    """Every Python example of the pages runs as printed (its output is quoted from a run)."""
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "<docs example>", "exec"), {"__name__": "__docs__"})
