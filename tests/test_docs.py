@@ -1,9 +1,10 @@
 """The documentation: the equation map against the paper, its object paths, and the build.
 
 * The map (``docs/equations.toml``) lists exactly the numbered equations of Secs. 3-7 of the
-  paper. The expected numbers are parsed from the paper's text (``../shared/paper/`` beside the
-  clone); the list written here is only the fallback when that file is absent, and the
-  cross-check with the text is then skipped.
+  paper (the method), and beyond them every other numbered equation, each in its section. The
+  expected numbers are parsed from the paper's text (``../shared/paper/`` beside the clone);
+  the lists written here are only the fallback when that file is absent, and the cross-check
+  with the text is then skipped.
 * Every dotted path of the map imports, and each implementing object's docstring (or that of
   its class or module) cites its equation ("eq. 33", "eqs. 33-35", "(33)", ...).
 * ``python -m sphinx -W --keep-going -b html docs OUT`` exits 0: warnings are errors.
@@ -30,6 +31,8 @@ SECTIONS = (3, 4, 5, 6, 7)
 #: Fallback only (the paper's text absent): eqs. 10-22 (Sec. 3), 23-41 (Sec. 4), 42-47 (Sec. 5),
 #: none in Sec. 6, 48-57 (Sec. 7).
 EXPECTED_FALLBACK = tuple(range(10, 58))
+#: Fallback only: every numbered equation of the paper (Sec. 2: 1-9, Sec. 8: 58, Sec. 10: 59-64).
+ALL_FALLBACK = tuple(range(1, 65))
 
 
 def load_map() -> list[dict]:
@@ -55,6 +58,7 @@ def paper_equations(text: str) -> dict[int, int]:
 
 
 def expected_numbers() -> tuple[int, ...]:
+    """The equation numbers of Secs. 3-7."""
     if not PAPER.exists():
         return EXPECTED_FALLBACK
     found = paper_equations(PAPER.read_text(encoding="utf-8"))
@@ -114,19 +118,37 @@ def test_paper_parser_finds_every_equation():
     assert expected_numbers() == EXPECTED_FALLBACK      # the fallback list is the text's
 
 
+def _section(entry) -> int:
+    return int(str(entry["section"]).split(".")[0])
+
+
 def test_map_covers_exactly_the_equations_of_secs_3_to_7():
-    numbers = [e["number"] for e in load_map()]
+    entries = load_map()
+    numbers = [e["number"] for e in entries]
     assert len(numbers) == len(set(numbers)), "an equation is listed twice"
+    method = sorted(e["number"] for e in entries if _section(e) in SECTIONS)
     expected = expected_numbers()
-    assert sorted(numbers) == list(expected), (
-        f"missing {sorted(set(expected) - set(numbers))}, extra {sorted(set(numbers) - set(expected))}")
+    assert method == list(expected), (
+        f"missing {sorted(set(expected) - set(method))}, extra {sorted(set(method) - set(expected))}")
+    assert tomllib.loads(MAP.read_text(encoding="utf-8"))["method_sections"] == list(SECTIONS)
+
+
+def test_map_covers_every_equation_of_the_paper_in_its_section():
+    entries = load_map()
+    if not PAPER.exists():
+        assert sorted(e["number"] for e in entries) == list(ALL_FALLBACK)
+        pytest.skip(f"paper text absent ({PAPER}): sections not cross-checked")
+    found = paper_equations(PAPER.read_text(encoding="utf-8"))
+    assert sorted(e["number"] for e in entries) == sorted(found)
+    wrong = {e["number"]: (e["section"], found[e["number"]]) for e in entries
+             if _section(e) != found[e["number"]]}
+    assert not wrong, f"eq.: (section in the map, section in the paper): {wrong}"
 
 
 def test_every_entry_is_complete():
     for e in load_map():
         where = f"eq. {e['number']}"
         assert e.get("section") and e.get("statement"), where
-        assert int(str(e["section"]).split(".")[0]) in SECTIONS, where
         assert e["status"] in ("implemented", "not implemented"), where
         if e["status"] == "implemented":
             assert e.get("objects"), f"{where}: implemented by nothing"

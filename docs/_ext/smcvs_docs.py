@@ -8,7 +8,8 @@
 
 ``.. smcvs-equation-map::``
     The equation map, generated from ``docs/equations.toml``: one row an equation, with the
-    implementing objects as cross-references or the reason it is not implemented.
+    implementing objects as cross-references or the reason it is not implemented, and the
+    counts (all equations, and those of the method's sections, ``method_sections``).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ EQUATIONS = Path(__file__).resolve().parents[1] / "equations.toml"
 
 
 def load_equations(path: Path = EQUATIONS) -> dict:
-    """The parsed equation map (``paper``, ``sections``, ``equation`` list sorted by number)."""
+    """The parsed equation map (``paper``, ``method_sections``, ``equation`` sorted by number)."""
     data = tomllib.loads(path.read_text(encoding="utf-8"))
     data["equation"] = sorted(data.get("equation", []), key=lambda e: e["number"])
     return data
@@ -75,10 +76,17 @@ class EquationMap(SphinxDirective):
         self.env.note_dependency(str(EQUATIONS))
         data = load_equations()
         eqs = data["equation"]
-        done = [e for e in eqs if e["status"] == "implemented"]
+        method = set(data.get("method_sections", ()))
+
+        def count(entries):
+            done = sum(e["status"] == "implemented" for e in entries)
+            return f"{done} implemented, {len(entries) - done} not implemented"
+
+        core = [e for e in eqs if int(str(e["section"]).split(".")[0]) in method]
         lines = [
-            f"{len(eqs)} equations (eqs. {eqs[0]['number']}-{eqs[-1]['number']}): "
-            f"{len(done)} implemented, {len(eqs) - len(done)} not implemented.", "",
+            f"{len(eqs)} equations (eqs. {eqs[0]['number']}-{eqs[-1]['number']}): {count(eqs)}; "
+            f"of them, the {len(core)} of the method (Secs. "
+            f"{min(method)}-{max(method)}): {count(core)}.", "",
             ".. list-table::", "   :header-rows: 1", "   :widths: 6 6 38 50", "   :class: eqmap", "",
             "   * - Eq.", "     - Sec.", "     - Statement", "     - Implemented by",
         ]
@@ -86,12 +94,12 @@ class EquationMap(SphinxDirective):
             lines += [f"   * - {e['number']}", f"     - {e['section']}",
                       f"     - ``{e['statement']}``"]
             if e["status"] == "implemented":
-                refs = ", ".join(f":py:obj:`{p}`" for p in e["objects"])
-                cell = refs + (f" — {_cell(e['how'])}" if e.get("how") else "")
+                cell = ", ".join(f":py:obj:`{p}`" for p in e["objects"])
+                cell += f" — {_cell(e['how'])}" if e.get("how") else ""
             else:
                 cell = f"*not implemented*: {_cell(e['reason'])}"
-                if e.get("see"):
-                    cell += " See " + ", ".join(f":py:obj:`{p}`" for p in e["see"]) + "."
+            if e.get("see"):
+                cell += " See " + ", ".join(f":py:obj:`{p}`" for p in e["see"]) + "."
             lines.append(f"     - {cell}")
         content = StringList(lines, source=self.get_source_info()[0])
         node = nodes.container()
