@@ -196,10 +196,22 @@ def _python_blocks():
         text = page.read_text(encoding="utf-8")
         for k, m in enumerate(re.finditer(r"(?ms)^```python\n(.*?)^```", text)):
             yield pytest.param(m.group(1), id=f"{page.relative_to(DOCS)}#{k}")
+    # the README's first example (the second needs a camera and a KUKA)
+    readme = (DOCS.parent / "README.md").read_text(encoding="utf-8")
+    first = re.search(r"(?ms)^```python\n(.*?)^```", readme).group(1)
+    yield pytest.param(first, id="README.md#0")
 
 
 @pytest.mark.parametrize("code", list(_python_blocks()))
 def test_python_examples_of_the_docs_run(code, tmp_path, monkeypatch):
     """Every Python example of the pages runs as printed (its output is quoted from a run)."""
     monkeypatch.chdir(tmp_path)
-    exec(compile(code, "<docs example>", "exec"), {"__name__": "__docs__"})
+    printed = []
+
+    def capture(*args, **kwargs):
+        printed.append(" ".join(map(str, args)))
+    exec(compile(code, "<docs example>", "exec"), {"__name__": "__docs__", "print": capture})
+    # where a print line quotes its output in a comment (``print(...)  # 0.0128``), it holds
+    quoted = re.findall(r"^print\(.*\)\s*#\s*(\S+)\s*$", code, re.M)
+    for want, got in zip(quoted, printed):
+        assert want in got, (want, got)
