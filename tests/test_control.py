@@ -163,3 +163,13 @@ def test_pinv_of_a_zero_jacobian_is_a_clean_singularity_error():
         warnings.simplefilter("error")  # no 0/0 RuntimeWarning on the way to the error
         with pytest.raises(SingularityError, match="sigma_min/sigma_max = 0 <"):
             pinv(np.zeros((6, 6)))
+
+
+def test_make_controller_checks_only_the_gains_a_law_uses():
+    from smcvs.control import make_controller
+    assert make_controller("smc-jerk-pinv", Ka=0.0, Kj1=1.9, Kj2=0.4, u_plus=1.0).order == "jerk"
+    assert make_controller("smc-vel-pinv", Ka=float("nan"), Kj1=0, Kj2=0, u_plus=1.0)
+    with pytest.raises(ParameterError, match="Ka"):
+        make_controller("smc-acc-pinv", Ka=0.0, Kj1=1.9, Kj2=0.4, u_plus=1.0)
+    with pytest.raises(ParameterError, match="Kj2"):
+        make_controller("smc-jerk-pinv", Ka=0.4, Kj1=1.9, Kj2=-1.0, u_plus=1.0)

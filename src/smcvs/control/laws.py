@@ -318,7 +318,8 @@ def make_controller(name: str, Ka: float, Kj1: float, Kj2: float, u_plus: float,
     Ka, Kj1, Kj2 : float
         Error-equation coefficients (Secs. 9.1 ii, 10.1 i): ``Ka`` (s) of ``phi_a`` (eq. 29)
         and of eq. 43, ``Kj1`` (s) and ``Kj2`` (s^2) of ``phi_j`` (eq. 35) and of eq. 46.
-        ``Ka`` must be > 0 for every SMC name, even ``smc-vel-*`` which does not use it.
+        A law checks only the coefficients it uses (``smc-vel-*`` none, ``smc-acc-*`` ``Ka``,
+        ``smc-jerk-*`` ``Kj1`` and ``Kj2``).
     u_plus : float
         Switching gain ``u+`` of the SMC (> 0; ignored by the continuous laws).
     target_motion : {'given', 'estimate'}
@@ -345,6 +346,6 @@ def make_controller(name: str, Ka: float, Kj1: float, Kj2: float, u_plus: float,
     if family == "continuous":
         return ContinuousVS(order, Ka=Ka, Kj1=Kj1, Kj2=Kj2, target_motion=target_motion,
                             inverse=inv, **inverse_options)
-    surface = {"vel": SlidingSurface.velocity(), "acc": SlidingSurface.acceleration(Ka),
-               "jerk": SlidingSurface.jerk(Kj1, Kj2) if order == "jerk" else None}[order]
-    return SlidingModeVS(surface, u_plus, inv, **inverse_options)
+    build = {"vel": SlidingSurface.velocity, "acc": lambda: SlidingSurface.acceleration(Ka),
+             "jerk": lambda: SlidingSurface.jerk(Kj1, Kj2)}[order]  # only the gains it uses
+    return SlidingModeVS(build(), u_plus, inv, **inverse_options)
