@@ -38,7 +38,8 @@ def run_figure(sig: dict, title: str, path, order: str = "acc"):
         Where the PNG is written (parent directories are created).
     order : {'acc', 'vel', 'jerk'}, optional
         What ``command`` holds: joint accelerations (rad/s^2, the default, Sec. 11.1 iii),
-        velocities (rad/s) or jerks (rad/s^3); it only sets the panel's title and unit.
+        velocities (rad/s) or jerks (rad/s^3); it only sets the panels' titles (``phi_a``,
+        ``phi_v`` or ``phi_j``) and the unit.
 
     Returns
     -------
@@ -69,7 +70,8 @@ def run_figure(sig: dict, title: str, path, order: str = "acc"):
     ax[1, 0].set(title=lab, ylabel=unit, xlabel="t (s)")
     ax[1, 0].legend([f"q{i + 1}" for i in range(sig["command"].shape[1])], fontsize=7, ncol=2)
     ax[1, 1].plot(t, sig["phi"])
-    ax[1, 1].set(title=r"constraint function $\phi_a$", xlabel="t (s)")
+    sub = {"vel": "v", "acc": "a", "jerk": "j"}.get(order, "a")  # phi_v, phi_a, phi_j
+    ax[1, 1].set(title=rf"constraint function $\phi_{sub}$", xlabel="t (s)")
     fig.suptitle(title)
     return _save(fig, path)
 
