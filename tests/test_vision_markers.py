@@ -251,3 +251,10 @@ def test_bad_input():
     assert info.value.name == "cMo"
     with pytest.raises(ParameterError):
         order_square(np.zeros((3, 2)))
+
+
+def test_dot_centroids_with_the_camera_in_the_target_plane_names_cMo():
+    cMo = np.eye(4)
+    cMo[:3, 3] = [0.1, 0.0, 0.0]  # camera centre in the plane z_O = 0
+    with pytest.raises(ParameterError, match="(?s)cMo.*target plane"):
+        dot_centroids(CameraParameters.paper_experiment(), cMo, MarkerTarget(0.1))

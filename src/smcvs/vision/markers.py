@@ -288,13 +288,16 @@ def dot_centroids(camera: CameraParameters, cMo, target: MarkerTarget) -> np.nda
     Raises
     ------
     ParameterError
-        If ``cMo`` is not a homogeneous transform.
-    numpy.linalg.LinAlgError
-        If the homography is singular (camera centre in the target plane).
+        If ``cMo`` is not a homogeneous transform, or the camera centre lies in the target
+        plane (the plane-to-image homography is singular: the dots have no image).
     """
     cMo = as_transform("cMo", cMo)
     H = camera.K @ np.column_stack((cMo[:3, 0], cMo[:3, 1], cMo[:3, 3]))
-    Hinv = np.linalg.inv(H)
+    try:
+        Hinv = np.linalg.inv(H)
+    except np.linalg.LinAlgError:
+        raise ParameterError("cMo", cMo, "puts the camera centre in the target plane "
+                             "(singular homography: the dots have no image)") from None
     r2 = target.dot_radius ** 2
     out = np.empty((4, 2))
     for k, (cx, cy, _) in enumerate(target.points):
