@@ -40,6 +40,7 @@ def test_quick_reproduction_ends_with_the_report(quick_reproduction):
         assert f"smcvs reproduce --parts {part} --quick --out" in page
     env = stored["meta"]["environment"]
     assert env["packages"]["numpy"] in page and env["cpu"] in page
+    assert env["smcvs_commit"] and env["smcvs_commit"] in page
     # each part lists the parameters of its stored runs
     assert "runs/tracking/smc-acc-pinv" in page and "robustness/dh/smc-jerk-pinv" in page
 

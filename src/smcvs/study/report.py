@@ -98,7 +98,8 @@ def environment() -> dict:
     -------
     dict
         ``python`` (version string), ``platform`` (OS and architecture), ``cpu`` (model name,
-        from ``/proc/cpuinfo`` where present), ``cores`` (logical CPUs), and ``packages``:
+        from ``/proc/cpuinfo`` where present), ``cores`` (logical CPUs), ``smcvs_commit``
+        (the git commit of the source tree, where it is a checkout), and ``packages``:
         the installed versions of smcvs and its dependencies (``"not installed"`` for a
         missing one).
     """
@@ -121,7 +122,23 @@ def environment() -> dict:
     except OSError:
         pass
     return {"python": sys.version.split()[0], "platform": platform.platform(), "cpu": cpu,
-            "cores": os.cpu_count(), "packages": packages}
+            "cores": os.cpu_count(), "smcvs_commit": _commit(), "packages": packages}
+
+
+def _commit() -> str:
+    """The git commit of the smcvs source tree (``+ local changes`` when dirty), if any."""
+    import subprocess
+    here = Path(__file__).resolve().parent
+    try:
+        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "--short", "HEAD"],
+                             capture_output=True, text=True, timeout=10)
+        if rev.returncode != 0:
+            return "not a git checkout"
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--", "."],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown (no git)"
+    return rev.stdout.strip() + (" + local changes" if dirty else "")
 
 
 def figure_files(claim: dict, available) -> list[str]:
