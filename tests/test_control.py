@@ -173,3 +173,20 @@ def test_make_controller_checks_only_the_gains_a_law_uses():
         make_controller("smc-acc-pinv", Ka=0.0, Kj1=1.9, Kj2=0.4, u_plus=1.0)
     with pytest.raises(ParameterError, match="Kj2"):
         make_controller("smc-jerk-pinv", Ka=0.4, Kj1=1.9, Kj2=-1.0, u_plus=1.0)
+
+
+def test_jacobian_rate_matches_the_analytic_derivative():
+    from smcvs.control import jacobian_rate
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(4, 3))
+
+    def J(q):  # J_ij(q) = A_ij sin(q_j) q_0
+        return A * np.sin(q) * q[0]
+
+    def Jdot_qd(q, qd):  # d/dt of J along q' = qd, times qd
+        dJ = A * (np.cos(q) * qd * q[0] + np.sin(q) * qd[0])
+        return dJ @ qd
+    for _ in range(5):
+        q, qd = rng.normal(size=3), rng.normal(size=3)
+        np.testing.assert_allclose(jacobian_rate(J, q, qd), Jdot_qd(q, qd), rtol=1e-6, atol=1e-9)
+    assert np.array_equal(jacobian_rate(J, q, np.zeros(3)), np.zeros(4))

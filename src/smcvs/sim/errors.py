@@ -324,11 +324,10 @@ class ModelBelief:
         ndarray, shape (6,)
             The model's ``J_s' q'`` (eq. 4); zeros when ``q' = 0``.
         """
-        nrm = float(np.linalg.norm(qd))
-        if nrm == 0.0:
+        from ..control.derivatives import jacobian_rate
+        if not np.any(np.asarray(qd, dtype=float)):
             return np.zeros(6)
-        dt = h / nrm
-        return (self.jacobian(q + dt * qd, fMcs) - self.jacobian(q - dt * qd, fMcs)) @ qd / (2 * dt)
+        return jacobian_rate(lambda x: self.jacobian(x, fMcs), q, qd, h)
 
     def measurement(self, truth, q, qd, qdd, t) -> Measurement:
         """The controller's measurement: the true errors with its own ``J_s`` and estimates.

@@ -293,11 +293,8 @@ def _integrate(order, u, q_c, qd_c, qdd_c, dt):
 def _jdot_qdot(jacobian, q, feature, qd, h: float = 1e-6) -> np.ndarray:
     """The controller's ``J_s' q'`` (eq. 46): central difference of its ``J_s`` along ``q'``
     with the feature (hence ``L_s``) frozen at the latest measurement."""
-    nrm = float(np.linalg.norm(qd))
-    if nrm == 0.0:
-        return np.zeros(jacobian(q, feature).shape[0])
-    s = h / nrm
-    return (jacobian(q + s * qd, feature) - jacobian(q - s * qd, feature)) @ qd / (2 * s)
+    from ..control.derivatives import jacobian_rate
+    return jacobian_rate(lambda x: jacobian(x, feature), q, qd, h)
 
 
 def simulate_multirate(controller, task, q0, duration: float, timing: Timing | None = None,

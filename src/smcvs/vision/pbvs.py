@@ -206,12 +206,7 @@ class PBVSTask:
         ndarray, shape (6,)
             ``J_s' q'`` (m/s^2 and rad/s^2); zeros when ``q' = 0``.
         """
-        qd = np.asarray(qd, dtype=float)
-        nrm = float(np.linalg.norm(qd))
-        if nrm == 0.0:
+        from ..control.derivatives import jacobian_rate
+        if not np.any(np.asarray(qd, dtype=float)):
             return np.zeros(6)
-        dt = h / nrm
-        q = np.asarray(q, dtype=float)
-        Jp = self.jacobian(q + dt * qd, fMcs)
-        Jm = self.jacobian(q - dt * qd, fMcs)
-        return (Jp - Jm) @ qd / (2.0 * dt)
+        return jacobian_rate(lambda x: self.jacobian(x, fMcs), q, qd, h)
