@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from _rsi_support import HOME, kuka_config, rob_datagram, ros_config
+from smcvs.errors import ParameterError
 from smcvs.rsi import RsiCodec, RsiMessageError, default_config_path, load_config
 
 
@@ -105,6 +106,45 @@ def test_malformed_state_is_rejected_with_its_kind(codec, kind):
     with pytest.raises(RsiMessageError) as info:
         codec.parse_state(BAD_STATES[kind])
     assert info.value.kind == kind
+
+
+def test_rob_type_must_be_kuka(codec):
+    """KUKA's controllers send <Rob Type="KUKA"> whatever SENTYPE is (SENTYPE types the PC's
+    reply); ROS-Industrial's kuka_rsi_simulator writes TYPE="KUKA". Anything else is refused."""
+    good = rob_datagram(5)
+    assert codec.parse_state(good).robot_type == "KUKA"
+    assert codec.parse_state(good.replace(b'Type="KUKA"', b'TYPE="KUKA"')).robot_type == "KUKA"
+    for bad in (b'Type="ImFree"', b'Type="kuka"', b'Type=""', b"", b'Type="KUKA" TYPE="ABB"'):
+        with pytest.raises(RsiMessageError) as info:
+            codec.parse_state(good.replace(b'Type="KUKA"', bad))
+        assert info.value.kind == "wrong_type"
+    other = RsiCodec(codec.config, robot_type="KR C5")
+    assert other.parse_state(good.replace(b'Type="KUKA"', b'Type="KR C5"')).robot_type == "KR C5"
+    anything = RsiCodec(codec.config, robot_type=None)
+    assert anything.parse_state(good.replace(b' Type="KUKA"', b"")).robot_type is None
+    with pytest.raises(ParameterError):
+        RsiCodec(codec.config, robot_type="")
+
+
+@pytest.mark.parametrize("digits", ["\uff11", "\u0661", "\u0967", "\U0001d7cf", "1\uff10"])
+def test_non_ascii_digits_are_not_numbers(codec, digits):
+    """Python's float() and \\d accept full-width, Arabic-Indic, Devanagari and mathematical
+    digits; no controller writes them, and none may parse as a number."""
+    assert float(digits) > 0  # what a naive parser would accept
+    raw = digits.encode("utf-8")
+    for data in (rob_datagram(5).replace(b'A1="0.0000"', b'A1="' + raw + b'"', 1),
+                 rob_datagram(5).replace(b'D="0"', b'D="' + raw + b'"'),
+                 rob_datagram(5).replace(b"<IPOC>5</IPOC>", b"<IPOC>" + raw + b"</IPOC>")):
+        with pytest.raises(RsiMessageError) as info:
+            codec.parse_state(data)
+        assert info.value.kind in ("bad_value", "bad_ipoc")
+
+
+def test_a_trailing_newline_is_not_part_of_a_number(codec):
+    with pytest.raises(RsiMessageError):
+        codec.parse_state(rob_datagram(5).replace(b'A1="0.0000"', b'A1="0.0000&#10;"', 1))
+    with pytest.raises(RsiMessageError):
+        codec.parse_state(rob_datagram(5).replace(b"<IPOC>5</IPOC>", b"<IPOC>5&#10;x</IPOC>"))
 
 
 def test_negative_and_huge_ipoc(codec):

@@ -39,7 +39,7 @@ from ._xml import XmlRejected, parse_xml
 from .config import RsiConfig, WireElement
 
 __all__ = ["RsiCodec", "RobotState", "SensorReply", "RsiMessageError", "MESSAGE_ERRORS",
-           "AXES", "CARTESIAN", "MAX_DATAGRAM"]
+           "AXES", "CARTESIAN", "MAX_DATAGRAM", "ROBOT_TYPE"]
 
 #: Attributes of an axis group (AIPos, ASPos, AKorr) and of a Cartesian group (RIst, RKorr).
 AXES = ("A1", "A2", "A3", "A4", "A5", "A6")
@@ -55,9 +55,15 @@ MESSAGE_ERRORS = ("empty", "oversized", "forbidden_dtd", "not_xml", "too_deep", 
                   "missing_element", "duplicate_element", "unexpected_element", "bad_value",
                   "non_finite", "out_of_range")
 
-_DOUBLE = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d{1,3})?$")
-_LONG = re.compile(r"^[+-]?\d{1,19}$")
-_IPOC = re.compile(r"^\d{1,20}$")
+# ASCII digits only (re.ASCII): Python's \d and float() also take full-width and other
+# Unicode digits ("\uff11" parses as 1), which no controller writes. fullmatch, not "$",
+# so that a trailing newline is refused too.
+_DOUBLE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d{1,3})?", re.ASCII)
+_LONG = re.compile(r"[+-]?\d{1,19}", re.ASCII)
+_IPOC = re.compile(r"\d{1,20}", re.ASCII)
+#: The ``Type`` of the controller's ``<Rob>`` root: always ``KUKA`` on KUKA's controllers (the
+#: configurable ``SENTYPE`` is the type of the PC's reply, not of the controller's datagram).
+ROBOT_TYPE = "KUKA"
 _NONFINITE = {"nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
 _DEG = math.pi / 180.0
 
@@ -213,6 +219,10 @@ class RsiCodec:
     axis_element, cartesian_element : str, optional
         Which RECEIVE group carries the axis (A1..A6) or Cartesian (X..C) correction; found
         automatically when there is one candidate (``AKorr``, ``AK``, ``RKorr``, ...).
+    robot_type : str or None
+        The ``Type`` a controller datagram's ``<Rob>`` must carry (attribute ``Type``, or
+        ``TYPE`` as some emulators write it); default :data:`ROBOT_TYPE` (``"KUKA"``, what KUKA's
+        controllers send whatever the configuration). None accepts any type, or none.
 
     Examples
     --------
@@ -225,7 +235,10 @@ class RsiCodec:
 
     def __init__(self, config: RsiConfig, decimals: int = 8, state_decimals: int = 4,
                  strict: bool = False, axis_element: str | None = None,
-                 cartesian_element: str | None = None):
+                 cartesian_element: str | None = None, robot_type: str | None = ROBOT_TYPE):
+        if robot_type is not None and (not isinstance(robot_type, str) or not robot_type):
+            raise ParameterError("robot_type", robot_type, "must be a non-empty string or None")
+        self.robot_type = robot_type
         for name, value in (("decimals", decimals), ("state_decimals", state_decimals)):
             if not isinstance(value, int) or not 0 <= value <= 15:
                 raise ParameterError(name, value, "must be an integer 0..15")
@@ -260,15 +273,18 @@ class RsiCodec:
         Raises
         ------
         RsiMessageError
-            For anything but a well-formed ``<Rob>`` with one valid ``<IPOC>`` and every
-            configured SEND element with finite values of the configured types; with
-            ``strict``, also for unconfigured elements or attributes.
+            For anything but a well-formed ``<Rob>`` of the codec's ``robot_type`` (kind
+            ``wrong_type``, also when the attribute is missing) with one valid ``<IPOC>`` and
+            every configured SEND element with finite values of the configured types (ASCII
+            digits only); with ``strict``, also for unconfigured elements or attributes.
         """
         root = self._root(data, "Rob")
+        typ = _robot_type(root.attrib)
+        if self.robot_type is not None and typ != self.robot_type:
+            raise RsiMessageError("wrong_type", f"Rob Type={typ!r}, expected {self.robot_type!r}")
         values, unexpected, ipoc = self._read(root, self._send)
-        return RobotState(
-            ipoc=ipoc, values=values, robot_type=root.attrib.get("Type", root.attrib.get("TYPE")),
-            unexpected=unexpected, q=_angles(values.get("AIPos"), AXES))
+        return RobotState(ipoc=ipoc, values=values, robot_type=typ, unexpected=unexpected,
+                          q=_angles(values.get("AIPos"), AXES))
 
     def build_state(self, ipoc: int, q=None, q_setpoint=None, pose=None, pose_setpoint=None,
                     delay: int = 0, extra: dict | None = None) -> bytes:
@@ -478,9 +494,18 @@ class RsiCodec:
 
 
 # ---------------------------------------------------------------------- value helpers
+def _robot_type(attrib: dict) -> str | None:
+    """The ``Type`` of ``<Rob>``; KUKA writes ``Type``, some emulators (ROS-Industrial's
+    kuka_rsi_simulator) ``TYPE``. Both present and different: refused."""
+    a, b = attrib.get("Type"), attrib.get("TYPE")
+    if a is not None and b is not None and a != b:
+        raise RsiMessageError("wrong_type", f"Rob Type={a!r} and TYPE={b!r} disagree")
+    return a if a is not None else b
+
+
 def _parse_ipoc(node) -> int:
     text = node.text
-    if node.attrib or node.children or not _IPOC.match(text):
+    if node.attrib or node.children or not _IPOC.fullmatch(text):
         raise RsiMessageError("bad_ipoc", f"IPOC {text[:32]!r} is not a non-negative integer")
     value = int(text)
     if value >= 1 << 64:
@@ -496,7 +521,7 @@ def _ipoc_text(ipoc) -> str:
 
 def _parse_value(text: str, typ: str, where: str):
     if typ == "DOUBLE":
-        if _DOUBLE.match(text) is None:
+        if _DOUBLE.fullmatch(text) is None:
             if text.strip().lower() in _NONFINITE:
                 raise RsiMessageError("non_finite", f"{where}={text!r}")
             raise RsiMessageError("bad_value", f"{where}={text[:32]!r} is not a number")
@@ -507,7 +532,7 @@ def _parse_value(text: str, typ: str, where: str):
             raise RsiMessageError("out_of_range", f"{where}={text[:32]!r}")
         return value
     if typ == "LONG":
-        if not _LONG.match(text):
+        if not _LONG.fullmatch(text):
             raise RsiMessageError("bad_value", f"{where}={text[:32]!r} is not an integer")
         value = int(text)
         if abs(value) > MAX_MAGNITUDE * 10:
