@@ -6,7 +6,12 @@ the exit status (0 success, 1 the run failed, 2 bad input). The module also runs
 
 Controllers for ``servo``: ``test-joint-pd`` and ``test-joint-sweep`` (built-in stand-ins for
 tests and benchmarks); every other name is looked up through
-``smcvs.scenarios.build_rsi_setup(scenario, controller) -> smcvs.rsi.ServoSetup``.
+``smcvs.scenarios.build_rsi_setup(scenario, controller, ts) -> smcvs.rsi.ServoSetup``, which
+builds the controller with the period ``--ts`` (one source for every period).
+
+``smcvs servo`` exits 0 when the run ended as asked (duration, cycles, Ctrl-C, a stop request),
+1 when it failed (the robot stopped sending, was not at the start position, never came; the
+reason is printed), 2 on bad input.
 """
 
 from __future__ import annotations
@@ -56,17 +61,26 @@ def register(subparsers) -> None:
                    help="as started on the controller by RSI_ON(#ABSOLUTE|#RELATIVE)")
     p.add_argument("--correction-element", default=None, metavar="NAME",
                    help="RECEIVE group with A1..A6 to use when there are several (e.g. AKorr)")
-    p.add_argument("--cycle-ms", type=float, default=4.0, help="RSI cycle (ms)")
-    p.add_argument("--ts", type=float, default=None, help="control period Ts (s); default from the setup")
-    p.add_argument("--vision-period", type=float, default=None, help="vision period (s)")
+    p.add_argument("--cycle-ms", type=float, default=4.0,
+                   help="configured RSI cycle (ms); the robot's cycle is measured from its IPOC "
+                        "and integrated with (a warning says when they differ)")
+    p.add_argument("--ts", type=float, default=None,
+                   help="control period Ts (s of robot time) the controller is built with; default "
+                        "the scenario's servo period (0.02 for positioning and tracking), 0.1 for the "
+                        "test controllers")
+    p.add_argument("--vision-period", type=float, default=None, help="vision period (s); default Ts")
     p.add_argument("--max-step-deg", type=float, default=0.1,
                    help="maximum correction per cycle (deg), bounds the joint speed")
     p.add_argument("--margin-deg", type=float, default=2.0, help="distance kept from the joint limits (deg)")
     p.add_argument("--qdd-max", type=float, default=5.0, help="largest accepted acceleration (rad/s^2)")
     p.add_argument("--brake-accel", type=float, default=5.0, help="deceleration when holding (rad/s^2)")
     p.add_argument("--stale-after", type=float, default=None,
-                   help="control values older than this (s) are stale: hold (default 3 Ts)")
-    p.add_argument("--duration", type=float, default=None, help="stop cleanly after this long (s)")
+                   help="control values older than this (s of robot time) are stale: hold "
+                        "(default 3 Ts)")
+    p.add_argument("--idle-timeout", type=float, default=1.0,
+                   help="end the run (exit 1) when no valid robot datagram came for this long (s)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="stop cleanly after this long (s of robot time)")
     p.add_argument("--max-cycles", type=int, default=None, help="stop cleanly after this many cycles")
     p.add_argument("--wait", type=float, default=None, help="give up waiting for the robot after (s)")
     p.add_argument("--realtime", action="store_true", help="try SCHED_FIFO thread priorities")
@@ -95,6 +109,10 @@ def register(subparsers) -> None:
     e.add_argument("--precision", type=int, default=4, help="decimals of the state values")
     e.add_argument("--duration", type=float, default=None, help="run this long (s)")
     e.add_argument("--max-cycles", type=int, default=None, help="run this many cycles")
+    e.add_argument("--ipoc-step", type=int, default=None,
+                   help="IPOC increase per cycle (default: the cycle in ms, as KUKA's controllers)")
+    e.add_argument("--record", action="store_true",
+                   help="keep the axis trajectory (t, q, setpoint) in the --stats-json report")
     e.add_argument("--realtime", action="store_true", help="try SCHED_FIFO priority")
     e.add_argument("--stats-json", default=None, metavar="PATH", help="write the report as JSON")
     e.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
@@ -119,26 +137,60 @@ def _write_json(path: str | None, data: dict) -> None:
             json.dump(data, fh, indent=2, default=float)
 
 
-def build_setup(scenario: str, controller: str, goal_deg=None):
-    """The :class:`~smcvs.rsi.ServoSetup` for a scenario and controller name."""
+def build_setup(scenario: str, controller: str, goal_deg=None, ts: float | None = None,
+                vision_period: float | None = None):
+    """The :class:`~smcvs.rsi.ServoSetup` for a scenario and controller name, built with its
+    periods.
+
+    Parameters
+    ----------
+    scenario : str
+        ``"none"`` for the test controllers, else a scenario of
+        :func:`smcvs.scenarios.build_rsi_setup`.
+    controller : str
+        One of :data:`TEST_CONTROLLERS` or a paper controller name.
+    goal_deg : sequence of 6 floats, optional
+        Goal posture of ``test-joint-pd`` (deg).
+    ts : float, optional
+        Control period (s): the controller and the runner's control thread both get it;
+        default the scenario's servo period (0.1 s for the test controllers).
+    vision_period : float, optional
+        Vision period (s); default ``ts``.
+
+    Returns
+    -------
+    smcvs.rsi.ServoSetup
+        The controller, pose source, periods and start posture.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        For an unknown or inconsistent name, a missing goal, or a non-positive period.
+    """
     from .rsi.runner import ServoSetup
     from .rsi.testing import JointPDTestController, SweepTestController
 
+    if ts is not None:
+        ts = _positive("ts", ts)
+    if vision_period is not None:
+        vision_period = _positive("vision-period", vision_period)
     if controller in TEST_CONTROLLERS:
         if scenario not in ("none", "", None):
             raise ParameterError("scenario", scenario, f"must be 'none' with controller {controller}")
+        periods = {"control_period": 0.1 if ts is None else ts, "vision_period": vision_period}
         if controller == "test-joint-pd":
             if goal_deg is None:
                 raise ParameterError("goal-deg", None, "is required by controller test-joint-pd")
-            return ServoSetup(JointPDTestController(np.deg2rad(goal_deg)), name="test-joint-pd")
-        return ServoSetup(SweepTestController(), name="test-joint-sweep")
+            return ServoSetup(JointPDTestController(np.deg2rad(goal_deg)), name="test-joint-pd",
+                              **periods)
+        return ServoSetup(SweepTestController(), name="test-joint-sweep", **periods)
     try:
-        from .scenarios import build_rsi_setup
+        from .scenarios.servo import build_rsi_setup
     except ImportError:
         raise ParameterError("controller", controller,
                              "needs smcvs.scenarios.build_rsi_setup, which is not available yet; "
                              f"available now: {', '.join(TEST_CONTROLLERS)}") from None
-    setup = build_rsi_setup(scenario, controller)
+    setup = build_rsi_setup(scenario, controller, ts, vision_period=vision_period)
     if not isinstance(setup, ServoSetup):
         raise ParameterError("scenario", scenario, "build_rsi_setup did not return a ServoSetup")
     return setup
@@ -153,16 +205,14 @@ def servo_command(args) -> int:
     _logging(args.log_level)
     try:
         config = load_config(args.rsi_config)
-        setup = build_setup(args.scenario, args.controller, args.goal_deg)
-        if args.ts is not None:
-            setup.control_period = _positive("ts", args.ts)
-        if args.vision_period is not None:
-            setup.vision_period = _positive("vision-period", args.vision_period)
+        setup = build_setup(args.scenario, args.controller, args.goal_deg, args.ts,
+                            args.vision_period)
         limits = SafetyLimits.kr6r900(margin_deg=args.margin_deg, max_step_deg=args.max_step_deg,
                                       qdd_max=args.qdd_max, brake_accel=args.brake_accel)
         options = RunnerOptions(cycle=_positive("cycle-ms", args.cycle_ms) / 1000.0,
                                 correction_mode=args.correction_mode, limits=limits,
                                 stale_after=args.stale_after, duration=args.duration,
+                                idle_timeout=_positive("idle-timeout", args.idle_timeout),
                                 max_cycles=args.max_cycles, wait_timeout=args.wait,
                                 realtime=args.realtime, axis_element=args.correction_element)
         bind = None
@@ -175,11 +225,15 @@ def servo_command(args) -> int:
     except ParameterError as exc:
         return _fail(exc)
     print(f"smcvs servo: listening on {runner.address[0]}:{runner.address[1]} "
-          f"({setup.name or args.controller}); waiting for the robot, Ctrl-C to stop", flush=True)
+          f"({setup.name or args.controller}, Ts = {setup.control_period:g} s, vision "
+          f"{setup.vision_period:g} s); waiting for the robot, Ctrl-C to stop", flush=True)
     report = runner.run()
     print(report.format(), flush=True)
     _write_json(args.stats_json, report.to_dict())
-    return 0 if report.started and "start position" not in report.stop_reason else 1
+    if not report.ok:
+        print(f"smcvs servo: the run failed: {report.stop_reason}", file=sys.stderr, flush=True)
+        return 1
+    return 0
 
 
 def emulator_command(args) -> int:
@@ -204,7 +258,8 @@ def emulator_command(args) -> int:
             lag=_positive("lag-ms", args.lag_ms) / 1000.0, timeout=args.timeout,
             timeout_mode=args.timeout_mode, correction_mode=args.correction_mode,
             precision=args.precision, max_cycles=args.max_cycles, duration=args.duration,
-            realtime=args.realtime, axis_element=args.correction_element)
+            realtime=args.realtime, axis_element=args.correction_element,
+            ipoc_step=args.ipoc_step, record=args.record)
     except ParameterError as exc:
         return _fail(exc)
     print(f"smcvs rsi-emulator: sending to {emulator.target[0]}:{emulator.target[1]} every "

@@ -94,12 +94,17 @@ class EmulatorCore:
         How an axis correction is applied, as the program's ``RSI_ON(#ABSOLUTE)`` /
         ``RSI_ON(#RELATIVE)``: an offset from ``q0``, or an increment added every cycle.
     ipoc0 : int
-        First IPOC; it grows by the cycle in milliseconds (at least 1) every cycle.
+        First IPOC.
+    ipoc_step : int, optional
+        IPOC increase per cycle; default the cycle in milliseconds (at least 1), as KUKA's
+        controllers count. Another value emulates a robot side whose IPOC is not a
+        millisecond clock (e.g. 1: a cycle counter).
     """
 
     def __init__(self, codec: RsiCodec, cycle: float = 0.004, q0=None, lag: float = 0.012,
                  timeout: int = 100, timeout_mode: str = "total",
-                 correction_mode: str = "absolute", ipoc0: int = 1_000_000):
+                 correction_mode: str = "absolute", ipoc0: int = 1_000_000,
+                 ipoc_step: int | None = None):
         if codec.axis_element is None:
             raise ParameterError("rsi_config", codec.config.source,
                                  "RECEIVE needs an axis-correction group A1..A6")
@@ -125,7 +130,11 @@ class EmulatorCore:
         self.setpoint = q0.copy()      # commanded axis positions (start + correction)
         self.correction = np.zeros(6)  # current correction (rad), absolute or accumulated
         self.ipoc = int(ipoc0)
-        self._ipoc_step = max(1, round(self.cycle * 1000))
+        if ipoc_step is None:
+            ipoc_step = max(1, round(self.cycle * 1000))
+        if isinstance(ipoc_step, bool) or not isinstance(ipoc_step, int) or ipoc_step < 1:
+            raise ParameterError("ipoc_step", ipoc_step, "must be an integer >= 1")
+        self._ipoc_step = ipoc_step
         self.cycles = 0
         self.accepted = 0
         self.faulty = 0
@@ -369,7 +378,7 @@ class RsiEmulator:
         Where the PC listens; default ``(IP_NUMBER, PORT)``.
     bind : (host, port)
         The emulator's own address (default: loopback, any port).
-    cycle, q0, lag, timeout, timeout_mode, correction_mode :
+    cycle, q0, lag, timeout, timeout_mode, correction_mode, ipoc_step :
         See :class:`EmulatorCore`.
     precision : int
         Digits after the decimal point in the state datagrams (the RSI ``Precision``).
@@ -390,10 +399,12 @@ class RsiEmulator:
                  lag: float = 0.012, timeout: int = 100, timeout_mode: str = "total",
                  correction_mode: str = "absolute", precision: int = 4,
                  max_cycles: int | None = None, duration: float | None = None,
-                 record: bool = False, realtime: bool = False, axis_element: str | None = None):
+                 record: bool = False, realtime: bool = False, axis_element: str | None = None,
+                 ipoc_step: int | None = None):
         self.codec = RsiCodec(config, state_decimals=precision, strict=True, axis_element=axis_element)
         self.core = EmulatorCore(self.codec, cycle=cycle, q0=q0, lag=lag, timeout=timeout,
-                                 timeout_mode=timeout_mode, correction_mode=correction_mode)
+                                 timeout_mode=timeout_mode, correction_mode=correction_mode,
+                                 ipoc_step=ipoc_step)
         host, port = target if target is not None else (config.ip, config.port)
         check_address("target" if target is not None else "IP_NUMBER", host)
         self.target = (host, int(port))

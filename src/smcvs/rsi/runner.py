@@ -4,11 +4,24 @@ Three periodic threads, as in the paper, from highest to lowest priority:
 
 * **server** (every RSI cycle, 4 ms): receives the controller's datagram, double-integrates the
   latest commanded joint acceleration into the commanded joint position
-  (:class:`~smcvs.rsi.safety.CommandIntegrator`), and answers at once with the correction. It
-  never waits for the other threads: they exchange immutable snapshots by reference.
+  (:class:`~smcvs.rsi.safety.CommandIntegrator`, Sec. 11.1 iii), and answers at once with the
+  correction. It never waits for the other threads: they exchange immutable snapshots by
+  reference.
 * **control** (every ``Ts``, 100 ms in the paper): calls the controller's
   ``step(q, qd, t, measurement)`` and publishes its joint accelerations.
 * **vision** (every vision period): calls the pose source's ``measure(q, t)``.
+
+One clock: the robot's. The server reads the robot's time from the IPOC of each datagram
+(:class:`~smcvs.rsi.timing.RobotClock`: KUKA's IPOC counts milliseconds; it is checked against
+the arrival times during the first 25 cycles, and the robot's cycle is measured, whatever
+``RunnerOptions.cycle`` says). It integrates with that measured cycle, and it releases the
+vision and control jobs on the robot's time grid: vision at ``T0 + k Tv``, control one robot
+cycle later at ``T0 + cycle + k Ts``, so that the control uses the image of the cycle before.
+A job that is still busy at its next tick skips that tick (counted as an *overrun*); the
+controller gets the robot time ``t`` of each snapshot (and, if its ``step`` takes it, the
+robot time ``t_measurement`` of the vision sample), so derivatives and integrations use the
+time that really passed, never a nominal period that was not met. The commands age in robot
+time too: a command older than ``stale_after`` makes the server hold.
 
 Safety: on the first valid datagram the runner adopts the robot's measured position (and, if
 the scenario says where the robot must start, refuses to start elsewhere); it holds (brakes
@@ -23,12 +36,14 @@ The hook for controllers and scenarios is :class:`ServoSetup`.
 
 from __future__ import annotations
 
+import inspect
 import logging
+import math
 import signal
 import socket
 import threading
 import time
-from collections import Counter, deque
+from collections import Counter
 from dataclasses import asdict, dataclass, field
 from typing import Any, Callable, Protocol
 
@@ -39,12 +54,20 @@ from ..errors import ParameterError
 from ..robot.kuka import QD_MAX_DEG, QLIM_DEG
 from ._udp import check_address, open_udp, recv_stamped
 from .config import RsiConfig
-from .messages import AXES, RsiCodec, RsiMessageError
+from .messages import AXES, ROBOT_TYPE, RsiCodec, RsiMessageError
 from .safety import CommandIntegrator, SafetyLimits
-from .timing import LatencyStats, Periodic, fast_thread_switching, frozen_gc, try_realtime_priority
+from .timing import (LatencyStats, RobotClock, Trigger, fast_thread_switching, frozen_gc,
+                     try_realtime_priority)
 
 __all__ = ["ServoController", "PoseSource", "ServoSetup", "RunnerOptions", "ServoCore",
-           "ServoRunner", "RunReport", "Snapshot"]
+           "ServoRunner", "RunReport", "Snapshot", "CLEAN_STOPS"]
+
+#: Stop reasons of a run that ended as asked (``smcvs servo`` exits 0); any other reason (the
+#: robot stopped sending, it was not at the start position, it never came) exits 1.
+CLEAN_STOPS = ("finished", "stop requested", "interrupted", "max_cycles reached",
+               "duration reached")
+#: Hold reasons that are part of a normal run (not counted as holds in the report).
+_ROUTINE_HOLDS = ("waiting", "stop requested", "calibrating")
 
 log = logging.getLogger("smcvs.rsi")
 
@@ -54,6 +77,9 @@ class ServoController(Protocol):
 
     ``reset`` is optional. ``step`` returns the commanded joint accelerations (rad/s^2, six).
     Any object with these methods will do (structural typing); nothing derives from this class.
+    A ``step`` that has a parameter ``t_measurement`` (or ``**kwargs``) also gets the robot time
+    of the vision sample it is given, for derivatives taken over the time that really passed
+    between two samples.
 
     Parameters
     ----------
@@ -76,18 +102,21 @@ class ServoController(Protocol):
         ...
 
     def step(self, q: np.ndarray, qd: np.ndarray, t: float, measurement: Any) -> np.ndarray:
-        """One control step, every ``ServoSetup.control_period`` (``Ts``).
+        """One control step, every ``ServoSetup.control_period`` (``Ts``) of robot time.
 
         Parameters
         ----------
         q : ndarray (6,)
-            The robot's latest measured axis positions (``AIPos``, rad).
+            The robot's measured axis positions (``AIPos``, rad) of the snapshot the step was
+            released with.
         qd : ndarray (6,)
             The commanded joint velocities of the runner's integrator (rad/s): the state the
             commanded accelerations are integrated from (the measured velocity is not sent by
             the controller).
         t : float
-            Time since the first datagram (s, monotonic clock) of the latest snapshot.
+            Robot time of that snapshot (s since the session's first datagram, from the IPOC).
+            Consecutive steps are ``Ts`` apart, or a multiple of it after an overrun: use the
+            difference, not ``Ts``, for anything integrated or differentiated.
         measurement : object
             The latest fresh value of the pose source (e.g. ``cMo``), or None when the setup
             has no pose source.
@@ -114,15 +143,16 @@ class PoseSource(Protocol):
     """
 
     def measure(self, q: np.ndarray, t: float) -> Any:
-        """One vision sample, every ``ServoSetup.vision_period``.
+        """One vision sample, every ``ServoSetup.vision_period`` of robot time.
 
         Parameters
         ----------
         q : ndarray (6,)
-            The robot's latest measured axis positions (``AIPos``, rad), e.g. to render or
-            to transform a camera image for a simulated target.
+            The robot's measured axis positions (``AIPos``, rad) of the snapshot the sample
+            was released with, e.g. to render or to transform a camera image for a simulated
+            target.
         t : float
-            Time since the first datagram (s) of the latest snapshot.
+            Robot time of that snapshot (s since the session's first datagram).
 
         Returns
         -------
@@ -144,16 +174,18 @@ class ServoSetup:
     controller : ServoController
         ``step(q, qd, t, measurement) -> qdd`` with ``q`` the robot's measured joint positions
         (rad, from ``AIPos``), ``qd`` the commanded joint velocities of the runner's integrator
-        (rad/s), ``t`` the time since the first datagram (s) and ``measurement`` the latest
-        fresh value of the pose source (None without one). Optional ``reset(q0, t0)`` is
-        called once with the adopted start position.
+        (rad/s), ``t`` the robot time (s since the first datagram) and ``measurement`` the
+        latest fresh value of the pose source (None without one); a ``step`` with a
+        ``t_measurement`` parameter also gets the robot time of that sample. Optional
+        ``reset(q0, t0)`` is called once with the position of the first control snapshot.
     pose_source : PoseSource or callable, optional
         ``measure(q, t)`` (or a plain callable ``f(q, t)``) run by the vision thread.
     control_period : float
-        ``Ts`` (s), the period of the control thread: 0.1 s in the paper's experiments
-        (Sec. 11), the default.
-    vision_period : float
-        Period of the vision thread (s); default 0.1.
+        ``Ts`` (s of robot time), the period of the control thread: 0.1 s in the paper's
+        experiments (Sec. 11.1 ii), the default. Build the controller with the same value
+        (:func:`smcvs.scenarios.build_rsi_setup` does): it is the one source of the period.
+    vision_period : float, optional
+        Period of the vision thread (s of robot time); default ``control_period``.
     q_start : array_like (6,), optional
         Where the scenario expects the robot to start (rad); the runner refuses to start when
         the measured position is farther than ``start_tolerance`` on any joint.
@@ -177,7 +209,7 @@ class ServoSetup:
     controller: Any
     pose_source: Any = None
     control_period: float = 0.1
-    vision_period: float = 0.1
+    vision_period: float | None = None
     q_start: Any = None
     start_tolerance: float = float(np.deg2rad(2.0))
     task_error: Callable | None = None
@@ -191,6 +223,8 @@ class ServoSetup:
             if not callable(src):
                 raise ParameterError("pose_source", src, "must have measure(q, t) or be callable")
         self.control_period = positive("control_period", self.control_period)
+        if self.vision_period is None:
+            self.vision_period = self.control_period
         self.vision_period = positive("vision_period", self.vision_period)
         if self.q_start is not None:
             self.q_start = as_vector("q_start", self.q_start, 6)
@@ -204,8 +238,10 @@ class RunnerOptions:
     Parameters
     ----------
     cycle : float
-        RSI cycle (s), used to integrate (one datagram = one cycle); 0.004 on a KR C4 (the
-        controller's ``RSI_ON`` with the 4 ms IPO cycle).
+        The RSI cycle (s) the link is configured for: 0.004 on a KR C4 (the controller's
+        ``RSI_ON`` with the 4 ms IPO cycle). The runner measures the robot's actual cycle
+        (:class:`~smcvs.rsi.timing.RobotClock`) during the first ``calibration_cycles`` and
+        integrates with the measured one; it warns when they differ by more than 10 %.
     correction_mode : {"absolute", "relative"}
         As started on the controller by ``RSI_ON(#ABSOLUTE)`` / ``RSI_ON(#RELATIVE)``:
         absolute corrections are offsets from the start position (``ASPos`` of the first
@@ -214,22 +250,24 @@ class RunnerOptions:
         Joint range, maximum correction per cycle, accepted acceleration and braking
         deceleration of the command; default :meth:`SafetyLimits.kr6r900() <smcvs.rsi.safety.SafetyLimits.kr6r900>`.
     stale_after : float, optional
-        Age (s) after which the control thread's last command is stale and the runner holds;
-        default 3 control periods.
+        Age (s of robot time, from the snapshot it was computed with) after which the control
+        thread's last command is stale and the runner holds; default 3 control periods.
     vision_stale_after : float, optional
-        Age (s) after which the last vision sample is stale (the control thread then holds
-        instead of calling the controller); default 3 vision periods.
+        Age (s of robot time) after which the last vision sample is stale (the control thread
+        then holds instead of calling the controller); default 3 vision periods.
     late_after : float, optional
         Reply latency (s, from the datagram's arrival to the reply's send) counted as late in
-        the report; default one cycle.
+        the report; default one cycle (the measured one once calibrated).
     idle_timeout : float
-        Once started, stop when the robot is silent this long (s).
+        Once started, stop (reason ``"robot stopped sending"``, exit status 1) when no *valid*
+        robot datagram came for this long (s, wall clock): invalid datagrams, other senders and
+        replayed IPOCs do not keep a dead session alive.
     wait_timeout : float, optional
         Give up waiting for the first datagram after this long (s); None waits forever.
     max_cycles : int, optional
         Stop (cleanly) after this many answered cycles.
     duration : float, optional
-        Stop (cleanly) after this long since the first datagram (s).
+        Stop (cleanly) after this long since the first datagram (s of robot time).
     stop_cycles : int
         Cycles answered at rest (with ``Stop`` set, if configured) before the runner quits.
     max_ipoc_jump : int
@@ -245,6 +283,12 @@ class RunnerOptions:
         controller applies is exact.
     axis_element : str, optional
         The RECEIVE group carrying the axis corrections, when several have attributes A1..A6.
+    robot_type : str or None
+        The ``Type`` the controller's ``<Rob>`` must carry (default ``"KUKA"``, what KUKA's
+        controllers send); other datagrams are refused as ``wrong_type``. None accepts any.
+    calibration_cycles : int
+        Datagram intervals that calibrate the robot's clock at the start (default 25, 0.1 s
+        at 4 ms); the arm holds meanwhile.
     """
 
     cycle: float = 0.004
@@ -263,6 +307,8 @@ class RunnerOptions:
     extra: dict = field(default_factory=dict)
     decimals: int = 8
     axis_element: str | None = None
+    robot_type: str | None = ROBOT_TYPE
+    calibration_cycles: int = 25
 
     def __post_init__(self):
         positive("cycle", self.cycle)
@@ -275,6 +321,9 @@ class RunnerOptions:
             raise ParameterError("max_cycles", self.max_cycles, "must be an integer >= 1")
         if not isinstance(self.stop_cycles, int) or self.stop_cycles < 1:
             raise ParameterError("stop_cycles", self.stop_cycles, "must be an integer >= 1")
+        if not isinstance(self.calibration_cycles, int) or self.calibration_cycles < 3:
+            raise ParameterError("calibration_cycles", self.calibration_cycles,
+                                 "must be an integer >= 3")
         if not isinstance(self.limits, SafetyLimits):
             raise ParameterError("limits", self.limits, "must be a SafetyLimits")
 
@@ -286,7 +335,7 @@ class Snapshot:
     Parameters
     ----------
     t : float
-        Time of the datagram since the session's first one (s, monotonic clock).
+        Robot time of the datagram (s since the session's first one, from its IPOC).
     q : ndarray (6,)
         The robot's measured axis positions (``AIPos``, rad).
     q_command : ndarray (6,)
@@ -307,13 +356,13 @@ class Snapshot:
 @dataclass(frozen=True)
 class _Accel:
     qdd: np.ndarray
-    stamp: float
+    stamp: float  # robot time of the snapshot the command was computed with
 
 
 @dataclass(frozen=True)
 class _Sample:
     value: Any
-    stamp: float
+    stamp: float  # robot time of the snapshot the sample was taken with
 
 
 class _Anomalies:
@@ -340,21 +389,33 @@ class ServoCore:
     options : RunnerOptions
         Cycle, correction mode, safety limits, stop rules.
     control_period : float
-        ``Ts`` of the control thread (s): sets the default staleness of its commands
-        (3 periods).
+        ``Ts`` of the control thread (s of robot time): its release period, and the default
+        staleness of its commands (3 periods).
     q_start, start_tolerance : optional
         See :class:`ServoSetup`.
+    vision_period : float, optional
+        Release period of the vision thread (s of robot time); default ``control_period``.
 
     Attributes
     ----------
     accel : object or None
-        The control thread's latest command: joint accelerations (rad/s^2) with the monotonic
-        time they were computed; None before the first.
+        The control thread's latest command: joint accelerations (rad/s^2) with the robot time
+        of the snapshot they were computed with; None before the first.
     hold_request : str or None
         Set by the control thread to make the server hold at once (the reason, e.g. a
         controller error), None to resume.
     snapshot : Snapshot or None
-        The latest :class:`~smcvs.rsi.runner.Snapshot` the server published; None before the session starts.
+        The latest :class:`~smcvs.rsi.runner.Snapshot` the server published; None before the
+        session starts.
+    clock : RobotClock
+        The robot's time and measured cycle (:class:`~smcvs.rsi.timing.RobotClock`).
+    control_trigger, vision_trigger : Trigger
+        Where :meth:`dispatch` hands the snapshots due for control and vision
+        (:class:`~smcvs.rsi.timing.Trigger`; their ``overruns`` count the skipped ticks).
+    control_latency : LatencyStats
+        Robot time from a command's snapshot to the first reply that used it (s).
+    lost_replies : int
+        Replies the controller counted as late or missing (increments of its ``Delay``).
 
     Raises
     ------
@@ -363,7 +424,8 @@ class ServoCore:
     """
 
     def __init__(self, codec: RsiCodec, options: RunnerOptions, control_period: float = 0.1,
-                 q_start=None, start_tolerance: float = float(np.deg2rad(2.0))):
+                 q_start=None, start_tolerance: float = float(np.deg2rad(2.0)),
+                 vision_period: float | None = None):
         if codec.axis_element is None:
             raise ParameterError("rsi_config", codec.config.source,
                                  "RECEIVE needs an axis-correction group A1..A6 (e.g. AKorr.A1..A6)")
@@ -376,8 +438,11 @@ class ServoCore:
                                  "ONLYSEND is TRUE: the controller takes no corrections")
         self.codec = codec
         self.options = options
+        self.control_period = positive("control_period", control_period)
+        self.vision_period = positive("vision_period", vision_period or control_period)
         self.integrator = CommandIntegrator(options.limits, options.cycle)
-        self.stale_after = options.stale_after or 3.0 * control_period
+        self.clock = RobotClock(options.cycle, options.calibration_cycles)
+        self.stale_after = options.stale_after or 3.0 * self.control_period
         self.q_start = q_start
         self.start_tolerance = start_tolerance
         self.anomalies = _Anomalies()
@@ -386,6 +451,9 @@ class ServoCore:
         self.accel: _Accel | None = None
         self.hold_request: str | None = None
         self.snapshot: Snapshot | None = None
+        self.control_trigger = Trigger()
+        self.vision_trigger = Trigger()
+        self.control_latency = LatencyStats(self.control_period, capacity=1 << 14)
         self.finished = False
         self.finish_reason = ""
         self.peer = None
@@ -393,20 +461,31 @@ class ServoCore:
         self.t0 = None
         self.cycles = 0
         self.received = 0
+        self.lost_replies = 0
         self.holding: str | None = None
         self.holds: list[tuple[float, str]] = []
         self.stop_sent = 0
         self._ref_deg = np.zeros(6)
-        self._sent_deg = np.zeros(6)
-        self._last_corr = np.zeros(6)
         self._q_prev = None
         self._delay_prev = None
-        self._recent = deque(maxlen=16)  # last relative increments sent (deg)
+        # Corrections (deg, as offsets from _ref_deg): the one the robot applies (of the last
+        # reply that reached it) and the one of the last reply sent (not known to be received).
+        self._applied = np.zeros(6)
+        self._pending: np.ndarray | None = None
+        self._ipoc_answered: int | None = None  # IPOC of the last datagram integrated
+        self.catch_up = 0  # replies whose step was bounded by max_step while catching up
+        self._next_vision: float | None = None  # robot times of the next releases
+        self._next_control: float | None = None
+        self._due: list = []  # (trigger, snapshot) to hand over after the reply is sent
+        self._used: _Accel | None = None  # the command the last reply integrated
         tol = np.deg2rad(5.0)
         lo, hi = np.deg2rad(QLIM_DEG)
         self._q_ok = (np.minimum(lo, options.limits.q_min) - tol, np.maximum(hi, options.limits.q_max) + tol)
+        self._set_jump(options.cycle)
+
+    def _set_jump(self, cycle: float) -> None:
         # A measured joint cannot move faster than 1.5x its rated speed between two datagrams.
-        self._q_jump = 1.5 * np.deg2rad(QD_MAX_DEG) * options.cycle + np.deg2rad(0.01)
+        self._q_jump = 1.5 * np.deg2rad(QD_MAX_DEG) * cycle + np.deg2rad(0.01)
 
     # ------------------------------------------------------------------ public
     def request_stop(self, reason: str = "stop requested") -> None:
@@ -425,12 +504,13 @@ class ServoCore:
             self.finish_reason = self.finish_reason or reason
             self.stop_requested.set()
 
-    def handle(self, data: bytes, addr, now: float) -> bytes | None:
+    def handle(self, data: bytes, addr, now: float, t_arrival: float | None = None) -> bytes | None:
         """Process one received datagram at monotonic time ``now``; return the reply or None.
 
         The first valid datagram starts the session: the sender becomes the peer, the measured
         position is adopted (and checked against ``q_start``). Every later valid one advances
-        the integrator by one cycle and is answered with the correction.
+        the robot clock and the integrator by one cycle and is answered with the correction.
+        The vision and control snapshots that fall due are queued for :meth:`dispatch`.
 
         Parameters
         ----------
@@ -440,15 +520,18 @@ class ServoCore:
             The sender's ``(host, port)``; datagrams from another sender than the session's
             peer are ignored.
         now : float
-            Arrival time on the monotonic clock (s, ``time.monotonic()``).
+            Time the datagram is handled, on the monotonic clock (s, ``time.monotonic()``).
+        t_arrival : float, optional
+            Its arrival time (s; the kernel's receive time stamp when there is one), for the
+            calibration of the robot clock; default ``now``.
 
         Returns
         -------
         bytes or None
             The ``<Sen>`` reply to send back at once, or None when the datagram is not
-            answered: malformed, foreign sender, IPOC not increasing or jumping by more than
-            ``max_ipoc_jump``, implausible before the start, robot not at the start position,
-            or session finished.
+            answered: malformed or of another ``Type``, foreign sender, IPOC not increasing or
+            jumping by more than ``max_ipoc_jump``, implausible before the start, robot not at
+            the start position, or session finished.
         """
         self.received += 1
         if self.finished:
@@ -478,12 +561,24 @@ class ServoCore:
             self.anomalies.note("out_of_range", f"implausible AIPos {np.round(np.rad2deg(q), 3).tolist()} deg")
             if not self.started.is_set():
                 return None
-        if not self.started.is_set() and not self._start(state, addr, now):
-            return None
+        t_arr = now if t_arrival is None else t_arrival
+        if not self.started.is_set():
+            if not self._start(state, addr, now):
+                return None
+            self.clock.start(state.ipoc, t_arr)
+        elif self.clock.update(state.ipoc, t_arr):
+            self._calibrated(state.ipoc)
         self.last_ipoc = state.ipoc
         if plausible:
             self._q_prev = q
-        return self._answer(state, now, plausible)
+        return self._answer(state, self.clock.time(state.ipoc), plausible)
+
+    def dispatch(self) -> None:
+        """Hand the snapshots that fell due to the vision and control threads (server thread,
+        after the reply is sent, so that waking them never delays a reply)."""
+        due, self._due = self._due, []
+        for trigger, snap in due:
+            trigger.fire(snap)
 
     # ------------------------------------------------------------------ internals
     def _start(self, state, addr, now) -> bool:
@@ -499,7 +594,9 @@ class ServoCore:
         aspos = raw.get("ASPos")
         ref = aspos if isinstance(aspos, dict) and all(a in aspos for a in AXES) else raw["AIPos"]
         self._ref_deg = np.array([ref[a] for a in AXES], dtype=float)
-        self._sent_deg = np.zeros(6)
+        self._applied = np.zeros(6)
+        self._pending = None
+        self._ipoc_answered = None
         self._delay_prev = state.delay
         self.integrator.reset(q)
         self.peer = addr
@@ -510,85 +607,144 @@ class ServoCore:
         self.started.set()
         return True
 
-    def _hold_reason(self, now: float, plausible: bool) -> str | None:
+    def _calibrated(self, ipoc: int) -> None:
+        clock = self.clock
+        self.integrator.set_cycle(clock.cycle)
+        self._set_jump(clock.cycle)
+        t = clock.time(ipoc)
+        self._next_vision = t
+        self._next_control = t + clock.cycle
+        nominal = self.options.cycle
+        r_min, r_med = clock.arrival_ratio
+        msg = (f"robot cycle {clock.cycle * 1e3:.3f} ms from the {clock.source}"
+               f" (configured {nominal * 1e3:.3f} ms; arrival / IPOC interval: smallest "
+               f"{r_min:.2f}, median {r_med:.2f})")
+        if abs(clock.cycle - nominal) > 0.1 * nominal:
+            log.warning("%s: integrating with the measured cycle", msg)
+        else:
+            log.info(msg)
+        if clock.source == "IPOC (ms)" and not (r_min < 1.25 and r_med > 0.8):
+            log.warning("datagrams do not arrive at the pace of their IPOC (smallest ratio %.2f, "
+                        "median %.2f): robot time follows the IPOC (a robot side running late, or "
+                        "a PC reading late)", r_min, r_med)
+
+    def _hold_reason(self, t: float, plausible: bool) -> str | None:
         if self.stop_requested.is_set():
             return "stop requested"
         if not plausible:
             return "implausible robot datagram"
+        if not self.clock.calibrated:
+            return "calibrating the robot clock"
         request = self.hold_request
         if request:
             return request
         cmd = self.accel
         if cmd is None:
             return "waiting for the first control command"
-        if now - cmd.stamp > self.stale_after:
+        if t - cmd.stamp > self.stale_after:
             return "control stale"
         return None
 
-    def _answer(self, state, now: float, plausible: bool) -> bytes:
-        t = now - self.t0
+    def _release(self, t: float, snap: Snapshot) -> None:
+        """Queue the vision / control snapshots due at robot time ``t`` (their grids)."""
+        eps = 1e-9
+        if self._next_vision is not None and t >= self._next_vision - eps:
+            self._due.append((self.vision_trigger, snap))
+            self._next_vision = _next_tick(self._next_vision, self.vision_period, t)
+        if self._next_control is not None and t >= self._next_control - eps:
+            self._due.append((self.control_trigger, snap))
+            self._next_control = _next_tick(self._next_control, self.control_period, t)
+
+    def _answer(self, state, t: float, plausible: bool) -> bytes:
         opts = self.options
         if not self.stop_requested.is_set():
             if opts.max_cycles is not None and self.cycles >= opts.max_cycles:
                 self.request_stop("max_cycles reached")
             elif opts.duration is not None and t >= opts.duration:
                 self.request_stop("duration reached")
-        reason = self._hold_reason(now, plausible)
+        reason = self._hold_reason(t, plausible)
         if reason != self.holding:
             if reason:
-                level = logging.INFO if reason.startswith(("waiting", "stop")) else logging.WARNING
+                level = logging.INFO if reason.startswith(_ROUTINE_HOLDS) else logging.WARNING
                 log.log(level, "holding position: %s (t = %.3f s)", reason, t)
             elif self.holding:
                 log.info("resuming after hold (%s), t = %.3f s", self.holding, t)
             self.holding = reason
             self.holds.append((round(t, 4), reason or "resumed"))
-        # The controller's Delay counter tells when our last reply missed its cycle: the arm
-        # then held the previous correction, so this cycle repeats the missed command instead
-        # of advancing (the arm's step per cycle stays within max_step).
-        delay = state.delay
-        lost = 0 if delay is None or self._delay_prev is None else max(0, delay - self._delay_prev)
-        self._delay_prev = delay if delay is not None else self._delay_prev
-        if lost:
-            self.anomalies.note("lost_reply", f"the controller counted {lost} more late replies "
-                                f"(Delay = {delay})", logging.INFO)
-            if opts.correction_mode == "relative":
-                for _ in range(min(lost, len(self._recent))):
-                    self._sent_deg = self._sent_deg - self._recent.pop()
-            q_c = self.integrator.q
-        else:
-            cmd = self.accel
-            qdd = None if reason or cmd is None else cmd.qdd
+        # Robot cycles since the last datagram integrated (more than one when datagrams were
+        # lost on the way): the commanded trajectory follows the robot's time (Sec. 11.1 iii).
+        n = 1
+        if self._ipoc_answered is not None:
+            step_ipoc = self.clock.cycle / self.clock.unit
+            n = int(min(25, max(1, round((state.ipoc - self._ipoc_answered) / step_ipoc))))
+        self._ipoc_answered = state.ipoc
+        cmd = self.accel
+        qdd = None if reason or cmd is None else cmd.qdd
+        if qdd is not None and cmd is not self._used:
+            self._used = cmd
+            self.control_latency.add(t - cmd.stamp)
+        for _ in range(n):
             q_c = self.integrator.step(qdd, hold=reason is not None)
+        target = np.rad2deg(q_c) - self._ref_deg
 
-        q_c_deg = np.rad2deg(q_c)
-        if opts.correction_mode == "absolute":
-            corr = q_c_deg - self._ref_deg
-        else:
-            corr = (q_c_deg - self._ref_deg) - self._sent_deg
-            corr = np.array([float(f"{c:.{opts.decimals}f}") for c in corr])
-        if not np.all(np.isfinite(corr)):
-            self.anomalies.note("non_finite_command", "refused a non-finite correction", logging.ERROR)
-            corr = self._last_corr.copy() if opts.correction_mode == "absolute" else np.zeros(6)
-        stopping = self.stop_requested.is_set() and self.integrator.at_rest
-        try:
-            reply = self.codec.build_reply(state.ipoc, axis_correction_deg=corr, stop=stopping,
-                                           extra=opts.extra)
-        except RsiMessageError as exc:  # out-of-range correction: keep the last one
-            self.anomalies.note("bad_command", exc.detail, logging.ERROR)
-            corr = self._last_corr.copy() if opts.correction_mode == "absolute" else np.zeros(6)
-            reply = self.codec.build_reply(state.ipoc, axis_correction_deg=corr, stop=stopping)
+        # The controller's Delay counter grows for every cycle without a valid reply: cycles we
+        # never saw (n - 1 of them) and our last reply if it came too late. The robot then kept
+        # the correction of the last reply it did get; from there this reply catches up with
+        # the trajectory, at most max_step per cycle.
+        delay = state.delay
+        missed = 0 if delay is None or self._delay_prev is None else max(0, delay - self._delay_prev)
+        self._delay_prev = delay if delay is not None else self._delay_prev
+        if missed:
+            self.lost_replies += missed
+            self.anomalies.note("lost_reply", f"the controller counted {missed} more missed "
+                                f"cycles (Delay = {delay})", logging.INFO)
+        if self._pending is not None and missed - (n - 1) <= 0:
+            self._applied = self._pending  # our last reply reached the robot
+        self._pending = None
+        step_max = np.rad2deg(self.integrator.limits.max_step)
+        corr = self._applied + np.clip(target - self._applied, -step_max, step_max)
+        if np.any(np.abs(target - self._applied) > step_max + 1e-9):
+            self.catch_up += 1
         if opts.correction_mode == "relative":
-            self._sent_deg = self._sent_deg + corr
-            self._recent.append(corr)
-        self._last_corr = corr
+            wire = np.array([float(f"{c:.{opts.decimals}f}") for c in corr - self._applied])
+            corr = self._applied + wire
+        else:
+            wire = corr
+        if not np.all(np.isfinite(wire)):
+            self.anomalies.note("non_finite_command", "refused a non-finite correction", logging.ERROR)
+            corr = self._applied
+            wire = corr if opts.correction_mode == "absolute" else np.zeros(6)
+        # Stop only once the arm is at rest where the trajectory ended: the command at rest and
+        # the correction the robot applies already the final one.
+        at_target = bool(np.all(np.abs(self._applied - target) <= 10.0 ** -opts.decimals))
+        stopping = self.stop_requested.is_set() and self.integrator.at_rest and at_target
+        try:
+            reply = self.codec.build_reply(state.ipoc, axis_correction_deg=wire, stop=stopping,
+                                           extra=opts.extra)
+        except RsiMessageError as exc:  # out-of-range correction: keep the applied one
+            self.anomalies.note("bad_command", exc.detail, logging.ERROR)
+            corr = self._applied
+            wire = corr if opts.correction_mode == "absolute" else np.zeros(6)
+            reply = self.codec.build_reply(state.ipoc, axis_correction_deg=wire, stop=stopping)
+        self._pending = corr
         self.cycles += 1
         if plausible:
             self.snapshot = Snapshot(t, state.q, q_c.copy(), self.integrator.qd.copy(), state.ipoc)
+            if not self.stop_requested.is_set():
+                self._release(t, self.snapshot)
         if stopping:
             self.stop_sent += 1
             if self.stop_sent >= opts.stop_cycles:
                 self.finished = True
         return reply
+
+
+def _next_tick(tick: float, period: float, t: float) -> float:
+    """The first point of the grid ``tick + k period`` (k >= 1) after robot time ``t``."""
+    tick += period
+    if tick <= t + 1e-9:  # the robot clock jumped past several ticks
+        tick += period * (math.floor((t - tick) / period + 1e-9) + 1)
+    return tick
 
 
 @dataclass
@@ -602,10 +758,10 @@ class RunReport:
     started : bool
         A robot datagram was accepted and the session started (the robot's position adopted).
     stop_reason : str
-        Why the run ended: ``"finished"``, ``"stop requested"``, ``"interrupted"``,
-        ``"max_cycles reached"``, ``"duration reached"``, ``"robot stopped sending"``,
-        ``"no robot datagram within wait_timeout"`` or ``"robot is not at the scenario's
-        start position"``.
+        Why the run ended: one of :data:`CLEAN_STOPS` (``"finished"``, ``"stop requested"``,
+        ``"interrupted"``, ``"max_cycles reached"``, ``"duration reached"``) or a failure:
+        ``"robot stopped sending"``, ``"robot stopped sending valid datagrams"``, ``"no robot
+        datagram within wait_timeout"``, ``"robot is not at the scenario's start position"``.
     cycles : int
         Datagrams answered.
     received : int
@@ -619,20 +775,22 @@ class RunReport:
         ``foreign_sender``, ``stale_ipoc``, ``lost_reply``, ``control_fault``,
         ``vision_error``, ``start_mismatch``, ``socket_error``, ...
     holds : list of tuple
-        Every change of the hold state as ``(t, reason)``: ``t`` in s since the first
-        datagram, ``reason`` why it held, or ``"resumed"``.
+        Every change of the hold state as ``(t, reason)``: ``t`` in s of robot time,
+        ``reason`` why it held, or ``"resumed"``.
     control_steps : int
         Controller steps whose command was used.
     control_overruns : int
-        Times a control step outlasted its period (the next one then started late, on the
-        next period boundary).
+        Control ticks skipped because the previous step was still running (or its thread had
+        not yet taken it): the next step then integrates over the longer, measured interval.
     vision_samples : int
         Measurements (not None) the pose source returned.
     vision_errors : int
         Exceptions raised by the pose source.
     clamps : dict
         How many times each bound of the integrator acted (``accel``, ``speed``,
-        ``brake_envelope``, ``limit``; see :class:`~smcvs.rsi.safety.CommandIntegrator`).
+        ``brake_envelope``, ``limit``; see :class:`~smcvs.rsi.safety.CommandIntegrator`), and
+        ``catch_up``: replies whose step was bounded by ``max_step`` while the robot caught up
+        with the commanded trajectory after a missed cycle.
     q_measured_deg : list of float or None
         Last measured axis positions A1..A6 (deg); None if the session never started.
     q_command_deg : list of float or None
@@ -645,6 +803,25 @@ class RunReport:
     realtime : dict
         With ``RunnerOptions.realtime``: ``{thread: bool}``, whether ``server``, ``control``
         and ``vision`` got their SCHED_FIFO priority; else empty.
+    robot_cycle_ms : float or None
+        The robot's cycle measured by the robot clock (ms); None if it was never calibrated.
+    robot_clock : str
+        Where the robot time came from: ``"IPOC (ms)"``, ``"arrival times"`` or
+        ``"uncalibrated"``.
+    control_period : dict
+        The robot time between consecutive control steps (``median_ms``, ``max_ms``, ...;
+        :meth:`~smcvs.rsi.timing.LatencyStats.summary`, late beyond 1.5 ``Ts``).
+    control_latency : dict
+        Robot time from a command's snapshot to the first reply that used it (same format,
+        late beyond one ``Ts``).
+    vision_overruns : int
+        Vision ticks skipped because the previous sample was still being taken.
+    lost_replies : int
+        Replies the controller counted as missing or late (increments of its ``Delay``).
+    hold_counts : dict
+        How many times the runner began to hold, by reason, leaving out the routine ones
+        (waiting for the first values, calibrating, stopping); ``"control stale"`` counts the
+        stale-control events.
     """
 
     started: bool
@@ -664,6 +841,18 @@ class RunReport:
     task_error: list | None
     kernel_timestamps: bool
     realtime: dict
+    robot_cycle_ms: float | None = None
+    robot_clock: str = "uncalibrated"
+    control_period: dict = field(default_factory=dict)
+    control_latency: dict = field(default_factory=dict)
+    vision_overruns: int = 0
+    lost_replies: int = 0
+    hold_counts: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True when the run started and ended for one of the :data:`CLEAN_STOPS` reasons."""
+        return self.started and self.stop_reason in CLEAN_STOPS
 
     def to_dict(self) -> dict:
         """The report as a plain dict of its fields (written by ``smcvs servo --stats-json``).
@@ -671,9 +860,9 @@ class RunReport:
         Returns
         -------
         dict
-            ``{field: value}`` for every field, nested dicts and lists copied.
+            ``{field: value}`` for every field, nested dicts and lists copied, plus ``ok``.
         """
-        return asdict(self)
+        return {**asdict(self), "ok": self.ok}
 
     def format(self) -> str:
         """The report as the lines ``smcvs servo`` prints.
@@ -681,20 +870,34 @@ class RunReport:
         Returns
         -------
         str
-            Stop reason; cycles answered; reply latency (ms) and late replies; control steps
-            and vision samples; then, when there are any, anomalies, holds (the first ten),
-            safety clamps, the final axis positions (deg) and the final task error.
+            Stop reason; cycles answered and the robot's measured cycle; reply latency (ms)
+            and late replies; control steps, their measured period and latency, vision
+            samples; the timing counts (overruns, holds, stale-control events, late and lost
+            replies); then, when there are any, anomalies, holds (the first ten), safety
+            clamps, the final axis positions (deg) and the final task error.
         """
         lat = self.latency
+        cyc = "not measured" if self.robot_cycle_ms is None else \
+            f"{self.robot_cycle_ms:.3f} ms from the {self.robot_clock}"
         lines = [f"stop: {self.stop_reason}",
-                 f"cycles answered: {self.cycles} of {self.received} datagrams received",
+                 f"cycles answered: {self.cycles} of {self.received} datagrams received "
+                 f"(robot cycle {cyc})",
                  f"reply latency: median {lat['median_ms']:.3f} ms, p99 {lat['p99_ms']:.3f} ms, "
-                 f"max {lat['max_ms']:.3f} ms; late (> {lat['late_after_ms']:.1f} ms): {lat['late']}",
-                 f"control steps: {self.control_steps} (overruns {self.control_overruns}); "
-                 f"vision samples: {self.vision_samples} (errors {self.vision_errors})"]
+                 f"max {lat['max_ms']:.3f} ms; late (> {lat['late_after_ms']:.1f} ms): {lat['late']}"]
+        per, cl = self.control_period, self.control_latency
+        ctl = f"control steps: {self.control_steps}"
+        if per.get("count"):
+            ctl += f", period median {per['median_ms']:.1f} ms (max {per['max_ms']:.1f} ms)"
+        if cl.get("count"):
+            ctl += f", latency median {cl['median_ms']:.1f} ms (max {cl['max_ms']:.1f} ms)"
+        lines.append(ctl + f"; vision samples: {self.vision_samples} (errors {self.vision_errors})")
+        holds = sum(self.hold_counts.values())
+        lines.append(f"overruns: control {self.control_overruns}, vision {self.vision_overruns}; "
+                     f"holds: {holds} (stale control {self.hold_counts.get('control stale', 0)}); "
+                     f"late replies: {lat['late']} (runner), {self.lost_replies} (robot's Delay)")
         if self.anomalies:
             lines.append("anomalies: " + ", ".join(f"{k}={v}" for k, v in sorted(self.anomalies.items())))
-        held = [h for h in self.holds if h[1] not in ("resumed", "waiting for the first control command")]
+        held = [h for h in self.holds if h[1] != "resumed" and not h[1].startswith(_ROUTINE_HOLDS)]
         if held:
             lines.append("holds: " + "; ".join(f"t={t:.3f}s {r}" for t, r in held[:10]))
         if any(self.clamps.values()):
@@ -706,6 +909,15 @@ class RunReport:
         return "\n".join(lines)
 
 
+def _accepts(fn, name: str) -> bool:
+    """Whether ``fn`` takes a keyword argument ``name`` (or ``**kwargs``)."""
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return False
+    return name in params or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+
+
 def _warm_up(codec: RsiCodec, options: RunnerOptions) -> None:
     """Run the per-datagram path a few times on a throwaway core, so that the robot's first
     datagrams do not pay for first calls (imports, caches) and are answered in time."""
@@ -714,11 +926,13 @@ def _warm_up(codec: RsiCodec, options: RunnerOptions) -> None:
     logger, level = log, log.level
     log.setLevel(logging.ERROR)
     try:
-        for k in range(5):
-            data = codec.build_state(1000 + k, q=q, q_setpoint=q, pose=np.zeros(6),
+        n = options.calibration_cycles + 5
+        for k in range(n):
+            data = codec.build_state(1000 + 4 * k, q=q, q_setpoint=q, pose=np.zeros(6),
                                      pose_setpoint=np.zeros(6))
-            core.accel = _Accel(np.zeros(6), float(k))
-            core.handle(data, ("127.0.0.1", 1), float(k) * options.cycle)
+            core.accel = _Accel(np.zeros(6), 0.004 * k)
+            core.handle(data, ("127.0.0.1", 1), 0.004 * k)
+            core.dispatch()
     except (RsiMessageError, ParameterError):  # pragma: no cover - layouts the runner refuses
         pass
     finally:
@@ -755,20 +969,22 @@ class ServoRunner:
         self.setup = setup
         self.options = options or RunnerOptions()
         self.codec = RsiCodec(config, decimals=self.options.decimals,
-                              axis_element=self.options.axis_element)
+                              axis_element=self.options.axis_element,
+                              robot_type=self.options.robot_type)
         self.core = ServoCore(self.codec, self.options, setup.control_period, setup.q_start,
-                              setup.start_tolerance)
+                              setup.start_tolerance, vision_period=setup.vision_period)
         host, port = bind if bind is not None else (config.ip, config.port)
         check_address("bind" if bind is not None else "IP_NUMBER", host)
         self.sock, self.kernel_timestamps = open_udp(host, port)
         self.address = self.sock.getsockname()
         self.latency = LatencyStats(self.options.late_after or self.options.cycle)
+        self.control_period = LatencyStats(1.5 * setup.control_period, capacity=1 << 14)
         _warm_up(self.codec, self.options)
         self._stop = threading.Event()
         self._vision: _Sample | None = None
         self._vision_stale = self.options.vision_stale_after or 3.0 * setup.vision_period
+        self._timed = _accepts(setup.controller.step, "t_measurement")
         self.control_steps = 0
-        self.control_overruns = 0
         self.vision_samples = 0
         self.vision_errors = 0
         self.realtime: dict = {}
@@ -833,120 +1049,134 @@ class ServoRunner:
         log.info("RSI server listening on %s:%d (SENTYPE %s, %s corrections)", self.address[0],
                  self.address[1], self.config.sentype, opts.correction_mode)
         t_wait = time.monotonic()
-        t_last = None
+        t_valid = None  # when the last valid robot datagram came (answered)
+        invalid = 0  # datagrams received since then that were not valid
+        calibrated = False
         while not core.finished:
             if self._stop.is_set() and not core.started.is_set():
+                return
+            now = time.monotonic()
+            # Checked on every datagram, not only when the socket is silent: junk arriving
+            # every few ms must not keep a dead session alive.
+            if not core.started.is_set():
+                if opts.wait_timeout is not None and now - t_wait > opts.wait_timeout:
+                    core.finish_reason = "no robot datagram within wait_timeout"
+                    log.warning("no valid robot datagram within %.2f s (%d invalid received)",
+                                opts.wait_timeout, core.received)
+                    return
+            elif t_valid is not None and core.stop_sent and now - t_valid > 10 * core.clock.cycle:
+                return  # the controller ended RSI after our Stop
+            elif t_valid is not None and now - t_valid > opts.idle_timeout:
+                core.finish_reason = "robot stopped sending" + (" valid datagrams" if invalid else "")
+                log.warning("no valid robot datagram for %.2f s (%d invalid datagram%s received "
+                            "meanwhile): the robot ended the session", now - t_valid, invalid,
+                            "" if invalid == 1 else "s")
                 return
             try:
                 data, addr, t_kernel = recv_stamped(sock, self.kernel_timestamps)
             except socket.timeout:
-                now = time.monotonic()
-                if not core.started.is_set():
-                    if opts.wait_timeout is not None and now - t_wait > opts.wait_timeout:
-                        core.finish_reason = "no robot datagram within wait_timeout"
-                        return
-                elif core.stop_sent and t_last is not None and now - t_last > 10 * opts.cycle:
-                    return  # the controller ended RSI after our Stop
-                elif t_last is not None and now - t_last > opts.idle_timeout:
-                    core.finish_reason = core.finish_reason or "robot stopped sending"
-                    log.warning("no datagram for %.2f s: the robot ended the session", now - t_last)
-                    return
                 continue
             except OSError as exc:
                 core.anomalies.note("socket_error", str(exc))
                 continue
             t_recv_ns = time.time_ns()
             now = time.monotonic()
-            reply = core.handle(data, addr, now)
+            kernel_ok = t_kernel is not None and 0 <= t_recv_ns - t_kernel < 10**9
+            start_ns = t_kernel if kernel_ok else t_recv_ns
+            reply = core.handle(data, addr, now, t_arrival=start_ns * 1e-9)
             if reply is None:
+                invalid += 1
                 continue
             try:
                 sock.sendto(reply, addr)
             except OSError as exc:
                 core.anomalies.note("socket_error", str(exc))
                 continue
-            t_last = now
-            t_sent_ns = time.time_ns()
-            start_ns = t_kernel if t_kernel is not None and 0 <= t_recv_ns - t_kernel < 10**9 else t_recv_ns
-            self.latency.add(max(0, t_sent_ns - start_ns) * 1e-9)
+            t_valid = now
+            invalid = 0
+            self.latency.add(max(0, time.time_ns() - start_ns) * 1e-9)
+            core.dispatch()
+            if not calibrated and core.clock.calibrated:
+                calibrated = True
+                if opts.late_after is None:
+                    self.latency.late_after = core.clock.cycle
         if not core.finish_reason:
             core.finish_reason = "finished"
-
-    def _wait_started(self) -> bool:
-        while not self._stop.is_set():
-            if self.core.started.wait(0.05):
-                return True
-        return False
 
     def _control_loop(self):
         if self.options.realtime:
             self.realtime["control"] = try_realtime_priority(70)
-        if not self._wait_started():
-            return
         core, setup = self.core, self.setup
-        snap = core.snapshot
+        trigger = core.control_trigger
         reset = getattr(setup.controller, "reset", None)
-        if callable(reset):
+        first, t_last = True, None
+        while not core.finished and not self._stop.is_set():
+            snap = trigger.take(0.05)
+            if snap is None:
+                continue
             try:
-                reset(snap.q.copy(), snap.t)
-            except Exception as exc:  # a broken controller must not take the link down
-                core.hold_request = f"controller reset failed: {type(exc).__name__}: {exc}"
-                log.exception("controller reset failed; holding")
-                return
-        timer = Periodic(setup.control_period, self._stop)
-        while not core.finished:
-            snap = core.snapshot
-            reason = None
-            measurement = None
-            if setup.pose_source is not None:
-                sample = self._vision
-                if sample is None:
-                    reason = "waiting for vision"
-                elif time.monotonic() - sample.stamp > self._vision_stale:
-                    reason = "vision stale"
+                if first:
+                    first = False
+                    if callable(reset):
+                        try:
+                            reset(snap.q.copy(), snap.t)
+                        except Exception as exc:  # a broken controller must not take the link down
+                            core.hold_request = f"controller reset failed: {type(exc).__name__}: {exc}"
+                            log.exception("controller reset failed; holding")
+                            return
+                reason, sample = None, None
+                if setup.pose_source is not None:
+                    sample = self._vision
+                    if sample is None:
+                        reason = "waiting for vision"
+                    elif snap.t - sample.stamp > self._vision_stale:
+                        reason = "vision stale"
+                if reason is None:
+                    kwargs = {"t_measurement": sample.stamp} if self._timed and sample is not None else {}
+                    try:
+                        qdd = np.asarray(setup.controller.step(
+                            snap.q.copy(), snap.qd_command.copy(), snap.t,
+                            None if sample is None else sample.value, **kwargs),
+                            dtype=float).reshape(-1)
+                        if qdd.shape != (6,) or not np.all(np.isfinite(qdd)):
+                            reason = "controller returned a non-finite or mis-shaped command"
+                    except Exception as exc:
+                        reason = f"controller error: {type(exc).__name__}: {exc}"
+                if reason is None:
+                    core.accel = _Accel(qdd, snap.t)
+                    core.hold_request = None
+                    self.control_steps += 1
+                    if t_last is not None:
+                        self.control_period.add(snap.t - t_last)
+                    t_last = snap.t
                 else:
-                    measurement = sample.value
-            if reason is None:
-                try:
-                    qdd = np.asarray(setup.controller.step(snap.q.copy(), snap.qd_command.copy(),
-                                                           snap.t, measurement), dtype=float).reshape(-1)
-                    if qdd.shape != (6,) or not np.all(np.isfinite(qdd)):
-                        reason = "controller returned a non-finite or mis-shaped command"
-                except Exception as exc:
-                    reason = f"controller error: {type(exc).__name__}: {exc}"
-            if reason is None:
-                core.accel = _Accel(qdd, time.monotonic())
-                core.hold_request = None
-                self.control_steps += 1
-            else:
-                if not reason.startswith("waiting"):
-                    core.anomalies.note("control_fault", reason)
-                core.hold_request = reason
-            if not timer.wait():
-                break
-        self.control_overruns = timer.overruns
+                    if not reason.startswith("waiting"):
+                        core.anomalies.note("control_fault", reason)
+                    core.hold_request = reason
+            finally:
+                trigger.done()
 
     def _vision_loop(self):
         if self.options.realtime:
             self.realtime["vision"] = try_realtime_priority(60)
-        if not self._wait_started():
-            return
         src = self.setup.pose_source
         measure = src.measure if callable(getattr(src, "measure", None)) else src
-        timer = Periodic(self.setup.vision_period, self._stop)
-        while not self.core.finished:
-            snap = self.core.snapshot
+        trigger = self.core.vision_trigger
+        while not self.core.finished and not self._stop.is_set():
+            snap = trigger.take(0.05)
+            if snap is None:
+                continue
             try:
                 value = measure(snap.q.copy(), snap.t)
             except Exception as exc:
                 self.vision_errors += 1
                 self.core.anomalies.note("vision_error", f"{type(exc).__name__}: {exc}")
                 value = None
+            finally:
+                trigger.done()
             if value is not None:
-                self._vision = _Sample(value, time.monotonic())
+                self._vision = _Sample(value, snap.t)
                 self.vision_samples += 1
-            if not timer.wait():
-                break
 
     # ------------------------------------------------------------------ helpers
     def _install_signals(self):
@@ -977,13 +1207,21 @@ class ServoRunner:
                 err = [float(v) for v in np.asarray(self.setup.task_error(snap.q), dtype=float).reshape(-1)]
             except Exception as exc:  # reporting only
                 log.warning("task_error failed: %s", exc)
+        counts = Counter(r for _, r in core.holds
+                         if r != "resumed" and not r.startswith(_ROUTINE_HOLDS))
+        clock = core.clock
         return RunReport(
             started=core.started.is_set(), stop_reason=core.finish_reason or "finished",
             cycles=core.cycles, received=core.received, latency=self.latency.summary(),
             anomalies=dict(core.anomalies.counts), holds=list(core.holds),
-            control_steps=self.control_steps, control_overruns=self.control_overruns,
+            control_steps=self.control_steps, control_overruns=core.control_trigger.overruns,
             vision_samples=self.vision_samples, vision_errors=self.vision_errors,
-            clamps=dict(core.integrator.clamps),
+            clamps={**core.integrator.clamps, "catch_up": core.catch_up},
             q_measured_deg=None if snap is None else np.rad2deg(snap.q).tolist(),
             q_command_deg=None if snap is None else np.rad2deg(snap.q_command).tolist(),
-            task_error=err, kernel_timestamps=self.kernel_timestamps, realtime=dict(self.realtime))
+            task_error=err, kernel_timestamps=self.kernel_timestamps, realtime=dict(self.realtime),
+            robot_cycle_ms=clock.cycle * 1e3 if clock.calibrated else None,
+            robot_clock=clock.source, control_period=self.control_period.summary(),
+            control_latency=core.control_latency.summary(),
+            vision_overruns=core.vision_trigger.overruns, lost_replies=core.lost_replies,
+            hold_counts=dict(counts))

@@ -143,6 +143,17 @@ class CommandIntegrator:
         self._vmax = limits.max_step / self.cycle
         self.clamps = {"accel": 0, "speed": 0, "brake_envelope": 0, "limit": 0}
 
+    def set_cycle(self, cycle: float) -> None:
+        """Integrate with another cycle from now on (the robot's measured one).
+
+        Parameters
+        ----------
+        cycle : float
+            The new integration step (s, > 0); the speed bound becomes ``max_step / cycle``.
+        """
+        self.cycle = positive("cycle", cycle)
+        self._vmax = self.limits.max_step / self.cycle
+
     def reset(self, q0) -> None:
         """Start at rest at ``q0``. A joint already beyond a bound may not move further out.
 

@@ -1,4 +1,5 @@
-"""Timing of the real-time link: latency statistics, periodic threads, scheduling priority."""
+"""Timing of the real-time link: the robot's clock, latency statistics, the hand-over of periodic
+jobs to worker threads, scheduling priority."""
 
 from __future__ import annotations
 
@@ -11,7 +12,8 @@ import time
 
 import numpy as np
 
-__all__ = ["LatencyStats", "Periodic", "try_realtime_priority", "fast_thread_switching", "frozen_gc"]
+__all__ = ["LatencyStats", "RobotClock", "Trigger", "try_realtime_priority", "fast_thread_switching",
+           "frozen_gc"]
 
 log = logging.getLogger("smcvs.rsi")
 
@@ -64,45 +66,204 @@ class LatencyStats:
                 "max_ms": self.max * 1e3 if self.count else float("nan")}
 
 
-class Periodic:
-    """Sleep until the next multiple of ``period`` after ``start``; counts overruns.
+class RobotClock:
+    """The robot's time, from the IPOC of its datagrams checked against their arrival times.
 
-    ``wait()`` returns False when ``stop`` is set (so loops end promptly).
+    KUKA's IPOC is the controller's time stamp in milliseconds: it grows by the interpolation
+    cycle (4 per datagram on a KR C4). Robot time taken from the IPOC does not depend on when
+    the PC gets to read a datagram, so everything the runner integrates (the commanded
+    positions, the control period, the derivatives) follows the robot's clock, not the PC's
+    load, and a robot side that itself runs late (an emulator on a busy machine) is followed
+    at its own pace.
+
+    The first ``calibration`` intervals between consecutive datagrams check that reading
+    against the ratios ``r`` = (arrival interval) / (IPOC interval x 1 ms). A robot side that
+    runs late (or a PC that reads late, without kernel time stamps) makes intervals longer and
+    shorter, but a millisecond IPOC keeps the smallest ``r`` near or below 1 and the median
+    near or above 1. Only a gross mismatch, the smallest ``r`` above ``mismatch`` (an IPOC that
+    counts cycles: ``r`` = 4 at 4 ms) or the median below ``1 / mismatch``, makes robot time
+    come from the arrival times instead: one IPOC unit is then the median of the per-interval
+    ratios. The cycle is the median IPOC interval in those units (exactly 4 or 5 ms from a
+    millisecond IPOC). A 1 ms cycle with a counting IPOC cannot be told from a millisecond
+    one, and need not be.
 
     Parameters
     ----------
-    period : float
-        The period (s).
-    stop : threading.Event
-        Set to end the loop: :meth:`wait` then returns False at once.
-    start : float, optional
-        Time of the first tick on the ``time.monotonic()`` clock; default now.
+    nominal_cycle : float
+        The cycle the link is configured for (s); reported beside the measured one.
+    calibration : int
+        Intervals measured before the clock is calibrated (default 25: 0.1 s at 4 ms).
+    mismatch : float
+        Factor (> 1) between the IPOC in ms and the arrival times beyond which the IPOC is
+        not taken as a millisecond clock (default 3).
+
+    Attributes
+    ----------
+    calibrated : bool
+        True once ``calibration`` intervals were seen.
+    cycle : float
+        The robot's cycle (s): ``nominal_cycle`` until calibrated, then the measured one.
+    unit : float
+        Seconds per IPOC unit (1 ms unless the calibration found otherwise).
+    source : str
+        ``"IPOC (ms)"`` or ``"arrival times"`` once calibrated, else ``"uncalibrated"``.
+    arrival_ratio : tuple of float or None
+        The smallest and the median ``r`` of the calibration (None before): far from 1 means
+        the datagrams do not come at the pace their IPOC says.
     """
 
-    def __init__(self, period: float, stop: threading.Event, start: float | None = None):
-        self.period = float(period)
-        self.stop = stop
-        self.next = time.monotonic() if start is None else start
-        self.overruns = 0
+    def __init__(self, nominal_cycle: float, calibration: int = 25, mismatch: float = 3.0):
+        self.nominal_cycle = float(nominal_cycle)
+        self.calibration = int(calibration)
+        self.mismatch = float(mismatch)
+        self.calibrated = False
+        self.cycle = self.nominal_cycle
+        self.unit = 1e-3
+        self.source = "uncalibrated"
+        self.arrival_ratio = None
+        self.ipoc0 = None
+        self._last = None
+        self._d_ipoc: list[int] = []
+        self._d_arrival: list[float] = []
 
-    def wait(self) -> bool:
-        """Sleep until the next tick; False when ``stop`` is (or gets) set.
+    def start(self, ipoc: int, t_arrival: float) -> None:
+        """Take the session's first datagram: robot time 0 at ``ipoc``.
 
-        A tick already past (the loop's work took longer than the period) counts one
-        overrun, and the ticks missed are skipped: the loop stays on the original grid.
+        Parameters
+        ----------
+        ipoc : int
+            IPOC of the first datagram of the session.
+        t_arrival : float
+            Its arrival time (s, any clock that the later ``update`` calls use too).
+        """
+        self.ipoc0 = int(ipoc)
+        self._last = (int(ipoc), float(t_arrival))
+
+    def update(self, ipoc: int, t_arrival: float) -> bool:
+        """Record one more datagram (IPOC increasing); return True when this one calibrated.
+
+        Parameters
+        ----------
+        ipoc : int
+            Its IPOC, larger than the previous one's.
+        t_arrival : float
+            Its arrival time (s, same clock as :meth:`start`; a kernel time stamp is best).
 
         Returns
         -------
         bool
-            True at the next tick, False as soon as ``stop`` is set.
+            True exactly once: at the datagram that completes the calibration.
         """
-        self.next += self.period
-        now = time.monotonic()
-        if now > self.next:
-            missed = int((now - self.next) / self.period) + 1
-            self.overruns += 1
-            self.next += missed * self.period
-        return not self.stop.wait(max(0.0, self.next - time.monotonic()))
+        if self._last is None:
+            self.start(ipoc, t_arrival)
+            return False
+        last_ipoc, last_t = self._last
+        self._last = (int(ipoc), float(t_arrival))
+        if self.calibrated or ipoc <= last_ipoc:
+            return False
+        self._d_ipoc.append(int(ipoc) - last_ipoc)
+        self._d_arrival.append(float(t_arrival) - last_t)
+        if len(self._d_ipoc) < self.calibration:
+            return False
+        d_ipoc = np.array(self._d_ipoc, dtype=float)
+        per_unit = np.array(self._d_arrival) / d_ipoc  # s per IPOC unit, interval by interval
+        r_min, r_med = float(np.min(per_unit)) / 1e-3, float(np.median(per_unit)) / 1e-3
+        self.arrival_ratio = (r_min, r_med)
+        if r_min < self.mismatch and r_med > 1.0 / self.mismatch:
+            self.unit, self.source = 1e-3, "IPOC (ms)"
+        else:
+            self.unit, self.source = max(float(np.median(per_unit)), 1e-9), "arrival times"
+        self.cycle = float(np.median(d_ipoc)) * self.unit
+        self.calibrated = True
+        return True
+
+    def time(self, ipoc: int) -> float:
+        """Robot time (s) of a datagram since the session's first one.
+
+        Parameters
+        ----------
+        ipoc : int
+            The datagram's IPOC.
+
+        Returns
+        -------
+        float
+            ``(ipoc - ipoc0) * unit``; 0 before :meth:`start`.
+        """
+        return 0.0 if self.ipoc0 is None else (int(ipoc) - self.ipoc0) * self.unit
+
+
+class Trigger:
+    """Hands a periodic job from the server thread to a worker thread, never blocking the server.
+
+    The server calls :meth:`fire` at each tick of the job's period; a worker blocked in
+    :meth:`take` gets the item. A tick that finds the worker still busy with the previous one
+    (or the previous item not taken yet) is skipped and counted in ``overruns``: the worker then
+    works on the next tick, and whatever it integrates must use the measured time between the
+    items it got.
+
+    Attributes
+    ----------
+    fired : int
+        Items handed over.
+    overruns : int
+        Ticks skipped because the worker was busy.
+    """
+
+    def __init__(self):
+        self._cv = threading.Condition()
+        self._item = None
+        self._busy = False
+        self.fired = 0
+        self.overruns = 0
+
+    def fire(self, item) -> bool:
+        """Offer ``item`` to the worker (server thread); False when skipped as an overrun.
+
+        Parameters
+        ----------
+        item : object
+            What the worker works on (a snapshot); not None.
+
+        Returns
+        -------
+        bool
+            True when handed over, False when the worker was busy (counted in ``overruns``).
+        """
+        with self._cv:
+            if self._busy or self._item is not None:
+                self.overruns += 1
+                return False
+            self._item = item
+            self.fired += 1
+            self._cv.notify()
+            return True
+
+    def take(self, timeout: float):
+        """Wait up to ``timeout`` s for an item (worker thread); the worker is busy until
+        :meth:`done`.
+
+        Parameters
+        ----------
+        timeout : float
+            Longest wait (s).
+
+        Returns
+        -------
+        object or None
+            The item, or None when none came in time.
+        """
+        with self._cv:
+            if self._item is None:
+                self._cv.wait(timeout)
+            item, self._item = self._item, None
+            self._busy = item is not None
+            return item
+
+    def done(self) -> None:
+        """The worker finished the item it took: the next tick is handed over."""
+        with self._cv:
+            self._busy = False
 
 
 def try_realtime_priority(priority: int) -> bool:

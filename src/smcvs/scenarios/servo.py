@@ -9,6 +9,20 @@ first-order IIR filter (pole 0.4, Sec. 11.1 vii), differentiates it by backward 
 SMC's joint accelerations (eq. 33/34), or integrates its jerks (eq. 39/40) to accelerations.
 The runner double-integrates them into joint positions (Sec. 11.1 iii).
 
+Periods. ``ts`` is the one source of the control period: the runner releases the control step
+every ``ts`` of robot time, and the controller is built with the same value. Every difference
+and integral, though, uses the robot time that really passed (the ``t`` of the runner's
+snapshots, ``t_measurement`` of the vision samples), so a step released late (an overrun)
+never integrates over a nominal period that was not met. The default period for the
+simulated tasks of Secs. 9-10 is :data:`SERVO_TS` (20 ms), not their 1 ms simulation step: a
+Python control thread next to the 4 ms RSI server cannot hold 1 ms, and the switching term's
+chattering grows with ``u+ Ts``: with the gains of Secs. 9-10 (``u+`` = 1 and 0.5) a 20 ms
+step follows the 1 ms simulation of the positioning task within 0.6 deg of joint distance to
+the goal at 5, 10 and 20 s (of 42.4 deg) and keeps the tracking error near 5 mm, while
+100 ms (the paper's experimental period, tuned with ``u+`` = 0.1 in Sec. 11.1 vi) leaves a
+4 deg, 2 cm chattering band with those gains. 20 ms is five RSI cycles at 4 ms and four at
+5 ms.
+
 The pose source here is a *simulated* camera: the exact ``cMo`` of the scenario's target at the
 measured joints. On a real cell, replace ``setup.pose_source`` with an object whose
 ``measure(q, t)`` returns the estimated ``cMo`` (4x4, e.g. from
@@ -19,19 +33,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validate import choice
+from .._validate import choice, positive
 from ..control.derivatives import DerivativeEstimator
-from ..control.laws import CONTROLLERS, Measurement, make_controller
+from ..control.laws import CONTROLLERS, ContinuousVS, Measurement, make_controller
 from ..errors import ParameterError
 from ..spatial import inv, pose_to_matrix
 from ..vision.pbvs import FeaturePBVS, PBVSTask
 from .paper import SCENARIOS, get_scenario, make_oracle, refine_q0
 
-__all__ = ["PBVSServoController", "SimulatedCamera", "build_rsi_setup", "SERVO_CONTROLLERS"]
+__all__ = ["PBVSServoController", "SimulatedCamera", "build_rsi_setup", "SERVO_CONTROLLERS",
+           "SERVO_TS"]
 
 #: Controllers that command accelerations or jerks (the runner integrates accelerations).
 SERVO_CONTROLLERS = ("smc-acc-pinv", "smc-acc-transpose", "smc-jerk-pinv", "smc-jerk-transpose",
                      "continuous-acc")
+
+#: Default control (and vision) period of ``smcvs servo`` per scenario (s); see the module notes.
+SERVO_TS = {"positioning": 0.02, "tracking": 0.02}
 
 
 class SimulatedCamera:
@@ -73,6 +91,11 @@ class SimulatedCamera:
 class PBVSServoController:
     """``step(q, qd, t, cMo) -> qdd`` for the runner, on top of a law of :mod:`smcvs.control`.
 
+    Every step takes its time step from the times it is given: the backward-Euler derivatives
+    of ``e`` use the time between two vision samples (``t_measurement``), the measured joint
+    accelerations and a jerk law's integration the time between two steps (``t``). A sample
+    seen again (vision slower than control, or late) does not update the derivatives.
+
     Parameters
     ----------
     controller : object
@@ -83,36 +106,61 @@ class PBVSServoController:
     csMo : ndarray (4, 4)
         Desired object pose in the desired camera frame (the taught reference).
     ts : float
-        Control period T_s (s); also the step of the backward-Euler derivatives and of the
-        integration of a jerk law's output.
+        Nominal control and vision period T_s (s): the time step of the very first
+        derivative, and the sampling period the IIR filter's pole refers to (with samples
+        ``dt`` apart the pole used is ``pole ** (dt / ts)``, the same time constant).
     pole : float, optional
         Pole of the first-order IIR filter on the feature error (Sec. 11.1 vii). Default 0.4.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        If ``ts`` is not positive or ``pole`` is not in [0, 1).
     """
 
     def __init__(self, controller, task: PBVSTask, csMo, ts: float, pole: float = 0.4):
-        self.controller, self.task, self.csMo, self.ts = controller, task, np.asarray(csMo), ts
-        self.deriv = DerivativeEstimator(ts, pole)
-        self.qdd = np.zeros(task.robot.n)
-        self.qd_prev = None
+        self.controller, self.task, self.csMo = controller, task, np.asarray(csMo)
+        self.ts = positive("ts", ts)
+        self.pole = float(pole)
+        self.deriv = DerivativeEstimator(self.ts, pole)
+        self._jdot = isinstance(controller, ContinuousVS) and controller.order == "acc"
+        self.reset(None, 0.0)
 
     def reset(self, q0, t0):
         """Forget the filter, derivative and integrator state before a new run.
 
-        The runner calls it once with the adopted start position; the commanded acceleration
-        restarts from zero.
+        The runner calls it once with the position of the first control snapshot; the
+        commanded acceleration restarts from zero.
 
         Parameters
         ----------
         q0 : array_like, shape (6,)
-            The adopted start joint positions (rad); not used.
+            The start joint positions (rad); not used.
         t0 : float
             The start time (s); not used.
         """
         self.deriv.reset()
         self.qdd = np.zeros(self.task.robot.n)
         self.qd_prev = None
+        self.t_prev = None
+        self.u_prev = None
+        self._t_sample = None
+        self._derivs = None
 
-    def step(self, q, qd, t, cMo):
+    def _derivatives(self, e, t_sample):
+        """``(e, e', e'')`` of the filtered error, updated once per new sample."""
+        if self._derivs is not None and t_sample <= self._t_sample:
+            return self._derivs
+        if self._t_sample is not None:
+            dt = t_sample - self._t_sample
+            self.deriv.d1.ts = self.deriv.d2.ts = dt
+            if self.deriv.filter is not None:
+                self.deriv.filter.pole = self.pole ** (dt / self.ts)
+        self._t_sample = t_sample
+        self._derivs = self.deriv.update(e)
+        return self._derivs
+
+    def step(self, q, qd, t, cMo, t_measurement=None):
         """One control step: the commanded joint accelerations from the latest pose.
 
         Parameters
@@ -121,48 +169,66 @@ class PBVSServoController:
             The robot's measured joint positions (rad).
         qd : array_like, shape (6,)
             The commanded joint velocities of the runner's integrator (rad/s); their
-            backward difference stands for the measured joint accelerations.
+            backward difference over the time since the last step stands for the measured
+            joint accelerations.
         t : float
-            Time since the first datagram (s); not used by the PBVS law.
+            Robot time of this step (s); it must increase from step to step.
         cMo : array_like, shape (4, 4) or None
             The latest object pose in the camera frame from the pose source.
+        t_measurement : float, optional
+            Robot time at which ``cMo`` was measured (s); default ``t``. A value not newer
+            than the previous one means the same sample: the derivatives are not updated.
 
         Returns
         -------
         numpy.ndarray, shape (6,)
             The commanded joint accelerations (rad/s^2): the law's output (eqs. 33/34) or,
-            for a jerk law (eqs. 39/40), its output integrated over one period ``ts``.
+            for a jerk law (eqs. 39/40), the acceleration reached by integrating the previous
+            step's jerk over the time since that step (forward Euler, as the simulator's
+            plant).
 
         Raises
         ------
         smcvs.errors.ParameterError
-            If ``cMo`` is None (the target is not seen).
+            If ``cMo`` is None (the target is not seen), or ``t`` does not increase.
         """
         if cMo is None:
             raise ParameterError("measurement", None, "no pose: the target is not seen")
+        dt = None if self.t_prev is None else float(t) - self.t_prev
+        if dt is not None and not dt > 0.0:
+            raise ParameterError("t", t, f"must increase from step to step (previous {self.t_prev})")
+        qd = np.array(qd, dtype=float)
+        jerk = self.controller.order == "jerk"
+        if jerk and self.u_prev is not None:
+            self.qdd = self.qdd + dt * self.u_prev
+        qdd_meas = self.qdd if self.qd_prev is None else (qd - self.qd_prev) / dt
         feat = FeaturePBVS(self.csMo @ inv(np.asarray(cMo, dtype=float)))
-        e, e_dot, e_ddot = self.deriv.update(feat.error())
+        e, e_dot, e_ddot = self._derivatives(feat.error(), float(t if t_measurement is None
+                                                                   else t_measurement))
         J = self.task.jacobian(q, feature=feat)
-        qdd_meas = self.qdd if self.qd_prev is None else (qd - self.qd_prev) / self.ts
-        self.qd_prev = np.array(qd, dtype=float)
+        jdq = (self.task.jdot_qdot(q, qd, inv(feat.csMc) @ self.task.camera_pose(q))
+               if self._jdot else None)
         m = Measurement(e=e, J=J, e_dot=e_dot, e_ddot=e_ddot, q_dot=qd, q_ddot=qdd_meas,
-                        Jdot_qdot=self.task.jdot_qdot(q, qd, inv(feat.csMc) @ self.task.camera_pose(q)))
+                        Jdot_qdot=jdq)
         u = self.controller.command(m)
-        if self.controller.order == "jerk":
-            self.qdd = self.qdd + self.ts * u
+        self.t_prev, self.qd_prev = float(t), qd
+        if jerk:
+            self.u_prev = np.asarray(u, dtype=float)
             return self.qdd.copy()
         return u
 
 
 def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
-                    overrides: dict | None = None):
+                    overrides: dict | None = None, vision_period: float | None = None):
     """The :class:`smcvs.rsi.ServoSetup` of ``smcvs servo --scenario NAME --controller NAME``.
 
     ``overrides`` replaces scenario parameters (gains, ``q0``, ...) as in ``smcvs run --config``.
 
     The law is built with ``target_motion='estimate'`` (eqs. 44/47 from the measured error
-    derivatives), the pose source is a :class:`SimulatedCamera` of the scenario's target, and
-    the vision period equals the control period.
+    derivatives) and the pose source is a :class:`SimulatedCamera` of the scenario's target.
+    The period is the one source of every period: the runner's control period, the
+    controller's ``ts`` (its first derivative step and its filter's reference) and, unless
+    given, the vision period.
 
     Parameters
     ----------
@@ -174,10 +240,14 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
         ``smc-acc-transpose``, ``smc-jerk-pinv``, ``smc-jerk-transpose``,
         ``continuous-acc``).
     ts : float, optional
-        Control period T_s (s); default the scenario's ``ts``.
+        Control period T_s (s); default ``overrides["ts"]`` when given, else
+        :data:`SERVO_TS` of the scenario (20 ms; the scenarios' own ``ts`` is their 1 ms
+        simulation step, see the module notes).
     overrides : dict, optional
         ``{field name: value}`` replacing fields of the scenario (see
         :func:`smcvs.scenarios.paper.scenario_from_dict`).
+    vision_period : float, optional
+        Period of the vision thread (s); default ``ts``.
 
     Returns
     -------
@@ -188,7 +258,8 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
     Raises
     ------
     smcvs.errors.ParameterError
-        If ``scenario`` or ``controller`` is not accepted, or an override is invalid.
+        If ``scenario`` or ``controller`` is not accepted, an override is invalid, or a
+        period is not positive.
     """
     from ..rsi.runner import ServoSetup
     from .paper import scenario_from_dict
@@ -197,8 +268,14 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
     if controller not in SERVO_CONTROLLERS:
         raise ParameterError("controller", controller,
                              f"smcvs servo needs an acceleration or jerk law: {', '.join(SERVO_CONTROLLERS)}")
-    sc = scenario_from_dict(get_scenario(scenario), overrides or {})
-    ts = sc.ts if ts is None else ts
+    overrides = dict(overrides or {})
+    if ts is None:
+        ts = overrides.get("ts", SERVO_TS[scenario])
+    ts = positive("ts", ts)
+    vision_period = ts if vision_period is None else positive("vision_period", vision_period)
+    overrides.setdefault("duration", max(get_scenario(scenario).duration, ts))
+    overrides["ts"] = ts
+    sc = scenario_from_dict(get_scenario(scenario), overrides)
     oracle = make_oracle(sc)
     q0 = refine_q0(oracle, sc.q0) if sc.refine_q0 else np.array(sc.q0)
     law = make_controller(controller, sc.Ka, sc.Kj1, sc.Kj2, sc.u_plus(controller),
@@ -207,6 +284,6 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
     ctrl = PBVSServoController(law, oracle.task, csMo, ts)
     camera = SimulatedCamera(oracle.task, oracle.target)
     zero = np.zeros(6)
-    return ServoSetup(ctrl, pose_source=camera, control_period=ts, vision_period=ts,
+    return ServoSetup(ctrl, pose_source=camera, control_period=ts, vision_period=vision_period,
                       q_start=q0, name=f"{scenario}/{controller}",
                       task_error=lambda q: oracle.evaluate(q, zero, zero, 0.0, second_order=False).e)
