@@ -1,5 +1,11 @@
-"""The runner and the emulator over UDP on loopback (bounded runs that stop by themselves)."""
+"""The runner and the emulator over UDP on loopback (bounded runs that stop by themselves).
 
+The runner integrates, releases its threads and ages its commands in the robot's time (the
+emulator's IPOC), so these verdicts hold on a busy machine; the two that measure wall-clock
+latency are marked ``realtime``.
+"""
+
+import logging
 import os
 import signal
 import socket
@@ -39,15 +45,24 @@ def run_pair(setup, options=None, config=None, runner_hook=None, **emu):
 def test_closed_loop_joint_pd_converges_over_udp():
     goal = HOME + OFFSET
     rr, er = run_pair(ServoSetup(JointPDTestController(goal), control_period=0.1))
-    assert rr.started and er.stopped_by_sensor and not er.broken
+    assert rr.started and rr.ok and er.stopped_by_sensor and not er.broken
     np.testing.assert_allclose(np.deg2rad(er.q_deg), goal, atol=np.deg2rad(0.05))
-    assert rr.cycles >= 800 and rr.control_steps >= 30
+    assert rr.cycles >= 800 and rr.control_steps >= 30 and rr.robot_cycle_ms == 4.0
     assert er.invalid.get("non_finite", 0) == 0 and er.invalid.get("out_of_range", 0) == 0
-    lat = rr.latency
-    assert lat["count"] == rr.cycles and lat["median_ms"] < 4.0
-    # the emulator's arm followed a smooth path: no step beyond the correction bound
+    assert rr.latency["count"] == rr.cycles
+    # the emulator's arm followed a smooth path: no step beyond the correction bound, even
+    # across the cycles whose reply came too late (caught up from what the arm kept)
     q = np.array(er.trajectory["setpoint"])
     assert np.max(np.abs(np.diff(q, axis=0))) <= np.deg2rad(0.1) + 1e-6
+
+
+@pytest.mark.realtime
+def test_reply_latency_on_loopback():
+    rr, er = run_pair(ServoSetup(JointPDTestController(HOME + OFFSET), control_period=0.1),
+                      RunnerOptions(duration=2.0))
+    lat = rr.latency
+    assert lat["median_ms"] < 1.0 and lat["late"] < 0.01 * rr.cycles, lat
+    assert er.faulty < 0.01 * er.cycles + 1 and rr.control_overruns == 0
 
 
 class Stalling(JointPDTestController):
@@ -117,6 +132,7 @@ def test_stop_request_brakes_and_ends_rsi_cleanly():
     assert steps.max() > 1e-3 and steps[-1] < 1e-4  # it moved, and was at rest when Stop came
 
 
+@pytest.mark.realtime
 def test_independent_controller_side_reading_the_same_config(tmp_path):
     """A minimal controller side written only with ElementTree and sockets (no smcvs codec),
     in the format of KUKA's RSI and of ROS-Industrial's kuka_rsi_hw_interface."""
@@ -173,6 +189,61 @@ def test_independent_controller_side_reading_the_same_config(tmp_path):
     th.join(5)
     assert answered > 300 and late < 0.05 * answered
     np.testing.assert_allclose(np.deg2rad(pos), goal, atol=np.deg2rad(0.3))
+
+
+def test_junk_does_not_keep_a_dead_session_alive(caplog):
+    """After the robot stops, junk every 10 ms (and valid-looking datagrams from another
+    sender) must not keep the session alive; the log says what came."""
+    junk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    stop = threading.Event()
+
+    def spam(runner):
+        from _rsi_support import rob_datagram
+        while not runner.core.started.is_set() and not stop.is_set():
+            time.sleep(0.01)
+        k = 0
+        while not stop.is_set():
+            k += 1
+            payload = rob_datagram(10**9 + 4 * k) if k % 5 == 0 else b"junk"
+            junk.sendto(payload, runner.address)
+            time.sleep(0.01)
+
+    caplog.set_level(logging.WARNING, logger="smcvs.rsi")
+    t0 = time.monotonic()
+    try:
+        rr, er = run_pair(ServoSetup(JointPDTestController(HOME + OFFSET)),
+                          RunnerOptions(idle_timeout=0.5), runner_hook=spam, max_cycles=200)
+        waited = time.monotonic() - t0
+    finally:
+        stop.set()
+        junk.close()
+    assert er.stop_reason == "max_cycles reached"  # the robot stopped sending
+    assert rr.stop_reason == "robot stopped sending valid datagrams" and not rr.ok
+    assert rr.anomalies["not_xml"] >= 20 and rr.anomalies["foreign_sender"] >= 5
+    msg = [r.getMessage() for r in caplog.records if "no valid robot datagram" in r.getMessage()]
+    assert msg and "invalid datagrams received meanwhile" in msg[0], msg
+    assert waited < 30
+
+
+def test_a_robot_that_never_comes_ends_the_wait_even_with_junk():
+    runner = ServoRunner(load_config(default_config_path()), ServoSetup(JointPDTestController(HOME)),
+                         RunnerOptions(wait_timeout=0.5), bind=("127.0.0.1", 0))
+    stop = threading.Event()
+
+    def spam():
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            while not stop.is_set():
+                s.sendto(b"<Rob Type='ImFree'/>", runner.address)
+                time.sleep(0.01)
+
+    th = threading.Thread(target=spam, daemon=True)
+    th.start()
+    try:
+        rr = runner.run(handle_signals=False)
+    finally:
+        stop.set()
+    assert not rr.started and rr.stop_reason == "no robot datagram within wait_timeout"
+    assert rr.anomalies["wrong_type"] >= 10
 
 
 def run_cli(*args, timeout=30):

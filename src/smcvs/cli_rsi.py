@@ -50,7 +50,9 @@ def register(subparsers) -> None:
                     "Ts, vision thread. Ctrl-C stops cleanly.")
     p.add_argument("--rsi-config", required=True, metavar="XML",
                    help="the controller's RSI EthernetConfig.xml")
-    p.add_argument("--scenario", default="none", help="scenario name (none for the test controllers)")
+    p.add_argument("--scenario", default="none",
+                   help="positioning, tracking, experiment-positioning or experiment-tracking "
+                        "(none for the test controllers)")
     p.add_argument("--controller", required=True,
                    help=f"controller name ({', '.join(TEST_CONTROLLERS)} or a paper controller)")
     p.add_argument("--goal-deg", type=float, nargs=6, metavar=("A1", "A2", "A3", "A4", "A5", "A6"),
@@ -229,7 +231,11 @@ def servo_command(args) -> int:
           f"{setup.vision_period:g} s); waiting for the robot, Ctrl-C to stop", flush=True)
     report = runner.run()
     print(report.format(), flush=True)
-    _write_json(args.stats_json, report.to_dict())
+    _write_json(args.stats_json, {**report.to_dict(), "setup": {
+        "name": setup.name, "scenario": args.scenario, "controller": args.controller,
+        "control_period": setup.control_period, "vision_period": setup.vision_period,
+        "controller_ts": getattr(setup.controller, "ts", None),
+        "configured_cycle": options.cycle, "correction_mode": options.correction_mode}})
     if not report.ok:
         print(f"smcvs servo: the run failed: {report.stop_reason}", file=sys.stderr, flush=True)
         return 1

@@ -395,6 +395,9 @@ class ServoCore:
         See :class:`ServoSetup`.
     vision_period : float, optional
         Release period of the vision thread (s of robot time); default ``control_period``.
+    vision : bool
+        Whether there is a vision thread to release (default True; False without a pose
+        source).
 
     Attributes
     ----------
@@ -425,7 +428,7 @@ class ServoCore:
 
     def __init__(self, codec: RsiCodec, options: RunnerOptions, control_period: float = 0.1,
                  q_start=None, start_tolerance: float = float(np.deg2rad(2.0)),
-                 vision_period: float | None = None):
+                 vision_period: float | None = None, vision: bool = True):
         if codec.axis_element is None:
             raise ParameterError("rsi_config", codec.config.source,
                                  "RECEIVE needs an axis-correction group A1..A6 (e.g. AKorr.A1..A6)")
@@ -440,6 +443,7 @@ class ServoCore:
         self.options = options
         self.control_period = positive("control_period", control_period)
         self.vision_period = positive("vision_period", vision_period or control_period)
+        self.vision = bool(vision)
         self.integrator = CommandIntegrator(options.limits, options.cycle)
         self.clock = RobotClock(options.cycle, options.calibration_cycles)
         self.stale_after = options.stale_after or 3.0 * self.control_period
@@ -648,7 +652,7 @@ class ServoCore:
     def _release(self, t: float, snap: Snapshot) -> None:
         """Queue the vision / control snapshots due at robot time ``t`` (their grids)."""
         eps = 1e-9
-        if self._next_vision is not None and t >= self._next_vision - eps:
+        if self.vision and self._next_vision is not None and t >= self._next_vision - eps:
             self._due.append((self.vision_trigger, snap))
             self._next_vision = _next_tick(self._next_vision, self.vision_period, t)
         if self._next_control is not None and t >= self._next_control - eps:
@@ -822,6 +826,9 @@ class RunReport:
         How many times the runner began to hold, by reason, leaving out the routine ones
         (waiting for the first values, calibrating, stopping); ``"control stale"`` counts the
         stale-control events.
+    control_compute : dict
+        Wall-clock time of the controller's ``step`` calls (same format, late beyond one
+        ``Ts``): the headroom of the control period on this machine.
     """
 
     started: bool
@@ -848,6 +855,7 @@ class RunReport:
     vision_overruns: int = 0
     lost_replies: int = 0
     hold_counts: dict = field(default_factory=dict)
+    control_compute: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -890,6 +898,9 @@ class RunReport:
             ctl += f", period median {per['median_ms']:.1f} ms (max {per['max_ms']:.1f} ms)"
         if cl.get("count"):
             ctl += f", latency median {cl['median_ms']:.1f} ms (max {cl['max_ms']:.1f} ms)"
+        cc = self.control_compute
+        if cc.get("count"):
+            ctl += f", compute median {cc['median_ms']:.2f} ms (p99 {cc['p99_ms']:.2f} ms)"
         lines.append(ctl + f"; vision samples: {self.vision_samples} (errors {self.vision_errors})")
         holds = sum(self.hold_counts.values())
         lines.append(f"overruns: control {self.control_overruns}, vision {self.vision_overruns}; "
@@ -972,13 +983,15 @@ class ServoRunner:
                               axis_element=self.options.axis_element,
                               robot_type=self.options.robot_type)
         self.core = ServoCore(self.codec, self.options, setup.control_period, setup.q_start,
-                              setup.start_tolerance, vision_period=setup.vision_period)
+                              setup.start_tolerance, vision_period=setup.vision_period,
+                              vision=setup.pose_source is not None)
         host, port = bind if bind is not None else (config.ip, config.port)
         check_address("bind" if bind is not None else "IP_NUMBER", host)
         self.sock, self.kernel_timestamps = open_udp(host, port)
         self.address = self.sock.getsockname()
         self.latency = LatencyStats(self.options.late_after or self.options.cycle)
         self.control_period = LatencyStats(1.5 * setup.control_period, capacity=1 << 14)
+        self.control_compute = LatencyStats(setup.control_period, capacity=1 << 14)
         _warm_up(self.codec, self.options)
         self._stop = threading.Event()
         self._vision: _Sample | None = None
@@ -1134,10 +1147,12 @@ class ServoRunner:
                 if reason is None:
                     kwargs = {"t_measurement": sample.stamp} if self._timed and sample is not None else {}
                     try:
+                        t_compute = time.perf_counter()
                         qdd = np.asarray(setup.controller.step(
                             snap.q.copy(), snap.qd_command.copy(), snap.t,
                             None if sample is None else sample.value, **kwargs),
                             dtype=float).reshape(-1)
+                        self.control_compute.add(time.perf_counter() - t_compute)
                         if qdd.shape != (6,) or not np.all(np.isfinite(qdd)):
                             reason = "controller returned a non-finite or mis-shaped command"
                     except Exception as exc:
@@ -1224,4 +1239,4 @@ class ServoRunner:
             robot_clock=clock.source, control_period=self.control_period.summary(),
             control_latency=core.control_latency.summary(),
             vision_overruns=core.vision_trigger.overruns, lost_replies=core.lost_replies,
-            hold_counts=dict(counts))
+            hold_counts=dict(counts), control_compute=self.control_compute.summary())

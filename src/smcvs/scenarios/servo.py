@@ -21,7 +21,9 @@ step follows the 1 ms simulation of the positioning task within 0.6 deg of joint
 the goal at 5, 10 and 20 s (of 42.4 deg) and keeps the tracking error near 5 mm, while
 100 ms (the paper's experimental period, tuned with ``u+`` = 0.1 in Sec. 11.1 vi) leaves a
 4 deg, 2 cm chattering band with those gains. 20 ms is five RSI cycles at 4 ms and four at
-5 ms.
+5 ms. The conditions of the experiments themselves (Sec. 11.1: ``experiment-positioning``,
+``experiment-tracking`` of :mod:`smcvs.scenarios.experiment`, with their q(0), ``cMe``, gains
+``Ka`` = 10, ``u+`` = 0.1 and filter) keep the paper's 100 ms control and vision periods.
 
 The pose source here is a *simulated* camera: the exact ``cMo`` of the scenario's target at the
 measured joints. On a real cell, replace ``setup.pose_source`` with an object whose
@@ -49,7 +51,8 @@ SERVO_CONTROLLERS = ("smc-acc-pinv", "smc-acc-transpose", "smc-jerk-pinv", "smc-
                      "continuous-acc")
 
 #: Default control (and vision) period of ``smcvs servo`` per scenario (s); see the module notes.
-SERVO_TS = {"positioning": 0.02, "tracking": 0.02}
+SERVO_TS = {"positioning": 0.02, "tracking": 0.02, "experiment-positioning": 0.1,
+            "experiment-tracking": 0.1}
 
 
 class SimulatedCamera:
@@ -232,9 +235,10 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
 
     Parameters
     ----------
-    scenario : {'positioning', 'tracking'}
-        The paper scenario (Secs. 9.1, 10.1) whose target, gains, ``cMe`` and ``csMo`` are
-        used.
+    scenario : {'positioning', 'tracking', 'experiment-positioning', 'experiment-tracking'}
+        The paper scenario whose target, gains, ``cMe``, ``csMo`` and q(0) are used: the
+        simulated tasks of Secs. 9.1 and 10.1, or the conditions of the experiments of
+        Sec. 11.1 (the twins of :mod:`smcvs.scenarios.experiment`, their camera exact here).
     controller : str
         One of ``SERVO_CONTROLLERS``: an acceleration or jerk law (``smc-acc-pinv``,
         ``smc-acc-transpose``, ``smc-jerk-pinv``, ``smc-jerk-transpose``,
@@ -245,7 +249,8 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
         simulation step, see the module notes).
     overrides : dict, optional
         ``{field name: value}`` replacing fields of the scenario (see
-        :func:`smcvs.scenarios.paper.scenario_from_dict`).
+        :func:`smcvs.scenarios.paper.scenario_from_dict` and
+        :func:`smcvs.scenarios.experiment.experiment_from_dict`).
     vision_period : float, optional
         Period of the vision thread (s); default ``ts``.
 
@@ -264,7 +269,7 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
     from ..rsi.runner import ServoSetup
     from .paper import scenario_from_dict
 
-    choice("scenario", scenario, SCENARIOS)
+    choice("scenario", scenario, SERVO_TS)
     if controller not in SERVO_CONTROLLERS:
         raise ParameterError("controller", controller,
                              f"smcvs servo needs an acceleration or jerk law: {', '.join(SERVO_CONTROLLERS)}")
@@ -273,6 +278,8 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
         ts = overrides.get("ts", SERVO_TS[scenario])
     ts = positive("ts", ts)
     vision_period = ts if vision_period is None else positive("vision_period", vision_period)
+    if scenario not in SCENARIOS:
+        return _experiment_setup(scenario, controller, ts, vision_period, overrides)
     overrides.setdefault("duration", max(get_scenario(scenario).duration, ts))
     overrides["ts"] = ts
     sc = scenario_from_dict(get_scenario(scenario), overrides)
@@ -287,3 +294,24 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
     return ServoSetup(ctrl, pose_source=camera, control_period=ts, vision_period=vision_period,
                       q_start=q0, name=f"{scenario}/{controller}",
                       task_error=lambda q: oracle.evaluate(q, zero, zero, 0.0, second_order=False).e)
+
+
+def _experiment_setup(name: str, controller: str, ts: float, vision_period: float, overrides: dict):
+    """The setup of a Sec. 11.1 scenario: its task, gains, filter pole and q(0); exact camera.
+    The scenario's own periods belong to its multi-rate twin: the servo's are ``ts`` and
+    ``vision_period``."""
+    from ..rsi.runner import ServoSetup
+    from .experiment import build_task, experiment_from_dict, get_experiment
+
+    overrides.pop("ts", None)
+    overrides.pop("vision_period", None)
+    sc = experiment_from_dict(get_experiment(name), overrides)
+    if sc.task != "pbvs-eye-in-hand":
+        raise ParameterError("task", sc.task, "smcvs servo runs the eye-in-hand PBVS task")
+    task = build_task(sc)
+    law = make_controller(controller, sc.Ka, sc.Kj1, sc.Kj2, sc.u_plus, target_motion="estimate")
+    ctrl = PBVSServoController(law, task.pbvs, task.csMo, ts, pole=sc.filter_pole)
+    camera = SimulatedCamera(task.pbvs, task.target)
+    return ServoSetup(ctrl, pose_source=camera, control_period=ts, vision_period=vision_period,
+                      q_start=np.array(sc.q0), name=f"{name}/{controller}",
+                      task_error=lambda q: task.error(task.feature(task.cMo(q, 0.0))))
