@@ -315,3 +315,12 @@ def test_runner_refuses_configs_it_cannot_drive():
                 ROS_STYLE.replace(b"<ONLYSEND>FALSE", b"<ONLYSEND>TRUE")):
         with pytest.raises(ParameterError):
             ServoRunner(parse_config(bad), setup, bind=("127.0.0.1", 0))
+
+
+def test_an_ipoc_that_counts_cycles_is_timed_by_the_arrivals():
+    """A robot side whose IPOC grows by 1 per 4 ms cycle: the runner does not take that for a
+    1 ms cycle; it times the robot by the arrivals (and says so in the report)."""
+    rr, er = run_pair(ServoSetup(JointPDTestController(HOME + OFFSET), control_period=0.1),
+                      RunnerOptions(duration=1.0), ipoc_step=1, max_cycles=600)
+    assert rr.started and rr.robot_clock == "arrival times"
+    assert rr.robot_cycle_ms >= 3.9 and rr.control_steps >= 3

@@ -1,9 +1,6 @@
 """`smcvs servo` with the paper's SMC: the production setup over UDP against the emulator."""
 
 import json
-import os
-import subprocess
-import sys
 import threading
 
 import numpy as np
@@ -144,34 +141,47 @@ def test_measured_joint_acceleration_uses_the_elapsed_time():
     assert seen[1].Jdot_qdot is not None  # continuous-acc needs J_s' q' (eq. 46); the SMC does not
 
 
-def _servo_and_emulator(tmp_path, *servo_args, cycles=700, emu_args=()):
-    cfg = str(default_config_path())
-    port = str(free_udp_port())
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    q0 = np.rad2deg(build_rsi_setup("positioning", "smc-acc-pinv").q_start)
-    servo = subprocess.Popen(
-        [sys.executable, "-m", "smcvs.cli", "servo", "--rsi-config", cfg, "--scenario", "positioning",
-         "--port", port, "--wait", "60", "--stats-json", str(tmp_path / "servo.json"),
-         "--log-level", "WARNING", *servo_args],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    first = servo.stdout.readline()
-    assert "listening on" in first, (first, servo.stderr.read()[-2000:] if servo.poll() else "")
-    emu = subprocess.Popen(
-        [sys.executable, "-m", "smcvs.cli", "rsi-emulator", "--rsi-config", cfg, "--port", port,
-         "--q0-deg", *[f"{v:.6f}" for v in q0], "--timeout", "1000000", "--max-cycles", str(cycles),
-         "--log-level", "ERROR", *emu_args],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    out, err = servo.communicate(timeout=240)
-    emu.communicate(timeout=60)
-    rep = json.loads((tmp_path / "servo.json").read_text()) if (tmp_path / "servo.json").exists() else None
-    return servo.returncode, first + out, err, rep
+def _wait_bound(port, timeout=60.0):
+    """Until something listens on the UDP port (binding it fails)."""
+    import socket
+    import time
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+            try:
+                probe.bind(("127.0.0.1", port))
+            except OSError:
+                return
+        time.sleep(0.02)
+    raise AssertionError(f"nothing listens on {port}")
 
 
-def test_cli_servo_ts_runs_controller_vision_and_derivatives_at_ts(tmp_path):
+def _servo_and_emulator(tmp_path, capsys, *servo_args, cycles=5000):
+    """`smcvs servo ...` (the CLI's own entry point, in a thread) against the emulator."""
+    from smcvs.cli import main
+    port = free_udp_port()
+    q0 = build_rsi_setup("positioning", "smc-acc-pinv").q_start
+    out = {}
+    argv = ["servo", "--rsi-config", str(default_config_path()), "--scenario", "positioning",
+            "--port", str(port), "--wait", "60", "--stats-json", str(tmp_path / "servo.json"),
+            "--log-level", "WARNING", *servo_args]
+    th = threading.Thread(target=lambda: out.setdefault("code", main(argv)))
+    th.start()
+    _wait_bound(port)
+    cfg = load_config(default_config_path())
+    RsiEmulator(cfg, target=("127.0.0.1", port), q0=q0, max_cycles=cycles, timeout=10**6).run()
+    th.join(60)
+    assert not th.is_alive()
+    captured = capsys.readouterr()
+    rep = json.loads((tmp_path / "servo.json").read_text())
+    return out["code"], captured.out, captured.err, rep
+
+
+def test_cli_servo_ts_runs_controller_vision_and_derivatives_at_ts(tmp_path, capsys):
     """Issue 13: `smcvs servo --ts 0.1` used to leave the controller at the scenario's 1 ms
     (6,296 vision samples in 6.5 s). Now 2 s of robot time at 0.1 s: about 20 of each."""
     code, out, err, rep = _servo_and_emulator(
-        tmp_path, "--controller", "smc-jerk-pinv", "--ts", "0.1", "--duration", "2.0")
+        tmp_path, capsys, "--controller", "smc-jerk-pinv", "--ts", "0.1", "--duration", "2.0")
     assert code == 0, (out, err[-3000:])
     assert "Ts = 0.1 s, vision 0.1 s" in out
     assert rep["setup"]["controller_ts"] == rep["setup"]["control_period"] == 0.1
@@ -181,9 +191,9 @@ def test_cli_servo_ts_runs_controller_vision_and_derivatives_at_ts(tmp_path):
     assert "overruns: control" in out and "holds:" in out and "late replies:" in out
 
 
-def test_cli_servo_exits_1_when_the_robot_stops_sending(tmp_path):
+def test_cli_servo_exits_1_when_the_robot_stops_sending(tmp_path, capsys):
     code, out, err, rep = _servo_and_emulator(
-        tmp_path, "--controller", "smc-acc-pinv", "--idle-timeout", "0.5", cycles=150)
+        tmp_path, capsys, "--controller", "smc-acc-pinv", "--idle-timeout", "0.5", cycles=150)
     assert code == 1 and "the run failed: robot stopped sending" in err, (out, err[-2000:])
     assert "stop: robot stopped sending" in out and "Traceback" not in err
     assert rep["ok"] is False and rep["stop_reason"] == "robot stopped sending"
