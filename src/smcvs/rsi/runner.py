@@ -910,7 +910,7 @@ class RunReport:
             lines.append("anomalies: " + ", ".join(f"{k}={v}" for k, v in sorted(self.anomalies.items())))
         held = [h for h in self.holds if h[1] != "resumed" and not h[1].startswith(_ROUTINE_HOLDS)]
         if held:
-            lines.append("holds: " + "; ".join(f"t={t:.3f}s {r}" for t, r in held[:10]))
+            lines.append("held: " + "; ".join(f"t={t:.3f}s {r}" for t, r in held[:10]))
         if any(self.clamps.values()):
             lines.append("safety clamps: " + ", ".join(f"{k}={v}" for k, v in self.clamps.items() if v))
         if self.q_measured_deg is not None:
