@@ -97,3 +97,28 @@ def test_an_ipoc_in_microseconds_falls_back_to_the_arrival_times():
     feed(clock, 4000 * np.arange(40), 0.004 * np.arange(40))
     assert clock.source == "arrival times" and clock.cycle == pytest.approx(0.004)
     assert clock.unit == pytest.approx(1e-6)
+
+
+def test_a_robot_that_keeps_falling_behind_keeps_the_millisecond_ipoc():
+    """Even if every datagram came 2 cycles late or worse (a robot side at a third of its
+    speed), an IPOC that agrees with the configured cycle is the robot's clock."""
+    clock = RobotClock(0.004)
+    intervals = 0.004 + np.random.default_rng(5).uniform(0.008, 0.03, 40)
+    feed(clock, 4 * np.arange(40), np.concatenate([[0.0], np.cumsum(intervals[1:])]))
+    assert clock.arrival_ratio[0] > 2.0
+    assert clock.source == "IPOC (ms)" and clock.cycle == 0.004
+
+
+def test_a_12_ms_controller_configured_as_4_ms_is_believed():
+    clock = RobotClock(0.004)
+    feed(clock, 12 * np.arange(40), 0.012 * np.arange(40))
+    assert clock.source == "IPOC (ms)" and clock.cycle == 0.012
+
+
+def test_a_counting_ipoc_with_jittery_arrivals():
+    """The emulator sends a cycle up to a quarter late without re-anchoring: intervals of 3 to
+    5 ms; a counting IPOC is still recognised (smallest ratio 3 >= 2)."""
+    clock = RobotClock(0.004)
+    late = np.random.default_rng(6).uniform(0.0, 0.001, 40)
+    feed(clock, np.arange(40), 0.004 * np.arange(40) + late)
+    assert clock.source == "arrival times" and clock.cycle == pytest.approx(0.004, rel=0.1)

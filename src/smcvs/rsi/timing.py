@@ -76,16 +76,19 @@ class RobotClock:
     load, and a robot side that itself runs late (an emulator on a busy machine) is followed
     at its own pace.
 
-    The first ``calibration`` intervals between consecutive datagrams check that reading
-    against the ratios ``r`` = (arrival interval) / (IPOC interval x 1 ms). A robot side that
-    runs late (or a PC that reads late, without kernel time stamps) makes intervals longer and
-    shorter, but a millisecond IPOC keeps the smallest ``r`` near or below 1 and the median
-    near or above 1. Only a gross mismatch, the smallest ``r`` above ``mismatch`` (an IPOC that
-    counts cycles: ``r`` = 4 at 4 ms) or the median below ``1 / mismatch``, makes robot time
-    come from the arrival times instead: one IPOC unit is then the median of the per-interval
-    ratios. The cycle is the median IPOC interval in those units (exactly 4 or 5 ms from a
-    millisecond IPOC). A 1 ms cycle with a counting IPOC cannot be told from a millisecond
-    one, and need not be.
+    The first ``calibration`` intervals between consecutive datagrams check that reading. If
+    the median IPOC interval, read in ms, is within a factor ``mismatch`` of the configured
+    cycle, the IPOC is the robot's millisecond clock, whatever the arrival times say: a robot
+    side that runs late (an emulator on a busy machine) or a PC that reads late makes the
+    arrivals irregular, never the IPOC. Only when the IPOC disagrees with the configuration
+    are the arrival times asked, as the median of the ratios ``r`` = (arrival interval) /
+    (IPOC interval x 1 ms), which a few bunched or late arrivals do not move: an IPOC that
+    counts too slowly for milliseconds (one per cycle: ``r`` = 4 at 4 ms) is taken as such when
+    that median is ``mismatch`` or more, one that counts too fast when it is ``1 / mismatch``
+    or less. Robot time then comes from the arrival times: one IPOC unit is the median ``r``
+    (in ms). Otherwise (say a 12 ms controller configured as 4 ms) the IPOC is believed.
+    The cycle is the median IPOC interval in those units (exactly 4 or 5 ms from a millisecond
+    IPOC). A 1 ms cycle with an IPOC that counts cycles reads the same as a millisecond one.
 
     Parameters
     ----------
@@ -94,8 +97,9 @@ class RobotClock:
     calibration : int
         Intervals measured before the clock is calibrated (default 25: 0.1 s at 4 ms).
     mismatch : float
-        Factor (> 1) between the IPOC in ms and the arrival times beyond which the IPOC is
-        not taken as a millisecond clock (default 3).
+        Factor (> 1) between the IPOC's cycle in ms and the configured cycle, and between the
+        IPOC and the arrival times, beyond which the IPOC is not taken as a millisecond clock
+        (default 2).
 
     Attributes
     ----------
@@ -112,7 +116,7 @@ class RobotClock:
         the datagrams do not come at the pace their IPOC says.
     """
 
-    def __init__(self, nominal_cycle: float, calibration: int = 25, mismatch: float = 3.0):
+    def __init__(self, nominal_cycle: float, calibration: int = 25, mismatch: float = 2.0):
         self.nominal_cycle = float(nominal_cycle)
         self.calibration = int(calibration)
         self.mismatch = float(mismatch)
@@ -169,10 +173,14 @@ class RobotClock:
         per_unit = np.array(self._d_arrival) / d_ipoc  # s per IPOC unit, interval by interval
         r_min, r_med = float(np.min(per_unit)) / 1e-3, float(np.median(per_unit)) / 1e-3
         self.arrival_ratio = (r_min, r_med)
-        if r_min < self.mismatch and r_med > 1.0 / self.mismatch:
-            self.unit, self.source = 1e-3, "IPOC (ms)"
-        else:
+        k = self.mismatch
+        ipoc_cycle = float(np.median(d_ipoc)) * 1e-3
+        slow = ipoc_cycle * k <= self.nominal_cycle and r_med >= k
+        fast = ipoc_cycle >= k * self.nominal_cycle and r_med <= 1.0 / k
+        if slow or fast:
             self.unit, self.source = max(float(np.median(per_unit)), 1e-9), "arrival times"
+        else:
+            self.unit, self.source = 1e-3, "IPOC (ms)"
         self.cycle = float(np.median(d_ipoc)) * self.unit
         self.calibrated = True
         return True
