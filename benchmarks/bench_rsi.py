@@ -117,7 +117,8 @@ def main(argv=None) -> int:
         print(f"stop            : {emu['stop_reason']}")
     else:
         print("emulator produced no report:", emu_err[-2000:])
-    print(f"\nstop: {report.stop_reason}; final task error {np.round(report.task_error, 5).tolist() if report.task_error else None}")
+    err = None if report.task_error is None else np.round(report.task_error, 5).tolist()
+    print(f"\nstop: {report.stop_reason}; final task error {err}")
     print(f"load average before/after: {load_before[0]:.2f} / {load_after[0]:.2f} "
           f"({os.cpu_count()} CPUs); wall time {wall:.1f} s")
 

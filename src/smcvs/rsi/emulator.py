@@ -24,7 +24,6 @@ from __future__ import annotations
 import logging
 import math
 import select
-import socket
 import threading
 import time
 from collections import Counter

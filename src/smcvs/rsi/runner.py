@@ -8,13 +8,18 @@ Three periodic threads, as in the paper, from highest to lowest priority:
   correction. It never waits for the other threads: they exchange immutable snapshots by
   reference.
 * **control** (every ``Ts``, 100 ms in the paper): calls the controller's
-  ``step(q, qd, t, measurement)`` and publishes its joint accelerations.
+  ``step(q, qd, t, measurement)`` and publishes its joint accelerations. It shares the
+  interpreter with the server, which needs it for well under a millisecond per datagram and
+  gets it back within the switch interval (0.2 ms,
+  :class:`~smcvs.rsi.timing.fast_thread_switching`); ``benchmarks/bench_rsi.py`` shows no
+  difference in reply latency between the paper's law and a trivial one.
 * **vision** (every vision period): calls the pose source's ``measure(q, t)``.
 
 One clock: the robot's. The server reads the robot's time from the IPOC of each datagram
-(:class:`~smcvs.rsi.timing.RobotClock`: KUKA's IPOC counts milliseconds; it is checked against
-the arrival times during the first 25 cycles, and the robot's cycle is measured, whatever
-``RunnerOptions.cycle`` says). It integrates with that measured cycle, and it releases the
+(:class:`~smcvs.rsi.timing.RobotClock`: KUKA's IPOC counts milliseconds; the robot's cycle is
+measured from it during the first 25 cycles, whatever ``RunnerOptions.cycle`` says, and only an
+IPOC that disagrees with that setting is checked against the arrival times; the arm holds
+meanwhile). It integrates with that measured cycle, and it releases the
 vision and control jobs on the robot's time grid: vision at ``T0 + k Tv``, control one robot
 cycle later at ``T0 + cycle + k Ts``, so that the control uses the image of the cycle before.
 A job that is still busy at its next tick skips that tick (counted as an *overrun*); the

@@ -8,7 +8,6 @@ import logging
 import os
 import sys
 import threading
-import time
 
 import numpy as np
 

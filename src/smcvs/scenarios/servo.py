@@ -37,7 +37,7 @@ import numpy as np
 
 from .._validate import choice, positive
 from ..control.derivatives import DerivativeEstimator
-from ..control.laws import CONTROLLERS, ContinuousVS, Measurement, make_controller
+from ..control.laws import ContinuousVS, Measurement, make_controller
 from ..errors import ParameterError
 from ..spatial import inv, pose_to_matrix
 from ..vision.pbvs import FeaturePBVS, PBVSTask
