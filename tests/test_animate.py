@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -112,11 +111,12 @@ def test_cli_writes_the_default_file(tracking_run, capsys):
 
 
 def _foreign_run(src: Path, dst: Path, task: str) -> Path:
-    dst.mkdir()
-    shutil.copy(src / "signals.npz", dst)
+    """A complete run folder (with its manifest) of another task, from the files of ``src``."""
+    from smcvs._io import write_folder
     summary = json.loads((src / "summary.json").read_text())
     summary["parameters"]["scenario"]["task"] = task
-    (dst / "summary.json").write_text(json.dumps(summary))
+    write_folder(dst, {"signals.npz": (src / "signals.npz").read_bytes(),
+                       "summary.json": json.dumps(summary)}, kind="run")
     return dst
 
 

@@ -165,10 +165,17 @@ def test_pinv_of_a_zero_jacobian_is_a_clean_singularity_error():
             pinv(np.zeros((6, 6)))
 
 
-def test_make_controller_checks_only_the_gains_a_law_uses():
+def test_make_controller_refuses_bad_values_even_of_unused_gains():
     from smcvs.control import make_controller
-    assert make_controller("smc-jerk-pinv", Ka=0.0, Kj1=1.9, Kj2=0.4, u_plus=1.0).order == "jerk"
-    assert make_controller("smc-vel-pinv", Ka=float("nan"), Kj1=0, Kj2=0, u_plus=1.0)
+    assert make_controller("smc-jerk-pinv", Ka=None, Kj1=1.9, Kj2=0.4, u_plus=1.0).order == "jerk"
+    assert make_controller("smc-vel-pinv", Ka=None, Kj1=None, Kj2=None, u_plus=1.0)
+    assert make_controller("continuous-vel", Ka=0.4, Kj1=None, Kj2=None, u_plus=None)
+    with pytest.raises(ParameterError, match="invalid Ka=0.0.*smc-jerk-pinv does not use Ka"):
+        make_controller("smc-jerk-pinv", Ka=0.0, Kj1=1.9, Kj2=0.4, u_plus=1.0)
+    with pytest.raises(ParameterError, match="invalid Ka=nan"):
+        make_controller("smc-vel-pinv", Ka=float("nan"), Kj1=1, Kj2=1, u_plus=1.0)
+    with pytest.raises(ParameterError, match="invalid u_plus=True"):
+        make_controller("continuous-acc", Ka=1, Kj1=1, Kj2=1, u_plus=True)
     with pytest.raises(ParameterError, match="Ka"):
         make_controller("smc-acc-pinv", Ka=0.0, Kj1=1.9, Kj2=0.4, u_plus=1.0)
     with pytest.raises(ParameterError, match="Kj2"):

@@ -13,12 +13,14 @@ import pytest
 
 from smcvs.cli_sweep import main
 from smcvs.errors import ParameterError
-from smcvs.study.spec import DEFAULT_REGISTRY, load_spec, parse_spec, run_id
+from smcvs.study.spec import (DEFAULT_REGISTRY, load_spec, parse_spec, register_run_function,
+                              run_id)
 from smcvs.study.store import Store
 from smcvs.study.sweep import STORE_NAME, TABLE_NAME, run_spec
 from smcvs.study.worker import execute
 
 TESTS = Path(__file__).parent
+register_run_function("sweep_toy:run_one")  # the specs below name it (a spec names code)
 
 SPEC = """
 [sweep]
@@ -99,7 +101,10 @@ def test_malformed_spec_is_rejected_naming_the_key(text, key):
 
 def test_unimportable_run_function_is_rejected_before_any_run():
     with pytest.raises(ParameterError) as info:
-        parse_spec(BASE + 'run_function = "no_such_module:run_one"\n')
+        parse_spec(BASE, run_function="no_such_module:run_one")
+    assert info.value.name == "run_function"
+    with pytest.raises(ParameterError) as info:  # from a spec: not even imported
+        parse_spec(BASE + 'run_function = "no_such_module:run_one"\n', trust_run_function=True)
     assert info.value.name == "run_function"
 
 
@@ -191,7 +196,8 @@ def test_interrupted_then_resumed_equals_uninterrupted(sig, spec_path, reference
     env = {**os.environ, "SWEEP_TOY_SLEEP": "0.1",
            "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.Popen([sys.executable, "-m", "smcvs.cli_sweep", str(spec_path), "--out",
-                             str(out), "--workers", "2", "--no-progress"], env=env,
+                             str(out), "--workers", "2", "--no-progress",
+                             "--trust-run-function"], env=env,
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline:

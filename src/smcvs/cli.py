@@ -11,6 +11,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+from ._validate import MAX_RUN_BYTES
 from .control.laws import CONTROLLERS
 from .errors import ParameterError, SmcvsError
 
@@ -18,58 +19,105 @@ from .errors import ParameterError, SmcvsError
 _PLUGINS = ("smcvs.cli_sweep", "smcvs.cli_lecture", "smcvs.cli_rsi", "smcvs.cli_animate")
 
 
+def _read_toml(option: str, path_text: str) -> dict:
+    """The TOML file named by a command-line option, or a ParameterError naming it."""
+    path = Path(path_text)
+    if not path.is_file():
+        raise ParameterError(option, path_text, "file not found")
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ParameterError(option, path_text, f"is not UTF-8 text: {exc}") from None
+    except OSError as exc:
+        raise ParameterError(option, path_text, f"cannot be read: {exc.strerror}") from None
+    try:
+        return tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        raise ParameterError(option, path_text, f"is not valid TOML: {exc}") from None
+
+
+def _parse_errors(texts) -> dict:
+    """``--error NAME=VALUE`` options as ``{name: magnitude}``; a repeated name is refused."""
+    from .sim.errors import parse_error
+    out: dict = {}
+    for text in texts:
+        if not text.isascii():
+            raise ParameterError("--error", text, "must be ASCII: NAME=VALUE with a number "
+                                 "such as 0.2 or 20%")
+        name, value = parse_error(text)
+        if name in out:
+            raise ParameterError("--error", text, f"repeats {name} (given {out[name]:g} "
+                                 "before): give each error once")
+        out[name] = value
+    return out
+
+
+def _notes(txn) -> None:
+    for note in txn.notes:
+        print(f"smcvs: note: {note}", file=sys.stderr)
+
+
 def _run(args) -> int:
+    from ._io import folder_transaction
+    from ._validate import check_recorded_size
+    from .scenarios.experiment import EXPERIMENTS
     from .scenarios.paper import get_scenario, scenario_from_dict
-    from .study.runner import run
-    from .plots.figures import run_figure
+    from .sim.errors import ModelErrors
+    from .study.runner import BYTES_PER_SERVER_TICK, BYTES_PER_STEP, RUN_KIND, run
 
     overrides = {}
     if args.config:
-        path = Path(args.config)
-        if not path.is_file():
-            raise ParameterError("--config", args.config, "file not found")
-        try:
-            overrides.update(tomllib.loads(path.read_text()))
-        except tomllib.TOMLDecodeError as exc:
-            raise ParameterError("--config", args.config, f"is not valid TOML: {exc}") from None
+        overrides.update(_read_toml("--config", args.config))
     if args.ts is not None:
         overrides["ts"] = args.ts
     if args.duration is not None:
         overrides["duration"] = args.duration
-    from .sim.errors import ModelErrors, parse_error
-    errors = ModelErrors.from_mapping(dict(parse_error(x) for x in args.error))
+    errors = ModelErrors.from_mapping(_parse_errors(args.error))
     out = Path(args.out)
-    from .scenarios.experiment import EXPERIMENTS
+    # everything is checked before the output folder is touched and before anything runs
     if args.scenario in EXPERIMENTS:  # the digital twin of Sec. 11 (multi-rate loop)
+        from .scenarios.experiment import experiment_from_dict, get_experiment
         from .study.experiment import run_experiment
-        summary, _ = run_experiment(args.scenario, args.controller, errors=errors,
-                                    overrides=overrides, out=out)
+        sc = experiment_from_dict(get_experiment(args.scenario), overrides)
+        check_recorded_size(sc.server_period, sc.duration, BYTES_PER_SERVER_TICK, args.max_memory)
+        txn = folder_transaction(out, RUN_KIND, name="out")
+        with txn:
+            summary, _ = run_experiment(args.scenario, args.controller, errors=errors,
+                                        overrides=overrides, out=out)
+        _notes(txn)
         return _report(summary, out)
     scenario = scenario_from_dict(get_scenario(args.scenario), overrides)
+    check_recorded_size(scenario.ts, scenario.duration, BYTES_PER_STEP, args.max_memory)
 
     def progress(k, total):
         if sys.stderr.isatty():
             print(f"\r{args.scenario} {args.controller}: {100 * k / total:5.1f} %", end="",
                   file=sys.stderr, flush=True)
 
+    from .plots.figures import run_figure
     from .study.torque import TORQUE_CONTROLLERS
-    if args.controller in TORQUE_CONTROLLERS:  # Sec. 7.4 on the dynamic plant
-        from .study.torque import run_torque
-        opts = {} if args.adaptive is None else {"adaptive": args.adaptive}
-        summary, result = run_torque(scenario, args.controller, errors=errors,
-                                     mass_error=args.mass_error, out=out, progress=progress, **opts)
-    elif args.adaptive is not None:  # adaptive switching gain (beyond the paper, Sec. 7.3)
-        from .study.adaptive import run_adaptive
-        summary, result, _ = run_adaptive(scenario, args.controller, gain=args.adaptive, out=out,
-                                          errors=errors, progress=progress)
-    else:
-        summary, result = run(scenario, args.controller, out=out, progress=progress,
-                              errors=errors)
-    if sys.stderr.isatty():
-        print(file=sys.stderr)
-    jerk = "jerk" in args.controller or args.controller in ("continuous-acc", "smc-torque-rate-pinv")
-    run_figure(result.arrays(), f"{args.scenario}: {args.controller}", out / "run.png",
-               "jerk" if jerk else "acc")
+    txn = folder_transaction(out, RUN_KIND, name="out")
+    with txn as stage:
+        if args.controller in TORQUE_CONTROLLERS:  # Sec. 7.4 on the dynamic plant
+            from .study.torque import run_torque
+            opts = {} if args.adaptive is None else {"adaptive": args.adaptive}
+            summary, result = run_torque(scenario, args.controller, errors=errors,
+                                         mass_error=args.mass_error, out=out, progress=progress,
+                                         **opts)
+        elif args.adaptive is not None:  # adaptive switching gain (beyond the paper, Sec. 7.3)
+            from .study.adaptive import run_adaptive
+            summary, result, _ = run_adaptive(scenario, args.controller, gain=args.adaptive,
+                                              out=out, errors=errors, progress=progress)
+        else:
+            summary, result = run(scenario, args.controller, out=out, progress=progress,
+                                  errors=errors, max_memory=args.max_memory)
+        if sys.stderr.isatty():
+            print(file=sys.stderr)
+        jerk = "jerk" in args.controller or args.controller in ("continuous-acc",
+                                                                 "smc-torque-rate-pinv")
+        run_figure(result.arrays(), f"{args.scenario}: {args.controller}", stage / "run.png",
+                   "jerk" if jerk else "acc")
+    _notes(txn)
     return _report(summary, out)
 
 
@@ -84,11 +132,23 @@ def _report(summary: dict, out: Path) -> int:
 
 
 def _reproduce(args) -> int:
+    from ._io import folder_transaction
     from .study.reproduce import PARTS, reproduce
     parts = PARTS if args.parts is None else tuple(x.strip() for x in args.parts.split(","))
-    res = reproduce(args.out, quick=args.quick, workers=args.workers, parts=parts)
+    for p in parts:
+        if p not in PARTS:
+            raise ParameterError("--parts", p, f"must be among {', '.join(PARTS)}")
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError("--workers", args.workers, "must be >= 1")
+    out = Path(args.out)
+    txn = folder_transaction(out, "reproduction", name="out")
+    with txn as stage:  # the folder changes as a whole at the end, or not at all
+        def log(msg):
+            print(str(msg).replace(str(stage), str(out)), file=sys.stderr, flush=True)
+        res = reproduce(stage, quick=args.quick, workers=args.workers, parts=parts, log=log)
+    _notes(txn)
     bad = [r["id"] for r in res["claims"] if r["holds"] is False]
-    print(f"claims table: {Path(args.out) / 'claims.md'}"
+    print(f"claims table: {out / 'claims.md'}"
           + (f" (not reproduced: {', '.join(bad)})" if bad else ""))
     return 0
 
@@ -146,11 +206,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="modelling error of Sec. 10.3 (repeatable): low-level, low-level-gain, "
                    "target-motion, camera-translation, camera-rotation, dh, joint, jacobian; "
                    "VALUE a number in SI units or fraction, or a percentage (20%%)")
-    r.add_argument("--out", required=True, help="output directory")
+    r.add_argument("--out", required=True, help="output directory (checked before the run; its "
+                   "previous content is replaced as a whole)")
+    r.add_argument("--max-memory", type=_size_arg, default=MAX_RUN_BYTES, metavar="SIZE",
+                   help="refuse, before it starts, a run whose recorded signals are estimated "
+                   "above SIZE (default 2G; e.g. 8G, 500M, inf)")
     r.set_defaults(func=_run)
     rp = sub.add_parser("reproduce", help="reproduce the paper's simulations (Secs. 9-10)")
     rp.add_argument("--quick", action="store_true", help="shortened runs (for CI)")
-    rp.add_argument("--out", default="results/reproduce", help="output directory")
+    rp.add_argument("--out", default="results/reproduce", help="output directory (checked "
+                    "first; replaced as a whole when the reproduction ends)")
     rp.add_argument("--workers", type=int, default=None, help="parallel processes")
     rp.add_argument("--parts", default=None, metavar="A,B",
                     help="comma-separated subset of: simulation (Secs. 9-10.2), robustness "
@@ -171,6 +236,14 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         module.register(sub)
     return p
+
+
+def _size_arg(text: str) -> float:
+    from ._validate import parse_size
+    try:
+        return parse_size("--max-memory", text)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(exc.reason) from None
 
 
 def _run_controllers() -> dict:
@@ -210,6 +283,9 @@ def main(argv=None) -> int:
         return 2
     except SmcvsError as exc:
         print(f"smcvs: failed: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # the machine, not the input: a full disk, a lost mount
+        print(f"smcvs: failed: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("smcvs: interrupted", file=sys.stderr)

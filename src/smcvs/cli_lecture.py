@@ -118,6 +118,8 @@ def run(args) -> int:
             own = {k: val for k, val in overrides.items()
                    if k in {f.name for f in fields(cls)}}
             params[name] = cls.from_overrides(own)
+        from ._io import check_out_dir
+        check_out_dir(args.out, "--out")  # an existing file or an unwritable path: now
     except ParameterError as exc:
         print(f"smcvs lecture: error: {exc}", file=sys.stderr)
         return 2

@@ -9,6 +9,12 @@ Exit status: 0 when the sweep completed (failed runs are results, counted in the
 1 when it could not run (scheduler unreachable, run function broken on the workers), 2 for a
 bad spec or option (the message names the key), 130 after Ctrl-C or SIGTERM.
 
+The spec is read, counted and checked before ``DIR`` is touched: more than ``--max-runs``
+runs (100 000) is refused, and so is a ``run_function`` that is not registered (a spec names
+code to run: give ``--run-function MODULE:FUNC`` or ``--trust-run-function`` to run another).
+``results.csv`` and the figures are written as a whole with ``DIR/manifest.json``
+(:mod:`smcvs._io`): figures of an earlier sweep that this one does not draw are removed.
+
 The main ``cli.py`` calls :func:`register`; until then ``python -m smcvs.cli_sweep ...`` works
 the same.
 """
@@ -58,7 +64,17 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, metavar="N",
                    help="local worker processes (default: one a core; ignored with --scheduler)")
     p.add_argument("--run-function", metavar="MODULE:FUNC",
-                   help="run function (overrides the spec's sweep.run_function)")
+                   help="run function (overrides the spec's sweep.run_function); this imports "
+                   "MODULE and calls FUNC with each run's parameters")
+    p.add_argument("--trust-run-function", action="store_true",
+                   help="accept a sweep.run_function of the spec that is not registered (the "
+                   "spec is then code: its module is imported and run)")
+    p.add_argument("--max-runs", type=int, default=None, metavar="N",
+                   help="refuse a spec with more than N runs (default 100000)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="check and count the runs, run nothing, write nothing")
+    p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                   help="seconds to wait for the Dask scheduler (default 10)")
     p.add_argument("--metric", action="append", metavar="NAME",
                    help="metric to map (repeatable; default: max_error_norm, phi_band and "
                    "final_error_norm when present, else every numeric metric)")
@@ -91,16 +107,40 @@ def handle(args: argparse.Namespace) -> int:
         (scheduler unreachable, run function broken), 2 a bad spec or option, 130 interrupted
         by Ctrl-C or SIGTERM. Errors are printed on standard error rather than raised.
     """
-    from .study.spec import load_spec
-    from .study.sweep import run_spec
+    from . import _io
+    from .study.spec import MAX_RUNS, load_spec
+    from .study.sweep import SWEEP_FILES, SWEEP_KIND, TABLE_NAME, check_run_function, run_spec
 
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
-        spec = load_spec(args.spec, run_function=args.run_function)
+        max_runs = MAX_RUNS if args.max_runs is None else args.max_runs
+        if max_runs < 1:
+            raise ParameterError("--max-runs", max_runs, "must be >= 1")
         if args.workers is not None and args.workers < 1:
             raise ParameterError("--workers", args.workers, "must be >= 1")
-        report = run_spec(spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                          retry_failed=args.retry_failed, progress=not args.no_progress)
+        if not args.connect_timeout > 0 or args.connect_timeout == float("inf"):
+            raise ParameterError("--connect-timeout", args.connect_timeout,
+                                 "must be a finite number of seconds > 0")
+        for metric in args.metric or ():
+            if not metric or metric.startswith(".") or not all(
+                    c.isascii() and (c.isalnum() or c in "_.-") for c in metric):
+                raise ParameterError("--metric", metric, "must be a metric name (letters, "
+                                     "digits, '_', '.', '-')")
+        if args.scheduler is not None:
+            from .study.backends import check_scheduler
+            check_scheduler(args.scheduler)
+        spec = load_spec(args.spec, run_function=args.run_function,
+                         trust_run_function=args.trust_run_function, max_runs=max_runs)
+        check_run_function(spec.run_function)
+        if args.dry_run:
+            print(f"{len(spec.runs)} runs of {spec.run_function}; nothing run (--dry-run)")
+            return 0
+        txn = _io.folder_transaction(args.out, SWEEP_KIND, ignore=SWEEP_FILES, name="out")
+        with txn as stage:  # the table and the figures change together
+            report = run_spec(spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                              retry_failed=args.retry_failed, progress=not args.no_progress,
+                              connect_timeout=args.connect_timeout)
+            figures = _figures(stage / TABLE_NAME, args.metric)
     except ParameterError as exc:
         print(f"smcvs sweep: error: {exc}", file=sys.stderr)
         return 2
@@ -114,7 +154,9 @@ def handle(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
 
-    figures = _figures(report.table, args.metric)
+    for note in txn.notes:
+        print(f"smcvs sweep: note: {note}", file=sys.stderr)
+    figures = [report.table.with_name(f.name) for f in figures]
     print(f"{report.total} runs: {report.ok} ok, {report.failed} failed "
           f"({report.skipped} already done before)\ntable: {report.table}", file=sys.stderr)
     for fig in figures:

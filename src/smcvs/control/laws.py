@@ -307,6 +307,12 @@ def controller_order(name: str) -> str:
     return order
 
 
+#: The gains each law uses: (family, order) -> names (the others are checked but unused).
+_USED_GAINS = {("smc", "vel"): ("u_plus",), ("smc", "acc"): ("Ka", "u_plus"),
+               ("smc", "jerk"): ("Kj1", "Kj2", "u_plus"), ("continuous", "vel"): ("Ka",),
+               ("continuous", "acc"): ("Kj1", "Kj2")}
+
+
 def make_controller(name: str, Ka: float, Kj1: float, Kj2: float, u_plus: float,
                     target_motion: str = "given", inverse: str | None = None, **inverse_options):
     """Build a named controller (DESIGN.md sec. 3) from the scenario's gains.
@@ -318,10 +324,13 @@ def make_controller(name: str, Ka: float, Kj1: float, Kj2: float, u_plus: float,
     Ka, Kj1, Kj2 : float
         Error-equation coefficients (Secs. 9.1 ii, 10.1 i): ``Ka`` (s) of ``phi_a`` (eq. 29)
         and of eq. 43, ``Kj1`` (s) and ``Kj2`` (s^2) of ``phi_j`` (eq. 35) and of eq. 46.
-        A law checks only the coefficients it uses (``smc-vel-*`` none, ``smc-acc-*`` ``Ka``,
-        ``smc-jerk-*`` ``Kj1`` and ``Kj2``).
+        Each must be a finite number > 0; a coefficient the law does not use (``smc-vel-*``
+        uses none, ``smc-acc-*`` and ``continuous-vel`` ``Ka``, ``smc-jerk-*`` and
+        ``continuous-acc`` ``Kj1`` and ``Kj2``) may be ``None`` instead, but a bad value is
+        refused all the same: it is a mistake that would otherwise pass unnoticed.
     u_plus : float
-        Switching gain ``u+`` of the SMC (> 0; ignored by the continuous laws).
+        Switching gain ``u+`` of the SMC (> 0; unused by the continuous laws, which accept
+        ``None``).
     target_motion : {'given', 'estimate'}
         Source of the target-motion terms of the continuous laws (see :class:`ContinuousVS`);
         ignored by the SMC. Default ``'given'``.
@@ -339,9 +348,20 @@ def make_controller(name: str, Ka: float, Kj1: float, Kj2: float, u_plus: float,
     Raises
     ------
     smcvs.errors.ParameterError
-        When ``name`` is unknown or a gain it needs is not a finite number > 0.
+        When ``name`` is unknown, a gain it uses is not a finite number > 0, or a gain it does
+        not use is neither ``None`` nor a finite number > 0.
     """
     family, order, inv = CONTROLLERS[choice("controller", name, CONTROLLERS)]
+    used = _USED_GAINS[(family, order)]
+    for key, value in (("Ka", Ka), ("Kj1", Kj1), ("Kj2", Kj2), ("u_plus", u_plus)):
+        if key in used:
+            continue  # checked where it is used, with the law's own message
+        if value is not None:
+            try:
+                positive(key, value)
+            except ParameterError as exc:
+                raise ParameterError(key, value, f"{exc.reason} ({name} does not use {key}; "
+                                     "pass None to leave it out)") from None
     inv = inverse or inv
     if family == "continuous":
         return ContinuousVS(order, Ka=Ka, Kj1=Kj1, Kj2=Kj2, target_motion=target_motion,

@@ -32,7 +32,6 @@ Frames sample the stored samples evenly, first and last included. Defaults: 120 
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -163,10 +162,20 @@ def load_scene(run_dir) -> RunScene:
     if not (path / "summary.json").is_file() or not (path / "signals.npz").is_file():
         raise ParameterError("run_dir", str(run_dir), "holds no stored run (summary.json and "
                              "signals.npz of smcvs run / reproduce)" + _hint(path))
-    summary = json.loads((path / "summary.json").read_text())
-    with np.load(path / "signals.npz") as data:
-        sig = {k: data[k] for k in data.files}
-    sc = (summary.get("parameters") or {}).get("scenario")
+    from ..study.runfiles import load_run  # reads and checks files; simulates nothing
+
+    summary, sig = load_run(path)
+    try:
+        return _scene(summary, sig, run_dir)
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        # a summary.json or signals.npz of the right files but not of the right shape
+        raise ParameterError("run_dir", str(run_dir), "holds a run that cannot be drawn: "
+                             f"{type(exc).__name__}: {exc}") from None
+
+
+def _scene(summary: dict, sig: dict, run_dir) -> RunScene:
+    params = summary.get("parameters")
+    sc = params.get("scenario") if isinstance(params, dict) else None
     if not isinstance(sc, dict) or "csMo" not in sc or "cMe" not in sc:
         raise ParameterError("parameters.scenario", sc, "has no camera mounting cMe and "
                              "target pose csMo: not an eye-in-hand visual-servoing run")
@@ -181,6 +190,16 @@ def load_scene(run_dir) -> RunScene:
         raise ParameterError("signals.npz", sorted(sig), f"lacks {missing}")
     if len(sig["t"]) == 0:
         raise ParameterError("run_dir", str(run_dir), "has no stored samples")
+    n = len(sig["t"])
+    for key, width in (("q", 6), ("camera", 6), ("target", 3), (e_key, 6)):
+        a = sig[key]
+        if a.dtype.kind not in "iuf" or a.ndim != 2 or a.shape[0] != n or a.shape[1] < width \
+                or not np.all(np.isfinite(a)):
+            raise ParameterError(f"signals.npz {key}", f"shape {a.shape}, dtype {a.dtype}",
+                                 f"must be {n} finite rows of {width} numbers (one a sample)")
+    if sig["t"].dtype.kind not in "iuf" or sig["t"].ndim != 1:
+        raise ParameterError("signals.npz t", f"shape {sig['t'].shape}", "must be a 1-D time "
+                             "vector")
     if twin:
         camera = CameraParameters(*sc["camera"][:4], int(sc["camera"][4]), int(sc["camera"][5]))
         if sc.get("image_scale", 1.0) != 1.0:
@@ -399,22 +418,34 @@ def animate(run_dir, out=None, *, fps: float = DEFAULT_FPS, duration: float = DE
     if fmt == "gif" and n * width * height > MAX_GIF_PIXELS:
         raise ParameterError("frames", n, f"x {width}x{height} pixels exceeds the GIF budget of "
                              f"{MAX_GIF_PIXELS:.0e} pixels; fewer frames or a smaller size")
-    scene = load_scene(run_dir)
+    from .. import _io
+
     out = Path(run_dir) / f"animation.{fmt}" if out is None else Path(out)
+    _io.check_out_file(out)  # before any drawing
+    scene = load_scene(run_dir)
     note = ""
     if n > len(scene.t):
         note = f"{n} frames asked, {len(scene.t)} stored samples: one frame per sample"
         n = len(scene.t)
     idx = frame_indices(len(scene.t), n)
     fig, update = _figure(scene, idx, width, height)
-    out.parent.mkdir(parents=True, exist_ok=True)
     writer = _GifWriter(fps=fps) if fmt == "gif" else animation.FFMpegWriter(fps, "h264")
-    with writer.saving(fig, str(out), _DPI):
-        for i, k in enumerate(idx):
-            update(k)
-            writer.grab_frame()
-            if progress is not None:
-                progress(i + 1, n)
+
+    def write(path):
+        with writer.saving(fig, str(path), _DPI):
+            for i, k in enumerate(idx):
+                update(k)
+                writer.grab_frame()
+                if progress is not None:
+                    progress(i + 1, n)
+
+    if out.parent.absolute() == Path(run_dir).absolute():
+        # into the run folder: added to its manifest (and removed when the run is replaced)
+        with _io.folder_transaction(run_dir, "run", update=True, name="run_dir") as stage:
+            write(stage / out.name)
+    else:
+        with _io.atomic_path(out) as tmp:
+            write(tmp)
     return {"path": out, "format": fmt, "frames": n, "fps": fps, "width": width,
             "height": height, "bytes": out.stat().st_size, "note": note}
 

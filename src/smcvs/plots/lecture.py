@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from .._io import save_figure
 from ..errors import ParameterError
 
 __all__ = ["draw_phase_portrait", "figures", "save_figures"]
@@ -332,6 +333,6 @@ def save_figures(result, out_dir, dpi: int = 120) -> list[Path]:
     paths = []
     for stem, fig in figures(result).items():
         path = out / f"{stem}.png"
-        fig.savefig(path, dpi=dpi)
+        save_figure(fig, path, dpi=dpi)
         paths.append(path)
     return paths

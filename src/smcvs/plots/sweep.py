@@ -22,6 +22,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
+from .._io import save_figure  # noqa: E402
+
 __all__ = ["read_table", "numeric_metrics", "robustness_map"]
 
 _OTHER_AXES = ("scenario", "ts", "duration")
@@ -143,7 +145,7 @@ def robustness_map(table, metric: str, path=None, *, title: str | None = None):
     fig.suptitle(title or f"{metric} against the modelling-error magnitude")
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path, dpi=120)
     return fig
 
 

@@ -14,6 +14,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from .._io import save_figure
+
 __all__ = ["torque_run_figure", "error_comparison_figure", "gain_history_figure"]
 
 _XYZ = ("x", "y", "z")
@@ -31,7 +33,7 @@ def _figure(nrows, ncols, size):
 def _save(fig, path, dpi: int = 110) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
+    save_figure(fig, path, dpi=dpi)
     return path
 
 

@@ -91,8 +91,10 @@ class Scenario:
     Raises
     ------
     smcvs.errors.ParameterError
-        If a time or gain is not positive, ``duration < ts``, a pose or ``q0`` does not have
-        6 finite entries, ``target`` is unknown or ``refine_q0`` is not a bool.
+        If a time or gain is not a positive number (a bool is not one), ``duration < ts``, a
+        pose or ``q0`` does not have 6 finite entries, ``q0`` lies outside the KR6 R900's joint
+        limits (:data:`smcvs.robot.kuka.QLIM_DEG`), ``target`` is unknown or ``refine_q0`` is
+        not a bool.
     """
 
     name: str
@@ -120,6 +122,12 @@ class Scenario:
             positive(key, getattr(self, key))
         for key in ("q0", "cMe", "fMo", "csMo"):
             object.__setattr__(self, key, tuple(float(x) for x in as_vector(key, getattr(self, key), 6)))
+        _check_joint_limits("q0", self.q0)
+        for key in ("name", "section"):
+            if not isinstance(getattr(self, key), str):
+                raise ParameterError(key, getattr(self, key), "must be a string")
+        if not isinstance(self.target, str):
+            raise ParameterError("target", self.target, "must be 'static' or 'ellipsoidal'")
         choice("target", self.target, ("static", "ellipsoidal"))
         if not isinstance(self.refine_q0, bool):
             raise ParameterError("refine_q0", self.refine_q0, "must be true or false")
@@ -155,6 +163,18 @@ class Scenario:
         """
         inv = CONTROLLERS[choice("controller", controller, CONTROLLERS)][2]
         return self.u_plus_transpose if inv == "transpose" else self.u_plus_pinv
+
+
+def _check_joint_limits(name: str, q) -> None:
+    """Refuse a joint configuration outside the KR6 R900's joint limits (rad)."""
+    from ..robot.kuka import QLIM_DEG
+
+    lo, hi = np.deg2rad(QLIM_DEG)
+    for i, (v, a, b) in enumerate(zip(q, lo, hi)):
+        if not a <= v <= b:
+            raise ParameterError(name, list(q), f"joint {i + 1} = {v:.4g} rad is outside the "
+                                 f"KR6 R900's limits [{a:.4g}, {b:.4g}] rad "
+                                 f"([{np.rad2deg(a):g}, {np.rad2deg(b):g}] deg)")
 
 
 #: Sec. 9.1: the desired camera pose of item v is the object pose with C*_M_O = I

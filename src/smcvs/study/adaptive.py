@@ -40,6 +40,7 @@ from ..robot import KukaKR6R900
 from ..scenarios.paper import Scenario, build_run, get_scenario, scenario_from_dict
 from ..sim.loop import simulate
 from .metrics import summarize
+from .._io import write_text
 from .runner import save_run
 
 __all__ = ["ADAPTIVE_PARAMS", "ADAPTIVE_CONTROLLERS", "SETTLE", "needed_gain", "gain_metrics",
@@ -221,8 +222,7 @@ def run_adaptive(scenario: Scenario, controller: str, gain: AdaptiveGain | str |
     if eps is not None:
         result.extra["eps"] = np.asarray(eps, dtype=float)
     if out is not None:
-        save_run(out, summary, result)
-        np.savez_compressed(Path(out) / "signals.npz", **result.arrays(), **{
+        save_run(out, summary, result, extra={
             k: v for k, v in result.extra.items() if isinstance(v, np.ndarray)})
     return summary, result, gain
 
@@ -304,8 +304,8 @@ def adaptive_study(out, quick: bool = False, workers: int | None = None, log=Non
             name, s, a = _job(job)
             res[name] = (s, a)
             log(f"[adaptive] {name}: {s['status']} ({time.perf_counter() - start:.0f} s)")
-    (out / "adaptive.json").write_text(json.dumps({k: v[0] for k, v in res.items()}, indent=2,
-                                                  default=float) + "\n")
+    write_text(out / "adaptive.json", json.dumps({k: v[0] for k, v in res.items()}, indent=2,
+                                                 default=float) + "\n")
     figdir = out / "figures"
     for c in ADAPTIVE_CONTROLLERS:
         fx, ad = res[f"{c}-fixed"][1], res[f"{c}-plestan2010"][1]

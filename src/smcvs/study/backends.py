@@ -21,9 +21,10 @@ known: each is charged an attempt.
 
 Dask: :class:`distributed.Client`
 ---------------------------------
-Every run is submitted at once and the scheduler balances them. A worker that dies is handled by
-Dask itself: its tasks, and the results it held that were not yet fetched, are recomputed on the
-other workers. A task that has killed ``distributed.scheduler.allowed-failures`` workers (3 by
+Up to ``DASK_IN_FLIGHT`` (10 000) runs are submitted at once and the scheduler balances them
+(the address is checked first, and an unreachable scheduler fails after ``timeout`` seconds).
+A worker that dies is handled by Dask itself: its tasks, and the results it held that were not
+yet fetched, are recomputed on the other workers. A task that has killed ``distributed.scheduler.allowed-failures`` workers (3 by
 default) errs with ``KilledWorker``: that run is recorded as failed, the sweep goes on.
 """
 
@@ -32,15 +33,57 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+import re
 import signal
+import socket
 import threading
 import time
 import uuid
 from concurrent.futures.process import BrokenProcessPool
 
+from ..errors import ParameterError
 from .worker import execute
 
-__all__ = ["LocalBackend", "DaskBackend"]
+__all__ = ["LocalBackend", "DaskBackend", "check_scheduler"]
+
+#: Schemes of a Dask scheduler address.
+SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+_ADDRESS = re.compile(r"^(?P<scheme>[a-z]+)://(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+)"
+                      r"(?::(?P<port>[0-9]{1,5}))?/?$")
+#: Most runs a Dask sweep keeps submitted at a time (the rest are generated as they finish).
+DASK_IN_FLIGHT = 10_000
+
+
+def check_scheduler(address) -> tuple[str, str, int | None]:
+    """Check a Dask scheduler address (``tcp://HOST:8786``) before connecting to it.
+
+    Parameters
+    ----------
+    address : str
+        ``SCHEME://HOST[:PORT]`` with a scheme among :data:`SCHEMES`.
+
+    Returns
+    -------
+    tuple
+        ``(scheme, host, port or None)``.
+
+    Raises
+    ------
+    ParameterError
+        ``name='--scheduler'`` when the address is not of that form.
+    """
+    m = _ADDRESS.match(address) if isinstance(address, str) and address.isascii() else None
+    if m is None or m["scheme"] not in SCHEMES:
+        raise ParameterError("--scheduler", address, "must be a Dask scheduler address "
+                             f"SCHEME://HOST:PORT (scheme one of {', '.join(SCHEMES)}), e.g. "
+                             "tcp://10.0.0.5:8786")
+    port = int(m["port"]) if m["port"] else None
+    if port is not None and not 0 < port < 65536:
+        raise ParameterError("--scheduler", address, "has a port outside 1-65535")
+    if m["scheme"] != "inproc" and port is None:
+        raise ParameterError("--scheduler", address, "needs a port (the scheduler's is 8786 "
+                             "by default): tcp://HOST:8786")
+    return m["scheme"], m["host"].strip("[]"), port
 
 #: Failure reason of a run after which Dask gave up (it killed ``allowed-failures`` workers).
 KILLED_REASON = ("KilledWorker: the run killed its worker process repeatedly "
@@ -177,15 +220,26 @@ class DaskBackend:
     run_function : str
         ``"module:function"``; its module and ``smcvs`` must be importable on the workers.
     address : str
-        Scheduler address, e.g. ``"tcp://10.0.0.5:8786"``.
+        Scheduler address, e.g. ``"tcp://10.0.0.5:8786"`` (checked by
+        :func:`check_scheduler`).
+    timeout : float
+        Seconds to wait for the connection (default 10): an unreachable scheduler is an
+        ``OSError`` after that, not a minute's wait.
     """
 
-    def __init__(self, run_function: str, address: str):
+    def __init__(self, run_function: str, address: str, timeout: float = 10.0):
         from distributed import Client, as_completed
 
+        scheme, host, port = check_scheduler(address)
+        if scheme in ("tcp", "tls", "ws", "wss"):  # fail fast, before Dask's own retries
+            try:
+                socket.create_connection((host, port), timeout=timeout).close()
+            except OSError as exc:
+                raise ConnectionError(f"cannot reach the Dask scheduler at {address}: "
+                                      f"{exc.strerror or exc}") from None
         self.run_function = run_function
-        self.capacity = float("inf")
-        self.client = Client(address, set_as_default=False)
+        self.capacity = DASK_IN_FLIGHT
+        self.client = Client(address, set_as_default=False, timeout=timeout)
         self._completed = as_completed(loop=self.client.loop)
         self._token = uuid.uuid4().hex[:8]
         self._live = set()

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._io import write_text
 from ..errors import ParameterError
 from ..robot import KukaKR6R900
 from ..scenarios.experiment import build_experiment, experiment_from_dict, get_experiment
@@ -189,15 +190,15 @@ def run_experiment(name: str, controller: str, errors=None, overrides: dict | No
                                 progress=progress, qd0=setup.qd0)
     summary = summarize_experiment(result, setup, robot)
     if out is not None:
-        save_experiment(out, summary, result)
-        if figures:
+        def draw(folder):  # into the run folder's staging area: committed with the run
             from ..plots import experiment as P  # plots read recorded arrays only
-            sig = load_experiment_signals(out)
             from ..control.laws import controller_order
-            P.run_figure(sig, f"{name}: {controller}" + _err_label(summary), Path(out) / "run.png",
+            sig = _arrays(result)
+            P.run_figure(sig, f"{name}: {controller}" + _err_label(summary), folder / "run.png",
                          controller_order(controller))
-            P.paths_figure(sig, f"{name}: {controller}", Path(out) / "paths.png",
+            P.paths_figure(sig, f"{name}: {controller}", folder / "paths.png",
                            width=setup.vision.camera.width, height=setup.vision.camera.height)
+        save_experiment(out, summary, result, figures=draw if figures else None)
     return summary, result
 
 
@@ -214,15 +215,19 @@ def _jsonable(x):
     raise TypeError(f"not JSON serialisable: {type(x)}")
 
 
-def save_experiment(out, summary: dict, result) -> Path:
-    """``summary.json`` and ``signals.npz`` (SimResult arrays + the twin's extra arrays)."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_jsonable) + "\n")
+def _arrays(result) -> dict:
     arrays = result.arrays()
     arrays.update({k: v for k, v in result.extra.items() if isinstance(v, np.ndarray)})
-    np.savez_compressed(out / "signals.npz", **arrays)
-    return out
+    return arrays
+
+
+def save_experiment(out, summary: dict, result, figures=None) -> Path:
+    """``summary.json`` and ``signals.npz`` (SimResult arrays + the twin's extra arrays),
+    written as one run folder (:func:`smcvs.study.runner.save_run`); ``figures(folder)``
+    draws more files into it before the commit."""
+    from .runner import save_run
+    extra = {k: v for k, v in result.extra.items() if isinstance(v, np.ndarray)}
+    return save_run(out, summary, result, extra=extra, figures=figures)
 
 
 def load_experiment_signals(path) -> dict:
@@ -240,8 +245,8 @@ def load_experiment_signals(path) -> dict:
         ``e``, ``phi``, ...) and the twin's extra arrays (``e_true``, ``pose_error``,
         ``uv``, ...), loaded into memory.
     """
-    with np.load(Path(path) / "signals.npz") as data:
-        return {k: data[k] for k in data.files}
+    from .runner import load_signals
+    return load_signals(path)
 
 
 # ------------------------------------------------------------------------------------------
@@ -508,7 +513,7 @@ def reproduce_experiments(out, quick: bool = False, workers: int | None = None,
     sig = {label: load_experiment_signals(out / "runs" / label) for label in S}
     rows = claims(S, sig, quick)
     figures(out, sig, S)
-    (out / "experiment_summaries.json").write_text(
-        json.dumps({"quick": quick, "wall_time": time.perf_counter() - start, "runs": S},
-                   indent=2, default=_jsonable) + "\n")
+    write_text(out / "experiment_summaries.json",
+               json.dumps({"quick": quick, "wall_time": time.perf_counter() - start, "runs": S},
+                          indent=2, default=_jsonable) + "\n")
     return rows

@@ -23,6 +23,7 @@ import re
 import sys
 from pathlib import Path
 
+from .. import _io
 from ..errors import ParameterError
 
 __all__ = ["SECTIONS", "NOT_COVERED", "environment", "figure_files", "write_report"]
@@ -204,29 +205,133 @@ def _owner(fig: str) -> str:
     return "other"
 
 
-def _img(path: Path) -> str:
-    data = base64.b64encode(path.read_bytes()).decode("ascii")
-    return f"data:image/png;base64,{data}"
+def _img(data: bytes) -> str:
+    return f"data:image/png;base64,{base64.b64encode(data).decode('ascii')}"
+
+
+_PNG = b"\x89PNG\r\n\x1a\n"
+_TEXT_FIELDS = ("id", "section", "paper", "ours")
+
+
+def _bad(field: str, value, reason: str):
+    return ParameterError(f"claims.json {field}", value, reason)
+
+
+def _check_claims(stored) -> tuple[list, dict]:
+    """The claims and meta of a parsed ``claims.json``, with every field the page uses checked."""
+    if not isinstance(stored, dict):
+        raise _bad("top level", type(stored).__name__, "must be an object with claims and meta")
+    rows, meta = stored.get("claims"), stored.get("meta")
+    if not isinstance(rows, list):
+        raise _bad("claims", type(rows).__name__, "must be a list of claim objects")
+    if not isinstance(meta, dict):
+        raise _bad("meta", type(meta).__name__, "must be an object")
+    seen = set()
+    for i, r in enumerate(rows):
+        if not isinstance(r, dict):
+            raise _bad(f"claims[{i}]", r, "must be an object")
+        for key in _TEXT_FIELDS:
+            if not isinstance(r.get(key), str):
+                raise _bad(f"claims[{i}].{key}", r.get(key), "must be a string")
+        for key in ("note", "part"):
+            if key in r and not isinstance(r[key], str):
+                raise _bad(f"claims[{i}].{key}", r[key], "must be a string")
+        if not r["id"] or r["id"] in seen:
+            raise _bad(f"claims[{i}].id", r["id"], "must be a unique, non-empty string")
+        seen.add(r["id"])
+        if "holds" not in r or r["holds"] not in (True, False, None) or \
+                isinstance(r["holds"], (int, float)) and not isinstance(r["holds"], bool):
+            raise _bad(f"claims[{i}].holds", r.get("holds"), "must be true, false or null")
+    num = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)
+    checks = {"quick": lambda v: isinstance(v, bool), "wall_time": num,
+              "version": lambda v: isinstance(v, (str, int, float)),
+              "parts": lambda v: isinstance(v, list) and all(isinstance(p, str) for p in v),
+              "part_times": lambda v: isinstance(v, dict) and all(num(x) for x in v.values()),
+              "durations": lambda v: isinstance(v, dict),
+              "environment": lambda v: isinstance(v, dict) and isinstance(
+                  v.get("packages", {}), dict)}
+    for key, ok in checks.items():
+        if key in meta and not ok(meta[key]):
+            raise _bad(f"meta.{key}", meta[key], "has the wrong type")
+    return rows, meta
+
+
+def _load(out: Path):
+    """Read and check a reproduction folder: claims, figures (name -> PNG bytes), the
+    manifest (or None) and the figures left out with why."""
+    try:
+        got = _io.read_files(out, ["claims.json"], name="out", require_manifest=False,
+                             what="reproduction folder")
+    except ParameterError as exc:
+        if "has no claims.json" in str(exc) or "does not list it" in str(exc):
+            raise ParameterError("out", str(out), "holds no claims.json (run smcvs reproduce "
+                                 "--out there first)") from None
+        raise
+    manifest = got[None]
+    try:
+        stored = json.loads(got["claims.json"].decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise ParameterError("out", str(out), f"has an unreadable claims.json: {exc}") from None
+    rows, meta = _check_claims(stored)
+    figures, skipped = {}, []
+    if manifest is not None:  # only the figures the manifest lists, checked against it
+        names = [f for f in manifest["files"] if f.startswith("figures/") and f.endswith(".png")
+                 and f.count("/") == 1]
+        data = _io.read_files(out, names, name="out", what="reproduction folder")
+        candidates = {f.split("/", 1)[1]: data[f] for f in names}
+    else:  # real files inside the folder only: no symbolic link, nothing outside it
+        candidates = {}
+        fig_dir = out / "figures"
+        inside = fig_dir.is_dir() and not fig_dir.is_symlink() and \
+            fig_dir.resolve().parent == out.resolve()
+        for p in sorted(fig_dir.glob("*.png")) if inside else []:
+            if p.is_symlink() or not p.is_file():
+                skipped.append(f"{p.name} (a symbolic link or not a regular file)")
+                continue
+            try:
+                candidates[p.name] = p.read_bytes()
+            except OSError as exc:
+                skipped.append(f"{p.name} ({exc.strerror})")
+    for fname, blob in candidates.items():
+        if blob.startswith(_PNG):
+            figures[fname] = blob
+        else:
+            skipped.append(f"{fname} (not a PNG image)")
+    return rows, meta, figures, manifest, skipped
 
 
 def _anchor(name: str) -> str:
     return "fig-" + re.sub(r"[^A-Za-z0-9_-]", "-", name)
 
 
-def _runs(out: Path, folders) -> list[tuple[str, dict]]:
+def _runs(out: Path, folders, manifest=None) -> list[tuple[str, dict]]:
+    from .runner import load_summary, parse_summary
+
     found = []
     for folder in folders:
-        for path in sorted((out / folder).glob("**/summary.json")):
+        if manifest is not None:  # the run folders the manifest lists, each checked
+            dirs = [out / f for f in manifest["folders"] if f == folder or
+                    f.startswith(folder + "/")]
+        else:
+            dirs = [p.parent for p in sorted((out / folder).glob("**/summary.json"))
+                    if not p.is_symlink() and out.resolve() in p.resolve().parents]
+        for d in sorted(dirs):
+            rel = str(d.relative_to(out))
+            if (d / _io.MANIFEST).exists() or manifest is not None:
+                found.append((rel, load_summary(d)))  # checked against its manifest
+                continue
             try:
-                found.append((str(path.parent.relative_to(out)), json.loads(path.read_text())))
-            except (OSError, json.JSONDecodeError) as exc:
-                found.append((str(path.parent.relative_to(out)), {"unreadable": str(exc)}))
+                data = (d / "summary.json").read_bytes()
+            except OSError as exc:
+                raise ParameterError(f"{rel}/summary.json", str(out), f"cannot be read: "
+                                     f"{exc.strerror}") from None
+            found.append((rel, parse_summary(data, f"{rel}/summary.json")))
     return found
 
 
 def _command(part: str, meta: dict, out: Path) -> str:
     quick = " --quick" if meta.get("quick") else ""
-    return f"smcvs reproduce --parts {part}{quick} --out {out}"
+    return f"smcvs reproduce --parts {part}{quick} --out {_io.display_path(out)}"
 
 
 def _e(x) -> str:
@@ -286,16 +391,8 @@ def write_report(out) -> Path:
     out = Path(out)
     if not out.is_dir():
         raise ParameterError("out", str(out), "is not a folder")
-    try:
-        stored = json.loads((out / "claims.json").read_text())
-        rows, meta = stored["claims"], stored["meta"]
-    except FileNotFoundError:
-        raise ParameterError("out", str(out), "holds no claims.json (run smcvs reproduce "
-                             "--out there first)") from None
-    except (json.JSONDecodeError, KeyError, TypeError) as exc:
-        raise ParameterError("out", str(out), f"has an unreadable claims.json: {exc}") from None
-    fig_dir = out / "figures"
-    available = sorted(p.name for p in fig_dir.glob("*.png")) if fig_dir.is_dir() else []
+    rows, meta, fig_data, manifest, skipped = _load(out)
+    available = sorted(fig_data)
     figs_of = {r["id"]: figure_files(r, available) for r in rows}
     by_part: dict[str, list] = {}
     for r in rows:
@@ -314,7 +411,7 @@ def write_report(out) -> Path:
          "<title>smcvs reproduction report</title>", f"<style>{_CSS}</style></head><body>",
          "<h1>smcvs: reproduction of Mu&ntilde;oz-Benavent et al. 2018, &ldquo;Sliding mode "
          "control for robust and smooth reference tracking in robot visual servoing&rdquo;</h1>",
-         f"<p>Generated from <code>{_e(out)}</code> by <code>smcvs reproduce"
+         f"<p>Generated from <code>{_e(_io.display_path(out))}</code> by <code>smcvs reproduce"
          f"{' --quick' if quick else ''}</code> (smcvs {_e(meta.get('version', '?'))}, "
          f"{meta.get('wall_time', 0):.0f} s"
          + (": " + ", ".join(f"{_e(k)} {v:.0f} s" for k, v in meta.get("part_times", {}).items())
@@ -359,16 +456,19 @@ def write_report(out) -> Path:
             if f in shown:
                 continue
             shown.add(f)
-            h.append(f'<figure id="{_anchor(f)}"><img src="{_img(fig_dir / f)}" alt="{_e(f)}">'
+            h.append(f'<figure id="{_anchor(f)}"><img src="{_img(fig_data[f])}" alt="{_e(f)}">'
                      f"<figcaption>{_e(f)}</figcaption></figure>")
         h.append(f"<p>Re-create this part: <code>{_e(_command(part, meta, out))}</code></p>")
-        h += _run_table(_runs(out, folders))
+        h += _run_table(_runs(out, folders, manifest))
     rest = [f for f in available if f not in shown]
     if rest:
         h.append('<h2 id="part-other">Other figures</h2>')
         for f in rest:
-            h.append(f'<figure id="{_anchor(f)}"><img src="{_img(fig_dir / f)}" alt="{_e(f)}">'
+            h.append(f'<figure id="{_anchor(f)}"><img src="{_img(fig_data[f])}" alt="{_e(f)}">'
                      f"<figcaption>{_e(f)}</figcaption></figure>")
+    if skipped:
+        h.append("<p>Not embedded (only PNG files inside the folder are): "
+                 + ", ".join(_e(s) for s in skipped) + "</p>")
     h.append('<h2 id="not-covered">Not yet covered</h2><table class="uncovered"><tr>'
              "<th>section</th><th>the paper says</th><th>why not here</th></tr>")
     for sec, what, why in NOT_COVERED:
@@ -387,6 +487,6 @@ def write_report(out) -> Path:
         + "".join(f"<tr><th>{_e(k)}</th><td>{_e(v)}</td></tr>"
                   for k, v in env.get("packages", {}).items()) + "</table>")
     h.append("</body></html>")
-    path = out / "report.html"
-    path.write_text("\n".join(h) + "\n", encoding="utf-8")
-    return path
+    with _io.folder_transaction(out, "reproduction", update=True, name="out") as stage:
+        _io.write_text(stage / "report.html", "\n".join(h) + "\n")
+    return out / "report.html"

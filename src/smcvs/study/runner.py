@@ -3,29 +3,37 @@
 ``run(scenario, controller, out=None)`` builds the run, simulates it, summarises it and, when
 ``out`` is given, writes ``summary.json`` and ``signals.npz`` (NumPy's open archive format:
 every array named as in :class:`smcvs.sim.loop.SimResult`).
+
+A run folder is written as a whole (:mod:`smcvs._io`): its files appear together with their
+``manifest.json`` (names, sizes, SHA-256), and :func:`load_signals` / :func:`load_summary`
+check them against it, so a folder is never read half-written or mixed with an earlier run.
 """
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
-import numpy as np
-
-from .._validate import choice
+from .._validate import MAX_RUN_BYTES, check_recorded_size, choice
 from ..robot import KukaKR6R900
 from ..scenarios.paper import Scenario, build_run
 from ..sim.loop import simulate
 from .metrics import summarize
+from .runfiles import (RUN_KIND, load_run, load_signals, load_summary, parse_signals,
+                       parse_summary, save_run)
 
-__all__ = ["run", "save_run", "load_signals", "load_summary", "ENGINES"]
+__all__ = ["run", "save_run", "load_signals", "load_summary", "load_run", "parse_signals",
+           "parse_summary", "ENGINES", "BYTES_PER_STEP"]
 
 #: Simulation engines of :func:`run`.
 ENGINES = ("fast", "reference")
+#: Estimated peak memory of one recorded sample of a kinematic or torque run (bytes): the
+#: loop's record (51 floats), the :class:`~smcvs.sim.loop.SimResult` arrays (52 floats) and
+#: their copies while saving; measured peaks are 0.5-0.85 kB (``tracemalloc``, 3 s runs).
+BYTES_PER_STEP = 1024
+#: The same for the multi-rate loop of Sec. 11, per *server* tick (its lists of samples).
+BYTES_PER_SERVER_TICK = 1536
 
 
 def run(scenario: Scenario, controller: str, out=None, progress=None, robot=None, errors=None,
-        engine: str = "fast"):
+        engine: str = "fast", max_memory: float | None = MAX_RUN_BYTES):
     """Simulate ``controller`` on ``scenario`` (with optional modelling errors);
     return ``(summary, result)``.
 
@@ -55,6 +63,9 @@ def run(scenario: Scenario, controller: str, out=None, progress=None, robot=None
         and the Jacobian error) in the controller's belief; default none.
     engine : {'fast', 'reference'}
         Which loop runs (see above).
+    max_memory : float or None
+        Refuse, before anything runs, a run whose recorded signals are estimated
+        (:data:`BYTES_PER_STEP` a step) above this many bytes; default 2 GiB, ``None`` no limit.
 
     Returns
     -------
@@ -67,9 +78,10 @@ def run(scenario: Scenario, controller: str, out=None, progress=None, robot=None
     Raises
     ------
     ParameterError
-        For an unknown ``engine`` or ``controller``.
+        For an unknown ``engine`` or ``controller``, or a run too large for ``max_memory``.
     """
     engine = choice("engine", engine, ENGINES)
+    check_recorded_size(scenario.ts, scenario.duration, BYTES_PER_STEP, max_memory)
     robot = robot or KukaKR6R900()
     setup = build_run(scenario, controller, robot=robot, errors=errors)
     used, note = "reference", ""
@@ -91,84 +103,21 @@ def run(scenario: Scenario, controller: str, out=None, progress=None, robot=None
     return summary, result
 
 
-def save_run(out, summary: dict, result) -> Path:
-    """Write a run's ``summary.json`` and ``signals.npz`` into the directory ``out``.
-
-    Parameters
-    ----------
-    out : str or Path
-        The run's directory (created with its parents if absent); existing files are
-        replaced.
-    summary : dict
-        The run's summary; NumPy arrays and scalars in it are written as JSON lists and
-        numbers (indented, one key a line).
-    result : SimResult
-        The recorded signals; :meth:`smcvs.sim.loop.SimResult.arrays` (``t``, ``q``, ``qd``,
-        ``qdd``, ``camera``, ``target``, ``e``, ``e_dot``, ``phi``, ``command``, one row a
-        sample) go to the compressed archive.
-
-    Returns
-    -------
-    Path
-        ``out``.
-    """
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_jsonable) + "\n")
-    np.savez_compressed(out / "signals.npz", **result.arrays())
-    return out
-
-
-def load_signals(path) -> dict:
-    """Read the ``signals.npz`` of a run directory written by :func:`save_run`.
-
-    Parameters
-    ----------
-    path : str or Path
-        The run's directory (not the archive itself).
-
-    Returns
-    -------
-    dict
-        ``{name: ndarray}`` for every array of the archive (``t``, ``q``, ``e``, ``phi``, ...
-        and any extra arrays a study added), loaded into memory.
-    """
-    with np.load(Path(path) / "signals.npz") as data:
-        return {k: data[k] for k in data.files}
-
-
-def load_summary(path) -> dict:
-    """Read the ``summary.json`` of a run directory written by :func:`save_run`.
-
-    Parameters
-    ----------
-    path : str or Path
-        The run's directory.
-
-    Returns
-    -------
-    dict
-        The summary, as :func:`run` returned it (arrays as lists).
-    """
-    return json.loads((Path(path) / "summary.json").read_text())
-
-
-def _jsonable(x):
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        return x.item()
-    raise TypeError(f"not JSON serialisable: {type(x)}")
-
-
 def _registry():
     from ..control.laws import CONTROLLERS
     from ..scenarios.paper import SCENARIOS
     from ..sim.errors import ERROR_NAMES, ModelErrors
     from .spec import Registry
 
+    def check(p):  # what run_one would refuse, before any run of the sweep starts
+        ModelErrors.from_mapping(p.get("errors", {}))
+        sc = SCENARIOS[p["scenario"]]
+        ts = sc.ts if p.get("ts") is None else p["ts"]
+        duration = sc.duration if p.get("duration") is None else p["duration"]
+        check_recorded_size(ts, duration, BYTES_PER_STEP)
+
     return Registry(SCENARIOS, CONTROLLERS, ERROR_NAMES, {"u_plus", "Ka", "Kj1", "Kj2"},
-                    check=lambda p: ModelErrors.from_mapping(p.get("errors", {})))
+                    check=check)
 
 
 #: Controller, scenario, error and gain names :func:`run_one` accepts (read by ``smcvs sweep``).

@@ -17,7 +17,7 @@ Format
     duration    = 15.0                               # optional, seconds, one value
     seeds       = [0]                                # optional, default [0]
     combine_errors = "product"                       # or "separate" (one error at a time)
-    run_function = "smcvs.study.runner:run_one"      # optional, module:function
+    run_function = "smcvs.study.runner:run_one"      # optional, a registered run function
     description = "c_e from 0 to 50 %"               # optional, free text, ignored
 
     [sweep.errors]                                   # magnitudes; 0 means "no error"
@@ -56,6 +56,24 @@ parameter that is not randomised (its grid values) -- so all controllers and sce
 very same sampled conditions. Draws use :class:`random.Random` seeded with ``seed``, whose
 stream Python guarantees across versions; parameters are drawn in a fixed order (errors, then
 gains, by name; then ``ts``).
+
+How many runs
+-------------
+The runs are counted before anything is expanded (the grid is a product: 10^7 points come
+from a few short lines) and a spec with more than ``max_runs`` runs (:data:`MAX_RUNS`,
+100 000, ``smcvs sweep --max-runs N``) is refused, naming the count. The runs are then
+generated lazily, one at a time, in the same order every time (:class:`RunSequence`): the whole
+product is never held in memory.
+
+A spec is code
+--------------
+``run_function`` names Python code that the sweep imports and calls with each run's
+parameters, on this machine and on every worker. A spec may therefore name only a
+*registered* run function (:data:`DEFAULT_RUN_FUNCTION`, those added with
+:func:`register_run_function`, and those a package declares in the entry-point group
+``smcvs.run_functions``); any other dotted path is refused unless it is given explicitly on
+the command line (``--run-function MODULE:FUNC``, or ``--trust-run-function`` to accept the
+spec's): read a spec from someone else as you would read their code.
 
 Generated values (ranges, draws) are rounded to 12 significant digits so that ``0.3`` written
 in a list and ``0.3`` reached by a range are the same run. Runs with identical parameters are
@@ -98,14 +116,61 @@ import random
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 from ..errors import ParameterError
 
-__all__ = ["Registry", "DEFAULT_REGISTRY", "DEFAULT_RUN_FUNCTION", "Run", "Spec", "parse_spec",
-           "load_spec", "registry_for", "run_id", "canonical_json"]
+__all__ = ["Registry", "DEFAULT_REGISTRY", "DEFAULT_RUN_FUNCTION", "MAX_RUNS", "Run", "Spec",
+           "RunSequence", "parse_spec", "load_spec", "registry_for", "run_id", "canonical_json",
+           "register_run_function", "registered_run_functions"]
 
 DEFAULT_RUN_FUNCTION = "smcvs.study.runner:run_one"
+#: Largest number of runs a spec may have unless the caller raises it (``--max-runs``).
+MAX_RUNS = 100_000
+#: Entry-point group in which a package registers its run functions (``"module:function"``).
+ENTRY_POINT_GROUP = "smcvs.run_functions"
+_REGISTERED = {DEFAULT_RUN_FUNCTION}
+
+
+def register_run_function(path: str) -> str:
+    """Allow specs to name the run function ``path`` (``"package.module:function"``).
+
+    Parameters
+    ----------
+    path : str
+        The dotted path; it is not imported here.
+
+    Returns
+    -------
+    str
+        ``path``.
+
+    Raises
+    ------
+    ParameterError
+        If ``path`` is not of the form ``"package.module:function"``.
+    """
+    _check_function_path("run_function", path)
+    _REGISTERED.add(path)
+    return path
+
+
+def registered_run_functions() -> frozenset:
+    """The run functions a spec may name: the default one, those registered with
+    :func:`register_run_function` and those of the ``smcvs.run_functions`` entry points.
+
+    Returns
+    -------
+    frozenset of str
+        Dotted paths ``"package.module:function"``.
+    """
+    names = set(_REGISTERED)
+    try:
+        from importlib.metadata import entry_points
+        names.update(ep.value.replace(" ", "") for ep in entry_points(group=ENTRY_POINT_GROUP))
+    except Exception:  # pragma: no cover - a broken distribution's metadata
+        pass
+    return frozenset(names)
 
 
 @dataclass(frozen=True)
@@ -166,19 +231,79 @@ class Run:
     params: dict
 
 
+class RunSequence:
+    """The runs of a spec, generated lazily in a fixed order, without duplicates.
+
+    Iterating it expands the spec anew, one run at a time (the random draws restart from the
+    seed), so the whole product is never held in memory; only the ids of the runs met so far
+    are kept while iterating, to drop repeated runs. ``len()``, indexing and slicing work (in
+    time proportional to the runs before the index).
+
+    Parameters
+    ----------
+    factory : callable
+        ``factory()`` returns a fresh iterator over the parameter dicts (with repeats).
+    count : int
+        The number of distinct runs (known after the validation pass of :func:`parse_spec`).
+    key : str
+        A text that identifies the expansion (for equality and hashing).
+    """
+
+    def __init__(self, factory: Callable[[], Iterator[dict]], count: int, key: str):
+        self._factory, self._count, self._key = factory, count, key
+
+    def __iter__(self) -> Iterator[Run]:
+        seen = set()
+        for p in self._factory():
+            rid = run_id(p)
+            if rid not in seen:
+                seen.add(rid)
+                yield Run(rid, p)
+
+    def __len__(self) -> int:
+        return self._count
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            start, stop, step = index.indices(self._count)
+            if step < 0:
+                return tuple(self)[index]
+            return tuple(itertools.islice(self, start, stop, step))
+        if not isinstance(index, int) or isinstance(index, bool):
+            raise TypeError("run indices must be integers or slices")
+        if index < 0:
+            index += self._count
+        if not 0 <= index < self._count:
+            raise IndexError("run index out of range")
+        return next(itertools.islice(self, index, None))
+
+    def __eq__(self, other):
+        if isinstance(other, RunSequence):
+            return self._key == other._key or tuple(self) == tuple(other)
+        if isinstance(other, (tuple, list)):
+            return tuple(self) == tuple(other)
+        return NotImplemented
+
+    def __hash__(self):
+        return hash(self._key)
+
+    def __repr__(self):
+        return f"RunSequence({self._count} runs)"
+
+
 @dataclass(frozen=True)
 class Spec:
     """A validated sweep specification, as :func:`parse_spec` returns it.
 
     Parameters
     ----------
-    runs : tuple of Run
-        The runs, in a deterministic order, without duplicates.
+    runs : RunSequence
+        The runs, in a deterministic order, without duplicates, generated lazily.
     run_function : str
         Dotted path ``module:function`` of the run function.
     """
 
-    runs: tuple
+    runs: RunSequence
     run_function: str
 
 
@@ -248,17 +373,23 @@ def registry_for(run_function: str) -> Registry:
     return registry if isinstance(registry, Registry) else DEFAULT_REGISTRY
 
 
-def load_spec(path, registry: Registry | None = None, run_function: str | None = None) -> Spec:
+def load_spec(path, registry: Registry | None = None, run_function: str | None = None, *,
+              trust_run_function: bool = False, max_runs: int | None = MAX_RUNS) -> Spec:
     """Read and validate the TOML spec at ``path``.
 
     Parameters
     ----------
     path : str or Path
-        The spec file.
+        The spec file (UTF-8 TOML).
     registry : Registry, optional
         Known names; default :func:`registry_for` of the run function.
     run_function : str, optional
-        Overrides the spec's ``sweep.run_function``.
+        Overrides the spec's ``sweep.run_function`` (an explicit choice: need not be
+        registered).
+    trust_run_function : bool
+        Accept a ``sweep.run_function`` that is not registered (default False).
+    max_runs : int or None
+        Refuse a spec with more runs (default :data:`MAX_RUNS`; ``None``: no limit).
 
     Returns
     -------
@@ -272,15 +403,22 @@ def load_spec(path, registry: Registry | None = None, run_function: str | None =
         finds.
     """
     try:
-        text = Path(path).read_text()
+        text = Path(path).read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ParameterError("spec", str(path), f"is not UTF-8 text: {exc}") from None
     except OSError as exc:
         raise ParameterError("spec", str(path), f"cannot read it: {exc.strerror}") from None
-    return parse_spec(text, registry, run_function)
+    return parse_spec(text, registry, run_function, trust_run_function=trust_run_function,
+                      max_runs=max_runs)
 
 
 def parse_spec(source: str | Mapping, registry: Registry | None = None,
-               run_function: str | None = None) -> Spec:
+               run_function: str | None = None, *, trust_run_function: bool = False,
+               max_runs: int | None = MAX_RUNS) -> Spec:
     """Validate a spec (TOML text or the parsed mapping) and expand it into runs.
+
+    The runs are counted before they are generated; a spec with more than ``max_runs`` is
+    refused. Every run is then generated once (lazily) to check it and drop repeats.
 
     Parameters
     ----------
@@ -289,7 +427,13 @@ def parse_spec(source: str | Mapping, registry: Registry | None = None,
     registry : Registry, optional
         Known names; default :func:`registry_for` of the run function.
     run_function : str, optional
-        Overrides the spec's ``sweep.run_function``.
+        Overrides the spec's ``sweep.run_function`` (an explicit choice: need not be
+        registered).
+    trust_run_function : bool
+        Accept a ``sweep.run_function`` that is not registered (default False: a spec may
+        name only :func:`registered_run_functions`, since it names code to run).
+    max_runs : int or None
+        Largest number of runs (default :data:`MAX_RUNS`; ``None``: no limit).
 
     Returns
     -------
@@ -298,10 +442,14 @@ def parse_spec(source: str | Mapping, registry: Registry | None = None,
     Raises
     ------
     ParameterError
-        Naming the offending key, for any unknown key or name, empty range, wrong type; or
-        from ``registry.check``.
+        Naming the offending key, for any unknown key or name, empty range, wrong type, a run
+        function that is not registered, too many runs; or from ``registry.check``.
     """
+    if max_runs is not None and (not _is_int(max_runs) or max_runs < 1):
+        raise ParameterError("max_runs", max_runs, "must be an integer >= 1 or None")
+    limit = math.inf if max_runs is None else max_runs
     data = _toml(source) if isinstance(source, str) else source
+    _table("spec", data)
     _check_keys("", data, required={"sweep"}, optional={"random"})
     sweep = _table("sweep", data["sweep"])
     _check_keys("sweep", sweep, required={"scenarios", "controllers"},
@@ -310,6 +458,13 @@ def parse_spec(source: str | Mapping, registry: Registry | None = None,
     if run_function is None:
         run_function = sweep.get("run_function", DEFAULT_RUN_FUNCTION)
         _check_function_path("sweep.run_function", run_function)
+        known = registered_run_functions()
+        if not trust_run_function and run_function not in known:
+            raise ParameterError("sweep.run_function", run_function, "is not a registered run "
+                                 f"function (registered: {', '.join(sorted(known))}); a spec "
+                                 "names code to import and run, so another one must be given "
+                                 "on the command line (--run-function MODULE:FUNC, or "
+                                 "--trust-run-function to accept the spec's)")
     else:
         _check_function_path("run_function", run_function)
     if registry is None:
@@ -318,7 +473,8 @@ def parse_spec(source: str | Mapping, registry: Registry | None = None,
     axes = {  # name -> list of values (the grid)
         "scenario": _names("sweep.scenarios", sweep["scenarios"], registry.scenarios),
         "controller": _names("sweep.controllers", sweep["controllers"], registry.controllers),
-        "ts": _values("sweep.ts", sweep["ts"], positive=True) if "ts" in sweep else [None],
+        "ts": _values("sweep.ts", sweep["ts"], positive=True, limit=limit)
+        if "ts" in sweep else [None],
         "seed": _seeds("sweep.seeds", sweep.get("seeds", [0])),
     }
     duration = _number("sweep.duration", sweep["duration"], positive=True) \
@@ -328,25 +484,55 @@ def parse_spec(source: str | Mapping, registry: Registry | None = None,
     combine = sweep.get("combine_errors", "product")
     if combine not in ("product", "separate"):
         raise ParameterError("sweep.combine_errors", combine, 'must be "product" or "separate"')
-    errors = _named_values("sweep.errors", sweep.get("errors", {}), registry.errors)
-    gains = _named_values("sweep.gains", sweep.get("gains", {}), registry.gains)
+    errors = _named_values("sweep.errors", sweep.get("errors", {}), registry.errors, limit)
+    gains = _named_values("sweep.gains", sweep.get("gains", {}), registry.gains, limit)
 
+    base = len(axes["scenario"]) * len(axes["controller"]) * len(axes["seed"])
+    grid_count = base * len(axes["ts"]) * math.prod(len(v) for v in gains.values()) * (
+        math.prod(len(v) for v in errors.values()) if combine == "product"
+        else max(1, sum(len(v) for v in errors.values())))
     if "random" not in data:
-        params = _grid(axes, errors, gains, combine, duration)
+        count = grid_count
+        factory = lambda: _grid(axes, errors, gains, combine, duration)  # noqa: E731
     else:
-        draws, include_grid = _random_draws(_table("random", data["random"]), registry)
-        params = _grid(axes, errors, gains, combine, duration) if include_grid else []
-        params += _random_runs(draws, axes, errors, gains, duration)
+        rand = _table("random", data["random"])
+        dists, samples, seed, include_grid = _random_setup(rand, registry)
+        drawn = {name for (group, name) in dists if group != "ts"}
+        per_draw = base * (1 if ("ts", "ts") in dists else len(axes["ts"])) * math.prod(
+            len(v) for k, v in gains.items() if k not in drawn) * math.prod(
+            len(v) for k, v in errors.items() if k not in drawn)
+        count = samples * per_draw + (grid_count if include_grid else 0)
+        if count > limit:
+            raise ParameterError("random.samples", samples, f"makes {count:,} runs, over the "
+                                 f"limit of {limit:,} (--max-runs N allows more)")
 
-    runs, seen = [], set()
-    for p in params:
-        rid = run_id(p)
-        if rid not in seen:
-            seen.add(rid)
-            runs.append(Run(rid, p))
-            if registry.check is not None:
-                registry.check(p)
-    return Spec(tuple(runs), run_function)
+        def factory():
+            draws = _draws(dists, samples, seed)
+            grid = _grid(axes, errors, gains, combine, duration) if include_grid else ()
+            return itertools.chain(grid, _random_runs(draws, axes, errors, gains, duration))
+    if count > limit:
+        raise ParameterError("sweep", f"{count:,} runs", f"is over the limit of {limit:,} runs "
+                             "(the product of the listed values; --max-runs N allows more)")
+    distinct = 0
+    for run in RunSequence(factory, 0, ""):  # one pass: check every run, count the distinct
+        distinct += 1
+        if registry.check is not None:
+            registry.check(run.params)
+    key = canonical_json({"spec": _plain(data), "run_function": run_function})
+    return Spec(RunSequence(factory, distinct, key), run_function)
+
+
+def _plain(data):
+    """The parsed TOML as JSON-ready data (dates as text), for a spec's identity."""
+    if isinstance(data, Mapping):
+        return {str(k): _plain(v) for k, v in data.items()}
+    if isinstance(data, list):
+        return [_plain(v) for v in data]
+    if isinstance(data, float) and not math.isfinite(data):
+        return repr(data)
+    if isinstance(data, (str, int, float, bool)) or data is None:
+        return data
+    return str(data)
 
 
 # --- expansion -----------------------------------------------------------------------------
@@ -369,15 +555,14 @@ def _error_sets(errors: Mapping[str, list], combine: str) -> list[dict]:
     return [{name: v} for name in sorted(errors) for v in errors[name]] or [{}]
 
 
-def _grid(axes, errors, gains, combine, duration) -> list[dict]:
-    return [_params(sc, ct, ts, seed, duration, err, gain)
+def _grid(axes, errors, gains, combine, duration) -> Iterator[dict]:
+    return (_params(sc, ct, ts, seed, duration, err, gain)
             for sc in axes["scenario"] for ct in axes["controller"] for ts in axes["ts"]
             for seed in axes["seed"] for gain in _product(gains)
-            for err in _error_sets(errors, combine)]
+            for err in _error_sets(errors, combine))
 
 
-def _random_runs(draws, axes, errors, gains, duration) -> list[dict]:
-    runs = []
+def _random_runs(draws, axes, errors, gains, duration) -> Iterator[dict]:
     for draw in draws:
         ts_values = [draw["ts"]] if "ts" in draw else axes["ts"]
         fixed_errors = {k: v for k, v in errors.items() if k not in draw["errors"]}
@@ -388,13 +573,13 @@ def _random_runs(draws, axes, errors, gains, duration) -> list[dict]:
                     for seed in axes["seed"]:
                         for gain in _product(fixed_gains):
                             for err in _product(fixed_errors):
-                                runs.append(_params(sc, ct, ts, seed, duration,
-                                                    {**err, **draw["errors"]},
-                                                    {**gain, **draw["gains"]}))
-    return runs
+                                yield _params(sc, ct, ts, seed, duration,
+                                              {**err, **draw["errors"]},
+                                              {**gain, **draw["gains"]})
 
 
-def _random_draws(table: Mapping, registry: Registry) -> tuple[list[dict], bool]:
+def _random_setup(table: Mapping, registry: Registry):
+    """The distributions, sample count, seed and include_grid of a ``[random]`` table."""
     _check_keys("random", table, required={"samples", "seed"},
                 optional={"include_grid", "ts", "errors", "gains"})
     samples, seed = table["samples"], table["seed"]
@@ -420,8 +605,12 @@ def _random_draws(table: Mapping, registry: Registry) -> tuple[list[dict], bool]
     if not dists:
         raise ParameterError("random", table, "randomises nothing: give random.errors, "
                              "random.gains or random.ts")
+    return dists, samples, seed, include_grid
+
+
+def _draws(dists: dict, samples: int, seed: int) -> Iterator[dict]:
+    """The ``samples`` random draws, one at a time, from :class:`random.Random` (``seed``)."""
     rng = random.Random(seed)
-    draws = []
     for _ in range(samples):
         draw = {"errors": {}, "gains": {}}
         for (group, name), dist in dists.items():  # insertion order: errors, gains, ts
@@ -430,8 +619,7 @@ def _random_draws(table: Mapping, registry: Registry) -> tuple[list[dict], bool]
                 draw["ts"] = value
             else:
                 draw[group][name] = value
-        draws.append(draw)
-    return draws, include_grid
+        yield draw
 
 
 def _distribution(key: str, spec, positive: bool):
@@ -466,7 +654,7 @@ def _distribution(key: str, spec, positive: bool):
 def _toml(text: str) -> dict:
     try:
         return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
         raise ParameterError("spec", "<TOML>", f"is not valid TOML: {exc}") from None
 
 
@@ -489,7 +677,8 @@ def _table(key: str, value) -> Mapping:
 
 def _check_function_path(key: str, value) -> None:
     module, sep, func = value.partition(":") if isinstance(value, str) else ("", "", "")
-    if not (sep and module and func.isidentifier()):
+    if not (sep and module and func.isidentifier() and func.isascii()
+            and all(p.isidentifier() and p.isascii() for p in module.split("."))):
         raise ParameterError(key, value, 'must be "package.module:function"')
 
 
@@ -516,21 +705,21 @@ def _seeds(key: str, value) -> list[int]:
     return list(value)
 
 
-def _named_values(key: str, table, known: frozenset) -> dict[str, list[float]]:
+def _named_values(key: str, table, known: frozenset, limit=math.inf) -> dict[str, list[float]]:
     table = _table(key, table)
     out = {}
     for name in sorted(table):
         if name not in known:
             raise ParameterError(f"{key}.{name}", name, f"unknown name; known: "
                                  f"{', '.join(sorted(known))}")
-        out[name] = _values(f"{key}.{name}", table[name], positive=False)
+        out[name] = _values(f"{key}.{name}", table[name], positive=False, limit=limit)
     return out
 
 
-def _values(key: str, value, positive: bool) -> list[float]:
+def _values(key: str, value, positive: bool, limit=math.inf) -> list[float]:
     """A value set: a number, a non-empty list of numbers, or a range table."""
     if isinstance(value, Mapping):
-        values = _range(key, value)
+        values = _range(key, value, limit)
     elif isinstance(value, list):
         if not value:
             raise ParameterError(key, value, "is empty")
@@ -544,7 +733,7 @@ def _values(key: str, value, positive: bool) -> list[float]:
     return values
 
 
-def _range(key: str, table: Mapping) -> list[float]:
+def _range(key: str, table: Mapping, limit=math.inf) -> list[float]:
     _check_keys(key, table, required={"start", "stop", "num"}, optional={"scale"})
     start, stop = _number(f"{key}.start", table["start"]), _number(f"{key}.stop", table["stop"])
     num, scale = table["num"], table.get("scale", "linear")
@@ -552,6 +741,9 @@ def _range(key: str, table: Mapping) -> list[float]:
         raise ParameterError(f"{key}.num", num, "must be an integer")
     if num < 1:
         raise ParameterError(f"{key}.num", num, "makes an empty range: needs num >= 1")
+    if num > limit:
+        raise ParameterError(f"{key}.num", num, f"makes more values than the limit of "
+                             f"{limit:,} runs (--max-runs N allows more)")
     if scale not in ("linear", "log"):
         raise ParameterError(f"{key}.scale", scale, 'must be "linear" or "log"')
     if num == 1:

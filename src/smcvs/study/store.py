@@ -30,11 +30,11 @@ import csv
 import datetime as _dt
 import io
 import json
-import os
 import sqlite3
 from pathlib import Path
 from typing import Iterable, Mapping
 
+from .._io import write_text
 from ..errors import ParameterError
 
 __all__ = ["Store", "PARAM_COLUMNS"]
@@ -75,11 +75,27 @@ class Store:
 
     def __init__(self, path):
         self.path = Path(path)
-        self._db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
-        self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.execute("PRAGMA synchronous=FULL")
-        self._db.executescript(_DDL)
-        self._db.execute("INSERT OR IGNORE INTO meta VALUES ('schema', ?)", (SCHEMA,))
+        self._db = None
+        try:
+            self._db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA synchronous=FULL")
+            self._db.executescript(_DDL)
+            self._db.execute("INSERT OR IGNORE INTO meta VALUES ('schema', ?)", (SCHEMA,))
+            cols = [r[1] for r in self._db.execute("PRAGMA table_info(runs)")]
+            if cols != list(_COLUMNS):
+                raise sqlite3.DatabaseError(f"table runs has the columns {cols}, not {_COLUMNS}")
+            check = self._db.execute("PRAGMA quick_check").fetchone()
+            if check is None or check[0] != "ok":
+                raise sqlite3.DatabaseError(f"quick_check: {check and check[0]}")
+        except sqlite3.DatabaseError as exc:
+            if self._db is not None:
+                self._db.close()
+            raise self._damaged(exc) from None
+
+    def _damaged(self, exc) -> ParameterError:
+        return ParameterError("out", str(self.path), f"is not a readable smcvs results store "
+                              f"(SQLite: {exc}); move it away, or give another --out")
 
     # -- context manager ----------------------------------------------------------------------
     def __enter__(self):
@@ -90,7 +106,8 @@ class Store:
 
     def close(self) -> None:
         """Close the database (everything recorded is already committed)."""
-        self._db.close()
+        if self._db is not None:
+            self._db.close()
 
     # -- metadata -----------------------------------------------------------------------------
     def claim(self, run_function: str) -> None:
@@ -110,6 +127,8 @@ class Store:
         with self._db:
             self._db.execute("BEGIN IMMEDIATE")
             row = self._db.execute("SELECT value FROM meta WHERE key='run_function'").fetchone()
+            if row is not None and not isinstance(row[0], str):
+                raise self._damaged(f"meta.run_function is {row[0]!r}")
             if row is None:
                 self._db.execute("INSERT INTO meta VALUES ('run_function', ?)", (run_function,))
             elif row[0] != run_function:
@@ -120,7 +139,10 @@ class Store:
     # -- runs ---------------------------------------------------------------------------------
     def statuses(self) -> dict[str, str]:
         """Return ``{run_id: status}`` of every stored run."""
-        return dict(self._db.execute("SELECT run_id, status FROM runs"))
+        try:
+            return dict(self._db.execute("SELECT run_id, status FROM runs"))
+        except sqlite3.DatabaseError as exc:
+            raise self._damaged(exc) from None
 
     def record(self, run_id: str, params: Mapping, result: Mapping) -> bool:
         """Store the result of one run, in its own committed transaction.
@@ -162,16 +184,25 @@ class Store:
             Which runs and in what order (ids not stored are skipped). Default: every stored
             run, by id.
         """
-        cols = ("run_id", "params", "status", "reason", "metrics", "elapsed", "worker",
-                "finished_at")
-        rows = {r[0]: dict(zip(cols, r))
-                for r in self._db.execute(f"SELECT {', '.join(cols)} FROM runs")}
+        try:
+            rows = {r[0]: dict(zip(_COLUMNS, r))
+                    for r in self._db.execute(f"SELECT {', '.join(_COLUMNS)} FROM runs")}
+        except sqlite3.DatabaseError as exc:
+            raise self._damaged(exc) from None
         order = sorted(rows) if run_ids is None else [i for i in run_ids if i in rows]
         out = []
         for rid in order:
             rec = rows[rid]
-            rec["params"] = json.loads(rec["params"])
-            rec["metrics"] = json.loads(rec["metrics"])
+            for key, check in (("params", _check_params), ("metrics", _check_metrics)):
+                try:
+                    value = json.loads(rec[key])
+                    check(value)
+                except (TypeError, ValueError, RecursionError) as exc:
+                    raise ParameterError(f"{self.path.name} run {rid} {key}", rec[key],
+                                         f"is not a valid JSON record ({exc}): the store was "
+                                         "changed by hand or damaged; move it away, or give "
+                                         "another --out") from None
+                rec[key] = value
             out.append(rec)
         return out
 
@@ -208,10 +239,28 @@ class Store:
                 r["run_id"], r["status"], r["reason"], p["scenario"], p["controller"], p["ts"],
                 p["duration"], p["seed"], *(p["errors"].get(n, 0.0) for n in errors),
                 *(p["gains"].get(n) for n in gains), *(r["metrics"].get(n) for n in metrics))])
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(buf.getvalue())
-        os.replace(tmp, path)
+        write_text(path, buf.getvalue())
         return path
+
+
+_COLUMNS = ("run_id", "params", "status", "reason", "metrics", "elapsed", "worker",
+            "finished_at")
+
+
+def _check_params(p) -> None:
+    if not isinstance(p, dict):
+        raise TypeError(f"a {type(p).__name__}, not an object")
+    for key in ("scenario", "controller", "ts", "duration", "seed"):
+        if key not in p:
+            raise ValueError(f"no {key!r}")
+    for key in ("errors", "gains"):
+        if not isinstance(p.get(key), dict):
+            raise TypeError(f"{key!r} is not an object")
+
+
+def _check_metrics(m) -> None:
+    if not isinstance(m, dict):
+        raise TypeError(f"a {type(m).__name__}, not an object")
 
 
 def _cell(value) -> str:

@@ -55,6 +55,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
+from .. import _io
 from ..errors import ParameterError
 from .backends import DaskBackend, LocalBackend
 from .progress import Progress
@@ -62,11 +63,16 @@ from .spec import Run, Spec
 from .store import Store
 from .worker import resolve
 
-__all__ = ["SweepReport", "run_sweep", "run_spec", "default_workers", "STORE_NAME",
-           "TABLE_NAME"]
+__all__ = ["SweepReport", "run_sweep", "run_spec", "default_workers", "check_run_function",
+           "STORE_NAME", "TABLE_NAME", "SWEEP_KIND"]
 
 STORE_NAME = "runs.sqlite"
 TABLE_NAME = "results.csv"
+#: Kind of a sweep folder in its manifest (which lists the table and the figures).
+SWEEP_KIND = "sweep"
+#: Files of a sweep folder that its manifest does not list: the live store and the lock.
+SWEEP_FILES = (STORE_NAME, f"{STORE_NAME}-wal", f"{STORE_NAME}-shm", f"{STORE_NAME}-journal",
+               ".lock")
 
 
 @dataclass(frozen=True)
@@ -104,7 +110,7 @@ def default_workers() -> int:
 def run_sweep(runs: Sequence[Run], store: Store, run_function: str, *,
               workers: int | None = None, scheduler: str | None = None,
               retry_failed: bool = False, progress: bool = True,
-              max_attempts: int = 3) -> SweepReport:
+              max_attempts: int = 3, connect_timeout: float = 10.0) -> SweepReport:
     """Run every run not yet in ``store`` and record each result as it arrives.
 
     Parameters
@@ -126,6 +132,8 @@ def run_sweep(runs: Sequence[Run], store: Store, run_function: str, *,
     max_attempts : int
         Local backend: times a run is started before a worker death under it counts as its
         failure.
+    connect_timeout : float
+        Dask: seconds to wait for the scheduler (default 10).
 
     Returns
     -------
@@ -141,21 +149,32 @@ def run_sweep(runs: Sequence[Run], store: Store, run_function: str, *,
     _check_run_function(run_function)
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ParameterError("workers", workers, "must be an integer >= 1")
+    if scheduler is not None:
+        from .backends import check_scheduler
+        check_scheduler(scheduler)
 
-    unique = list({run.run_id: run for run in runs}.values())
-    ids = {r.run_id for r in unique}
-    done = {i: s for i, s in store.statuses().items()
-            if i in ids and not (retry_failed and s == "failed")}
-    todo = deque(r for r in unique if r.run_id not in done)
+    ids = set()  # the ids only: the runs themselves are generated lazily, twice
+    for run in runs:
+        ids.add(run.run_id)
+    stored = store.statuses()
+    done = {i: s for i, s in stored.items() if i in ids and not (retry_failed and s == "failed")}
+
+    def todo():
+        seen = set()
+        for run in runs:
+            if run.run_id not in done and run.run_id not in seen:
+                seen.add(run.run_id)
+                yield run
+
     statuses = list(done.values())
-    bar = Progress(len(unique), ok=statuses.count("ok"), failed=statuses.count("failed"),
+    bar = Progress(len(ids), ok=statuses.count("ok"), failed=statuses.count("failed"),
                    enabled=progress)
     try:
-        if todo:
-            backend = DaskBackend(run_function, scheduler) if scheduler \
-                else LocalBackend(run_function, workers or default_workers())
+        if len(done) < len(ids):
+            backend = DaskBackend(run_function, scheduler, timeout=connect_timeout) \
+                if scheduler else LocalBackend(run_function, workers or default_workers())
             try:
-                _drive(todo, backend, store, bar, max_attempts)
+                _drive(todo(), backend, store, bar, max_attempts)
             except BaseException:  # Ctrl-C included: stop the runs in flight, keep the rest
                 backend.close(kill=True)
                 raise
@@ -163,32 +182,62 @@ def run_sweep(runs: Sequence[Run], store: Store, run_function: str, *,
     finally:
         bar.close()
     final = [s for i, s in store.statuses().items() if i in ids]
-    return SweepReport(total=len(unique), ok=final.count("ok"), failed=final.count("failed"),
+    return SweepReport(total=len(ids), ok=final.count("ok"), failed=final.count("failed"),
                        skipped=len(done))
 
 
-def _check_run_function(path: str) -> None:
+def check_run_function(path: str) -> None:
+    """Import the run function ``"module:function"``; a ParameterError if that fails.
+
+    Parameters
+    ----------
+    path : str
+        The dotted path.
+
+    Raises
+    ------
+    ParameterError
+        ``name='run_function'`` when the module or the function cannot be loaded.
+    """
     try:
         resolve(path)
-    except (ImportError, AttributeError, TypeError) as exc:
+    except (ImportError, AttributeError, TypeError, ValueError) as exc:
         raise ParameterError("run_function", path, f"cannot load it: {exc}") from None
 
 
-def _drive(todo: deque, backend, store: Store, bar: Progress, max_attempts: int) -> None:
-    """The loop: keep the backend busy, store each result, retry runs whose worker died."""
+_check_run_function = check_run_function
+
+
+def _drive(todo, backend, store: Store, bar: Progress, max_attempts: int) -> None:
+    """The loop: keep the backend busy, store each result, retry runs whose worker died.
+
+    ``todo`` is an iterator (runs are drawn from it as capacity frees up, never all at once)."""
     attempts: dict[str, int] = {}
     inflight: dict = {}  # future -> Run
-    while todo or inflight:
-        while todo and len(inflight) < backend.capacity:
-            run = todo.popleft()
+    retry: deque = deque()
+    todo = iter(todo)
+    exhausted = False
+    while True:
+        while len(inflight) < backend.capacity:
+            if retry:
+                run = retry.popleft()
+            else:
+                run = None if exhausted else next(todo, None)
+                if run is None:
+                    exhausted = True
+                    break
             attempts[run.run_id] = attempts.get(run.run_id, 0) + 1
             inflight[backend.submit(run, attempts[run.run_id])] = run
+        if not inflight:
+            if exhausted and not retry:
+                break
+            continue
         for future in backend.wait(inflight, timeout=1.0):
             run = inflight.pop(future)
             kind, result = backend.outcome(future)
             if kind == "retry":
                 if attempts[run.run_id] < max_attempts:
-                    todo.appendleft(run)
+                    retry.append(run)
                     continue
                 result = {"status": "failed", "metrics": {},
                           "reason": f"WorkerDied: {result} {attempts[run.run_id]} times "
@@ -199,8 +248,15 @@ def _drive(todo: deque, backend, store: Store, bar: Progress, max_attempts: int)
 
 
 def run_spec(spec: Spec, out_dir, *, workers: int | None = None, scheduler: str | None = None,
-             retry_failed: bool = False, progress: bool = True) -> SweepReport:
+             retry_failed: bool = False, progress: bool = True,
+             connect_timeout: float = 10.0) -> SweepReport:
     """Run a spec into ``out_dir``: its store ``runs.sqlite`` and table ``results.csv``.
+
+    The table is written through a :class:`smcvs._io.FolderTransaction` (kind ``"sweep"``):
+    it appears with the folder's ``manifest.json``; inside a transaction on ``out_dir`` that
+    is already open in this process (``smcvs sweep`` opens one to add the figures) it joins
+    that one. The store is not in the manifest: it is the sweep's own journal, crash-safe by
+    itself.
 
     Parameters
     ----------
@@ -208,28 +264,32 @@ def run_spec(spec: Spec, out_dir, *, workers: int | None = None, scheduler: str 
         From :func:`smcvs.study.spec.load_spec`.
     out_dir : str or Path
         Created if absent. One sweep at a time may use it.
-    workers, scheduler, retry_failed, progress
+    workers, scheduler, retry_failed, progress, connect_timeout
         As in :func:`run_sweep`.
 
     Returns
     -------
     SweepReport
-        With ``table`` set. The table lists the spec's runs in the spec's order.
+        With ``table`` set (its final place). The table lists the spec's runs in the spec's
+        order.
 
     Raises
     ------
     ParameterError
-        If ``out_dir`` holds runs of another run function, or is busy with another sweep.
+        If ``out_dir`` holds runs of another run function, is busy with another sweep, or
+        its store is not a readable SQLite database.
     """
     _check_run_function(spec.run_function)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    with _exclusive(out), Store(out / STORE_NAME) as store:
-        store.claim(spec.run_function)
-        report = run_sweep(spec.runs, store, spec.run_function, workers=workers,
-                           scheduler=scheduler, retry_failed=retry_failed, progress=progress)
-        table = store.export_csv(out / TABLE_NAME, [r.run_id for r in spec.runs])
-    return SweepReport(report.total, report.ok, report.failed, report.skipped, table)
+    _io.check_out_dir(out)
+    with _io.folder_transaction(out, SWEEP_KIND, ignore=SWEEP_FILES) as stage:
+        with _exclusive(out), Store(out / STORE_NAME) as store:
+            store.claim(spec.run_function)
+            report = run_sweep(spec.runs, store, spec.run_function, workers=workers,
+                               scheduler=scheduler, retry_failed=retry_failed,
+                               progress=progress, connect_timeout=connect_timeout)
+            store.export_csv(stage / TABLE_NAME, (r.run_id for r in spec.runs))
+    return SweepReport(report.total, report.ok, report.failed, report.skipped, out / TABLE_NAME)
 
 
 class _exclusive:

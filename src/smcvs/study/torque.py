@@ -53,6 +53,7 @@ from ..sim.errors import ModelBelief, ModelErrors
 from ..sim.loop import IdealBelief
 from .adaptive import ADAPTIVE_PARAMS, needed_gain
 from .metrics import summarize
+from .._io import write_text
 from .runner import save_run
 
 __all__ = ["TORQUE_CONTROLLERS", "TORQUE_GAINS", "PLANT_FRICTION", "TorqueSetup",
@@ -399,9 +400,8 @@ def run_torque(scenario: Scenario, controller: str, errors: ModelErrors | None =
     summary["sliding"] = sliding_metrics(result.t, result.phi, result.extra["u_plus"],
                                          scenario.ts, setup.gamma)
     if out is not None:
-        save_run(out, summary, result)
-        np.savez_compressed(Path(out) / "signals.npz", **result.arrays(),
-                            tau=result.extra["tau"], u_plus=result.extra["u_plus"])
+        save_run(out, summary, result,
+                 extra={"tau": result.extra["tau"], "u_plus": result.extra["u_plus"]})
     return summary, result
 
 
@@ -497,8 +497,8 @@ def torque_study(out, quick: bool = False, workers: int | None = None, log=None)
         for job in jobs:
             name, s, a = _job(job)
             note(name, (s, a))
-    (out / "torque.json").write_text(json.dumps({k: v[0] for k, v in res.items()}, indent=2,
-                                                default=_jsonable) + "\n")
+    write_text(out / "torque.json", json.dumps({k: v[0] for k, v in res.items()}, indent=2,
+                                               default=_jsonable) + "\n")
     fig = out / "figures"
     for name, _, _ in CASES:
         if quick and name not in QUICK_FIGURES:
