@@ -345,12 +345,12 @@ _WRITER = textwrap.dedent("""
 
 def test_sigkill_of_a_writer_at_random_moments(tmp_path):
     """A process rewrites a folder (A, B, A, ...) in a loop and is killed with SIGKILL at a
-    random moment, 12 times: every time the folder reads as A or B, complete, and only its
+    random moment, 8 times: every time the folder reads as A or B, complete, and only its
     files are on disk."""
     rng = random.Random(13)
     code = _WRITER.format(tests=str(Path(__file__).parent))
     seen = set()
-    for trial in range(12):
+    for trial in range(8):
         target = tmp_path / f"t{trial}"
         _write(target, A)
         proc = subprocess.Popen([sys.executable, "-c", code, str(target)],

@@ -30,7 +30,7 @@ def _scalar(name: str, value) -> float:
 def _no_bools(name: str, value) -> None:
     """Refuse booleans and strings inside (nested) lists: ``[1, true]`` is not numeric."""
     if isinstance(value, np.ndarray):
-        if value.dtype.kind not in "iufc":
+        if value.dtype.kind not in "iuf":
             raise ParameterError(name, value, "must be numeric")
         return
     if isinstance(value, (list, tuple)):
