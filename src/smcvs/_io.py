@@ -59,9 +59,9 @@ try:
 except ImportError:  # pragma: no cover - not POSIX
     fcntl = None
 
-__all__ = ["MANIFEST", "atomic_path", "write_bytes", "write_text", "write_json", "write_npz", "save_figure",
-           "FolderTransaction", "folder_transaction", "write_folder", "read_manifest",
-           "read_files", "verify_folder", "check_out_dir", "check_out_file", "display_path",
+__all__ = ["MANIFEST", "atomic_path", "write_bytes", "write_text", "write_json", "write_npz",
+           "save_figure", "FolderTransaction", "folder_transaction", "write_folder",
+           "read_manifest", "read_files", "verify_folder", "check_out_dir", "check_out_file", "display_path",
            "recover"]
 
 #: Name of a folder's manifest (written last).

@@ -24,8 +24,9 @@ Dask: :class:`distributed.Client`
 Up to ``DASK_IN_FLIGHT`` (10 000) runs are submitted at once and the scheduler balances them
 (the address is checked first, and an unreachable scheduler fails after ``timeout`` seconds).
 A worker that dies is handled by Dask itself: its tasks, and the results it held that were not
-yet fetched, are recomputed on the other workers. A task that has killed ``distributed.scheduler.allowed-failures`` workers (3 by
-default) errs with ``KilledWorker``: that run is recorded as failed, the sweep goes on.
+yet fetched, are recomputed on the other workers. A task that has killed
+``distributed.scheduler.allowed-failures`` workers (3 by default) errs with ``KilledWorker``:
+that run is recorded as failed, the sweep goes on.
 """
 
 from __future__ import annotations
