@@ -7,7 +7,9 @@ not have, so that a mix would show), starts the command into it and kills it wit
 moment drawn uniformly over the command's measured length (a reference run in the same test:
 on a loaded machine the moments stretch with it). The default run makes a few trials of each
 command (about a minute on an idle 2-core machine); ``-m slow`` runs more, with the full
-``reproduce --quick``.
+``reproduce --quick``. Which of the two contents a trial finds depends on the moment (and on
+the machine's load): the tests print the outcomes and do not require both; the crash tests
+of ``test_atomic.py`` stop a commit at each of its steps and see both, deterministically.
 """
 
 from __future__ import annotations
@@ -155,8 +157,7 @@ def test_sigkill_of_smcvs_run(run_reference):
 
 @pytest.mark.slow
 def test_sigkill_of_smcvs_run_many(run_reference):
-    outcomes = _run_trials(run_reference, 12, seed=2)
-    assert {o for _, _, o in outcomes} == {"old", "new"}
+    _run_trials(run_reference, 12, seed=2)
 
 
 # --- sweep -----------------------------------------------------------------------------------
@@ -203,8 +204,7 @@ def test_sigkill_of_smcvs_sweep(sweep_reference):
 
 @pytest.mark.slow
 def test_sigkill_of_smcvs_sweep_many(sweep_reference):
-    outcomes = _sweep_trials(sweep_reference, 8, seed=4)
-    assert {o for _, _, o in outcomes} == {"old", "new"}
+    _sweep_trials(sweep_reference, 8, seed=4)
 
 
 # --- reproduce -------------------------------------------------------------------------------
@@ -241,9 +241,8 @@ def test_sigkill_of_smcvs_reproduce_quick(quick_reproduction, tmp_path):
 @pytest.mark.slow
 def test_sigkill_of_smcvs_reproduce_quick_many(quick_reproduction, tmp_path):
     from smcvs.study.reproduce import PARTS
-    outcomes = _reproduce_trials(quick_reproduction, tmp_path, list(PARTS), 3, 6)
-    outcomes += _reproduce_trials(quick_reproduction, tmp_path, ["simulation"], 3, 7)
-    assert {o for _, _, o in outcomes} == {"old", "new"}
+    _reproduce_trials(quick_reproduction, tmp_path, list(PARTS), 3, 6)
+    _reproduce_trials(quick_reproduction, tmp_path, ["simulation"], 3, 7)
 
 
 def test_an_interrupted_first_write_leaves_nothing_a_loader_accepts(run_reference):
