@@ -28,8 +28,9 @@ ENGINES = ("fast", "reference")
 #: loop's record (51 floats), the :class:`~smcvs.sim.loop.SimResult` arrays (52 floats) and
 #: their copies while saving; measured peaks are 0.5-0.85 kB (``tracemalloc``, 3 s runs).
 BYTES_PER_STEP = 1024
-#: The same for the multi-rate loop of Sec. 11, per *server* tick (its lists of samples).
-BYTES_PER_SERVER_TICK = 1536
+#: The same for the multi-rate loop of Sec. 11, per *server* tick (4 ms): its lists of
+#: samples keep about 0.11 kB a tick (2.8 kB a 0.1 s control step, ``tracemalloc``, 3 s run).
+BYTES_PER_SERVER_TICK = 512
 
 
 def run(scenario: Scenario, controller: str, out=None, progress=None, robot=None, errors=None,
