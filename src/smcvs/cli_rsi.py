@@ -134,9 +134,9 @@ def _fail(exc: ParameterError) -> int:
 
 
 def _write_json(path: str | None, data: dict) -> None:
-    if path:
-        with open(path, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=2, default=float)
+    if path:  # atomically: a killed run never leaves a half-written report
+        from ._io import write_json
+        write_json(path, json.loads(json.dumps(data, default=float)))
 
 
 def build_setup(scenario: str, controller: str, goal_deg=None, ts: float | None = None,
