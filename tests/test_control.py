@@ -176,7 +176,7 @@ def test_make_controller_checks_only_the_gains_a_law_uses():
 
 
 def test_jacobian_rate_matches_the_analytic_derivative():
-    from smcvs.control import jacobian_rate
+    from smcvs.spatial import jacobian_rate
     rng = np.random.default_rng(3)
     A = rng.normal(size=(4, 3))
 

@@ -1,4 +1,5 @@
-"""Spatial maths: homogeneous transforms, the paper's compact pose, theta-u, twist transforms.
+"""Spatial maths: homogeneous transforms, the paper's compact pose, theta-u, twist transforms, and
+the rate ``J' q'`` of a Jacobian along a joint motion.
 
 Conventions (DESIGN.md section 3): ``aMb`` is the 4x4 pose of frame b in frame a; the compact
 pose ``[x, y, z, a, b, g]`` is a translation plus ``R = Rx(a) @ Ry(b) @ Rz(g)`` (ViSP's
@@ -13,7 +14,8 @@ import numpy as np
 
 __all__ = [
     "cross", "skew", "unskew", "rotx", "roty", "rotz", "transform", "transl", "inv", "pose_to_matrix",
-    "matrix_to_pose", "thetau", "thetau_to_rotation", "twist_transform", "sinc",
+    "matrix_to_pose", "thetau", "thetau_to_rotation", "twist_transform", "sinc", "rate_step",
+    "rate_points", "jacobian_rate",
 ]
 
 
@@ -326,3 +328,89 @@ def twist_transform(aMb) -> np.ndarray:
     V[3:, 3:] = R
     V[:3, 3:] = skew(aMb[:3, 3]) @ R
     return V
+
+
+# The scalar formulas below are plain Python on purpose: the reference path calls them on floats
+# or NumPy arrays, and the compiled fast path (smcvs.sim._fast_kernels) compiles these same
+# functions with Numba and calls them element by element. Both evaluate the same IEEE operations
+# in the same order (no fast-math, no contraction), so they give the same floats.
+
+def rate_step(h: float, nrm: float):
+    """Step ``d = h / |q'|`` of the central difference along ``q'`` and its denominator ``2 d``.
+
+    Parameters
+    ----------
+    h : float
+        Length (rad) of the joint-space step.
+    nrm : float
+        ``|q'|`` (rad/s), > 0.
+
+    Returns
+    -------
+    d : float
+        The time-like step (s).
+    den : float
+        ``2 d``.
+    """
+    d = h / nrm
+    return d, 2.0 * d
+
+
+def rate_points(q, qd, d):
+    """The two points ``q + d q'`` and ``q - d q'`` of the central difference.
+
+    Parameters
+    ----------
+    q, qd : float or ndarray
+        Joint positions (rad) and velocities (rad/s) (element-wise).
+    d : float
+        The step of :func:`rate_step` (s).
+
+    Returns
+    -------
+    tuple
+        ``(q + d q', q - d q')``.
+    """
+    return q + d * qd, q - d * qd
+
+
+def jacobian_rate(jacobian, q, qd, h: float = 1e-6) -> np.ndarray:
+    """``J' q'`` by a central difference of ``J`` along ``q'`` (eq. 4; used by eq. 46).
+
+    ``(J(q + d q') - J(q - d q')) q' / (2 d)`` with ``d = h / |q'|``: a joint-space step of
+    length ``h``, truncation error O(h^2). The one implementation of this difference, used by
+    the kinematic PBVS task, the controller's belief under modelling errors and the multi-rate
+    loop; the compiled fast path calls the same :func:`rate_step` and :func:`rate_points`.
+
+    Parameters
+    ----------
+    jacobian : callable
+        ``jacobian(q) -> ndarray (m, n)``: the Jacobian (e.g. ``J_s``) at joint positions
+        ``q``, with everything else (target, feature) held fixed.
+    q : array_like, shape (n,)
+        Joint positions (rad).
+    qd : array_like, shape (n,)
+        Joint velocities ``q'`` (rad/s): the direction of the difference.
+    h : float, optional
+        Length (rad) of the joint-space step, default 1e-6.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        ``J' q'``; zeros (of the Jacobian's row count) when ``q' = 0``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> J = lambda q: np.array([[np.cos(q[0]), 0.0]])        # d/dt J = [[-sin(q0) q0', 0]]
+    >>> bool(np.allclose(jacobian_rate(J, [0.3, 0.0], [2.0, 1.0]), [-np.sin(0.3) * 4.0]))
+    True
+    """
+    qd = np.asarray(qd, dtype=float)
+    q = np.asarray(q, dtype=float)
+    nrm = float(np.linalg.norm(qd))
+    if nrm == 0.0:
+        return np.zeros(np.shape(jacobian(q))[0])
+    d, den = rate_step(h, nrm)
+    qp, qm = rate_points(q, qd, d)
+    return (jacobian(qp) - jacobian(qm)) @ qd / den

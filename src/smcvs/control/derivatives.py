@@ -1,4 +1,4 @@
-"""Derivative estimation for e' and e'' (Secs. 7.1 and 11.1 vii), and ``J_s' q'`` (eqs. 4, 46).
+"""Derivative estimation for e' and e'' (Secs. 7.1 and 11.1 vii).
 
 The paper's experiments low-pass the pose-estimation signal with a discrete first-order IIR
 filter (pole 0.4) and then differentiate it by backward Euler. Both pieces are reusable,
@@ -12,42 +12,7 @@ import numpy as np
 from .._validate import as_vector, positive
 from ..errors import ParameterError
 
-__all__ = ["LowPassIIR", "BackwardEuler", "DerivativeEstimator", "jacobian_rate"]
-
-
-def jacobian_rate(jacobian, q, qd, h: float = 1e-6) -> np.ndarray:
-    """``J_s' q'`` by a central difference of ``J_s`` along ``q'`` (eq. 4; used by eq. 46).
-
-    ``(J(q + d q') - J(q - d q')) q' / (2 d)`` with ``d = h / |q'|``: a joint-space step of
-    length ``h``, truncation error O(h^2). The one implementation of this difference, used by
-    the kinematic task, the controller's belief under modelling errors and the multi-rate loop.
-
-    Parameters
-    ----------
-    jacobian : callable
-        ``jacobian(q) -> ndarray (m, n)``: the Jacobian ``J_s`` at joint positions ``q``, with
-        everything else (target, feature) held fixed.
-    q : array_like, shape (n,)
-        Joint positions (rad).
-    qd : array_like, shape (n,)
-        Joint velocities ``q'`` (rad/s): the direction of the difference.
-    h : float, optional
-        Length (rad) of the joint-space step, default 1e-6.
-
-    Returns
-    -------
-    ndarray, shape (m,)
-        ``J_s' q'``; zeros (of the Jacobian's row count) when ``q' = 0``.
-    """
-    qd = np.asarray(qd, dtype=float)
-    q = np.asarray(q, dtype=float)
-    nrm = float(np.linalg.norm(qd))
-    if nrm == 0.0:
-        return np.zeros(np.shape(jacobian(q))[0])
-    dt = h / nrm
-    Jp = jacobian(q + dt * qd)
-    Jm = jacobian(q - dt * qd)
-    return (Jp - Jm) @ qd / (2.0 * dt)
+__all__ = ["LowPassIIR", "BackwardEuler", "DerivativeEstimator"]
 
 
 class LowPassIIR:

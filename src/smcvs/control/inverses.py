@@ -19,14 +19,35 @@ sliding-mode laws (eqs. 21, 28, 34, 40) or the continuous laws (eqs. 43, 46):
 
 from __future__ import annotations
 
-import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from .._validate import as_matrix, choice, positive
 from ..errors import SingularityError
 
-__all__ = ["pinv", "transpose", "dls", "adjugate_saturated", "tsvd", "make_inverse", "INVERSES"]
+__all__ = ["pinv", "transpose", "dls", "adjugate_saturated", "tsvd", "InverseOption",
+           "make_inverse", "singular_message", "INVERSES"]
+
+
+def singular_message(S, rcond: float) -> str:
+    """The message of the :class:`~smcvs.errors.SingularityError` of :func:`pinv`.
+
+    Parameters
+    ----------
+    S : ndarray, shape (k,)
+        Singular values of ``J``, largest first.
+    rcond : float
+        The ``rcond`` that ``S[-1] / S[0]`` fell below.
+
+    Returns
+    -------
+    str
+        ``"J is singular (sigma_min/sigma_max = ... < rcond = ...): use ..."``.
+    """
+    return (f"J is singular (sigma_min/sigma_max = "
+            f"{S[-1] / S[0] if S[0] > 0 else 0.0:.3g} < rcond = {rcond:g}): "
+            "use inverse='dls', 'adjugate', 'tsvd' or 'transpose'")
 
 
 def pinv(J, rcond: float = 1e-10) -> np.ndarray:
@@ -52,10 +73,7 @@ def pinv(J, rcond: float = 1e-10) -> np.ndarray:
     """
     U, S, Vt = np.linalg.svd(J, full_matrices=False)
     if S[-1] <= rcond * S[0]:
-        raise SingularityError(
-            f"J is singular (sigma_min/sigma_max = "
-            f"{S[-1] / S[0] if S[0] > 0 else 0.0:.3g} < rcond = {rcond:g}): "
-            "use inverse='dls', 'adjugate', 'tsvd' or 'transpose'")
+        raise SingularityError(singular_message(S, rcond))
     return (Vt.T / S) @ U.T
 
 
@@ -156,10 +174,80 @@ def tsvd(J, tol: float = 1e-3) -> np.ndarray:
 
 #: Names accepted by :func:`make_inverse` (and by the ``inverse`` argument of the laws).
 INVERSES = ("pinv", "transpose", "dls", "adjugate", "tsvd")
+#: The option each inverse uses (the transpose has none).
+_OPTION = {"pinv": "rcond", "dls": "damping", "adjugate": "eps", "tsvd": "tol"}
 
 
-def make_inverse(kind: str = "pinv", **options):
-    """Return a function ``J -> J^#`` for one of :data:`INVERSES`.
+@dataclass(frozen=True)
+class InverseOption:
+    """An inverse option of :data:`INVERSES` with its parameter: a callable ``J -> J^#``.
+
+    Only the field of its ``kind`` is used (and validated); the others keep their defaults.
+
+    Parameters
+    ----------
+    kind : {'pinv', 'transpose', 'dls', 'adjugate', 'tsvd'}, optional
+        :func:`pinv` (eq. 21), :func:`transpose` (eq. 12), :func:`dls` (eq. 48),
+        :func:`adjugate_saturated` (eq. 49) or :func:`tsvd`; default ``'pinv'``.
+    rcond : float, optional
+        Of ``pinv``: smallest accepted ``sigma_min / sigma_max``; default 1e-10.
+    damping : float, optional
+        Of ``dls``: the lambda of eq. 48; default 0.01.
+    eps : float, optional
+        Of ``adjugate``: the saturation of eq. 49; default 1e6.
+    tol : float, optional
+        Of ``tsvd``: the absolute singular-value threshold; default 1e-3.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When ``kind`` is unknown or its option is not a finite number > 0.
+    """
+
+    kind: str = "pinv"
+    rcond: float = 1e-10
+    damping: float = 0.01
+    eps: float = 1e6
+    tol: float = 1e-3
+
+    def __post_init__(self):
+        choice("inverse", self.kind, INVERSES)
+        name = _OPTION.get(self.kind)
+        if name is not None:
+            object.__setattr__(self, name, positive(name, getattr(self, name)))
+
+    def __call__(self, J) -> np.ndarray:
+        """``J^#``.
+
+        Parameters
+        ----------
+        J : array_like, shape (m, n)
+            The matrix to invert, typically ``J_s``.
+
+        Returns
+        -------
+        ndarray, shape (n, m)
+            The inverse of this option.
+
+        Raises
+        ------
+        smcvs.errors.SingularityError
+            With ``kind='pinv'`` when ``J`` loses rank.
+        """
+        kind = self.kind
+        if kind == "pinv":
+            return pinv(J, self.rcond)
+        if kind == "transpose":
+            return transpose(J)
+        if kind == "dls":
+            return dls(J, self.damping)
+        if kind == "adjugate":
+            return adjugate_saturated(J, self.eps)
+        return tsvd(J, self.tol)
+
+
+def make_inverse(kind: str = "pinv", **options) -> InverseOption:
+    """Return the inverse option ``J -> J^#`` of one of :data:`INVERSES`.
 
     Parameters
     ----------
@@ -172,8 +260,9 @@ def make_inverse(kind: str = "pinv", **options):
 
     Returns
     -------
-    callable
-        ``J -> J^#``, mapping an (m, n) array to an (n, m) array.
+    InverseOption
+        Callable ``J -> J^#``, mapping an (m, n) array to an (n, m) array, with its ``kind``
+        and option as attributes.
 
     Raises
     ------
@@ -181,16 +270,5 @@ def make_inverse(kind: str = "pinv", **options):
         When ``kind`` is unknown or the option it uses is not a finite number > 0.
     """
     choice("inverse", kind, INVERSES)
-    if kind == "pinv":
-        rcond = positive("rcond", options.get("rcond", 1e-10))
-        return lambda J: pinv(J, rcond)
-    if kind == "transpose":
-        return transpose
-    if kind == "dls":
-        lam = positive("damping", options.get("damping", 0.01))
-        return lambda J: dls(J, lam)
-    if kind == "adjugate":
-        eps = positive("eps", options.get("eps", 1e6))
-        return lambda J: adjugate_saturated(J, eps)
-    tol = positive("tol", options.get("tol", 1e-3))
-    return lambda J: tsvd(J, tol)
+    name = _OPTION.get(kind)
+    return InverseOption(kind, **({name: options[name]} if name in options else {}))

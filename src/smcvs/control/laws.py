@@ -109,6 +109,11 @@ class SlidingModeVS:
         option of Sec. 7.2 (``'dls'``, ``'adjugate'``, ``'tsvd'``).
     **inverse_options
         Options of :func:`smcvs.control.inverses.make_inverse`.
+
+    Attributes
+    ----------
+    inverse_option : smcvs.control.inverses.InverseOption
+        The inverse used in place of ``J_s^+``, with its kind and option.
     """
 
     def __init__(self, surface: SlidingSurface, u_plus: float, inverse: str = "pinv",
@@ -116,7 +121,7 @@ class SlidingModeVS:
         self.surface = surface
         self.u_plus = positive("u_plus", u_plus)
         self.inverse = inverse
-        self._inv = make_inverse(inverse, **inverse_options)
+        self.inverse_option = make_inverse(inverse, **inverse_options)
         self.order = surface.order
         self.u_plus_schedule = None  # optional callable phi -> u+ (adaptive gains)
 
@@ -168,7 +173,7 @@ class SlidingModeVS:
         J = as_matrix("J", m.J, (m.e.shape[0], None))
         phi = self.phi(m)
         u_plus = self.u_plus if self.u_plus_schedule is None else self.u_plus_schedule(phi)
-        return -(u_plus / self.surface.lg_scale) * (self._inv(J) @ sign(phi))
+        return -(u_plus / self.surface.lg_scale) * (self.inverse_option(J) @ sign(phi))
 
 
 class ContinuousVS:
@@ -191,6 +196,11 @@ class ContinuousVS:
         the pseudoinverse of the paper).
     **inverse_options
         Options of that inverse (``rcond``, ``damping``, ``eps``, ``tol``).
+
+    Attributes
+    ----------
+    inverse_option : smcvs.control.inverses.InverseOption
+        The inverse used in place of ``J_s^+``, with its kind and option.
     """
 
     def __init__(self, order: str, Ka: float | None = None, Kj1: float | None = None,
@@ -203,7 +213,7 @@ class ContinuousVS:
         else:
             self.surface = SlidingSurface.jerk(Kj1, Kj2)
         self.inverse = inverse
-        self._inv = make_inverse(inverse, **inverse_options)
+        self.inverse_option = make_inverse(inverse, **inverse_options)
 
     @property
     def needs_second_order(self) -> bool:
@@ -250,7 +260,7 @@ class ContinuousVS:
             With ``inverse='pinv'`` when ``J`` loses rank.
         """
         J = as_matrix("J", m.J, (m.e.shape[0], None))
-        Jinv = self._inv(J)
+        Jinv = self.inverse_option(J)
         if self.order == "vel":
             if self.target_motion == "given":
                 m.require("de_dt")

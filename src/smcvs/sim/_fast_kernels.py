@@ -2,7 +2,12 @@
 modelling errors, the control laws and the fixed-step loop, with no allocation per step.
 
 Every kernel mirrors one function of the reference (NumPy) path, formula for formula and in the
-same order of floating-point operations:
+same order of floating-point operations. The scalar formulas that both paths evaluate element by
+element are not rewritten here: the kernels compile the reference's own functions
+(:func:`smcvs.spatial.sinc`, :func:`~smcvs.spatial.rate_step` and
+:func:`~smcvs.spatial.rate_points` of ``J_s' q'``,
+:func:`smcvs.sim.targets.ellipsoidal_compact_pose`, :func:`smcvs.sim.errors.signed_error` and
+:func:`~smcvs.sim.errors.executed_command`) with Numba.
 
 ============================  =================================================================
 kernel                        reference
@@ -28,216 +33,46 @@ workspace is four arrays of named slots, ``M4`` (4x4), ``M6`` (6x6), ``M3`` (3x3
 (vectors of 6); kernels address slots by index (``M4[M4_FE, i, j]``) rather than by views,
 because every view costs a reference count (about 10 ns) and a step makes hundreds of them.
 
-Rounding like the reference
----------------------------
-The SMC starts *on* its sliding surface (Sec. 9.1 vii): ``phi(0)`` is rounding noise, so
-``sign(phi(0))``, and the whole trajectory, is decided by the last bits of ``e``, ``e'``, ``e''``.
-To give the same trajectories the kernels round like NumPy. NumPy sends every ``@`` to OpenBLAS,
-whose small kernels on x86-64 with FMA compute
-
-* matrix and dot products as one FMA chain along ``k`` (:func:`mm4`, :func:`mm6`, :func:`dot6`);
-* ``A @ x`` for a C-ordered 6x6 ``A`` (``dgemv_t``) as ``((p0+p2)+(p1+p3)) + fma(a4,x4,p5)``
-  with ``pk = a_k x_k`` (:func:`gemv6`), and ``A.T @ x`` (``dgemv_n``) as in :func:`gemv6_t`.
-
-:func:`smcvs.sim.fast.blas_compatible` checks these against NumPy at run time. Everything else
-keeps the reference's order of operations (no fast-math: LLVM neither reorders nor contracts).
-``x ** 2`` on a NumPy scalar is libm's ``pow`` (not always correctly rounded): :func:`thetau`
-calls ``pow`` with a run-time exponent (``fp[F_TWO]``) so that LLVM keeps the call.
-
-The inverse of the law
-----------------------
-``J_s`` is square (6x6) and, past the loop's singularity check, nonsingular, so ``J_s^+ =
-J_s^-1``: the default (``pinv_method = 0``) inverts it by LU with partial pivoting and decides
-the reference's rule ``sigma_min / sigma_max <= rcond`` (``SingularityError``) from the bound
-``sigma_min / sigma_max >= 1 / (|J|_F |J^-1|_F)``, with an exact SVD when the bound cannot
-decide. ``pinv_method = 1`` uses the SVD (one-sided Jacobi, :func:`svd_jacobi`) every step,
-``pinv_method = 2`` LAPACK's ``gesdd`` through ``np.linalg.svd``: the reference's own routine, bit
-for bit, but it allocates. The three agree to rounding (about ``kappa * 1e-16``).
-
-The loop's check ``sigma_min / sigma_max < min_sigma_ratio`` (``left-workspace``) runs on the
-bounds of Weyl's inequality (``|sigma_i(J) - sigma_i(J_ref)| <= |J - J_ref|_F``)
-relative to the last exact SVD, which is redone whenever they cannot decide: the same decision as
-an SVD per step, for a Frobenius norm per step.
+The parts: :mod:`smcvs.sim._fast_layout` (the model's and workspace's slots),
+:mod:`smcvs.sim._fast_blas` (FMA and the products in the rounding of NumPy's BLAS, which
+:func:`smcvs.sim.fast.blas_compatible` checks), :mod:`smcvs.sim._fast_linalg` (singular values,
+the law's inverse, the singularity check) and this module (everything else, and the loop).
+Everything keeps the reference's order of operations (no fast-math: LLVM neither reorders nor
+contracts). ``x ** 2`` on a NumPy scalar is libm's ``pow`` (not always correctly rounded):
+:func:`thetau` calls ``pow`` with a run-time exponent (``fp[F_TWO]``) so that LLVM keeps the call.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
-from llvmlite import ir
 from numba import njit
-from numba.core import cgutils, types
-from numba.extending import intrinsic
 
-# --------------------------------------------------------------------------------------------
-# The model: flags, parameters, and the slots its matrices and vectors are copied into
-# --------------------------------------------------------------------------------------------
-#: ip, int64 flags
-I_ORDER, I_FAMILY, I_INVERSE, I_SURFACE, I_SECOND, I_TARGET, I_ESTIMATE, I_ANY_MODEL, \
-    I_JOINT_ERR, I_JAC_ERR, I_TM_ERR, I_LOWLEVEL, I_SPEED, I_PINV_METHOD, I_DH_ERR, \
-    I_CVE_UR0, I_CVEB_UR0 = range(17)
-N_IP = 17
-#: fp, float64 parameters
-F_TS, F_UPLUS, F_K1, F_K2, F_LG, F_RCOND, F_HT, F_HJ, F_MINSIG, F_TWO = range(10)
-N_FP = 10
-#: DH, shape (2, 6, 5): [true robot, controller's robot] x joint x [d, a, offset, cos, sin alpha]
-DH_TRUE, DH_MODEL = 0, 1
+from .. import spatial
+from . import _fast_blas, _fast_layout, _fast_linalg
+from . import errors as _errors
+from . import targets as _targets
+from ._fast_blas import dot6, fma, gemv6, gemv6_t, mm3, mm4, mm4h, mm6, square  # noqa: F401
+from ._fast_layout import *  # noqa: F403 (the slot constants, frozen into the kernels)
+from ._fast_linalg import inverse, singular_configuration
 
-VEL, ACC, JERK = 0, 1, 2
-SMC, CONTINUOUS = 0, 1
-PINV, TRANSPOSE = 0, 1
-STATIC, ELLIPSOIDAL = 0, 1
-ST_OK, ST_NONFINITE_STATE, ST_SPEED, ST_SINGULAR_CONFIG, ST_SINGULAR, ST_NONFINITE_CMD = range(6)
-
-# --- 4x4 slots: frames F_M_0..F_M_6 (0..6), the model's transforms, scratch
-M4_BASE, M4_TOOL, M4_EMC, M4_FMCS0, M4_OMCS = 7, 8, 9, 10, 11
-N_MODEL_M4 = 5                      # model mats (base, tool, eMc, static F_M_C*, oMcs) -> 7..11
-M4_A, M4_FE, M4_FMC, M4_CSMC, M4_FMCS, M4_FMCS_P, M4_FMCS_M, M4_INV, M4_INV_P, M4_INV_M, \
-    M4_POSE, M4_FMC_H = range(12, 24)
-N_M4 = 24
-# --- 6x6 slots: the model's (true cVe, controller's cVe, j_e P), then scratch
-M6_CVE, M6_CVE_B, M6_JEPP = 0, 1, 2
-N_MODEL_M6 = 3
-M6_L, M6_LT, M6_LC, M6_EJE, M6_EJE_H, M6_J0, M6_J, M6_JP, M6_JM, M6_D, M6_JB, M6_JINV, \
-    M6_SVW, M6_SVV, M6_JPREV, M6_LU = range(3, 19)
-N_M6 = 19
-# --- 3x3 scratch
-M3_RX, M3_RY, M3_RZ, M3_RXY, M3_S, M3_SS, M3_B = range(7)
-N_M3 = 7
-# --- vectors: the model's (initial state, speed stop, error patterns), then scratch
-V_Q0, V_QD0, V_QDD0, V_QDSTOP, V_QEP, V_TMP, V_CEP, V_CGP = range(8)
-N_MODEL_V = 8
-V_Q, V_QD, V_QDD, V_S, V_SP, V_SM, V_EDOT, V_EDDOT, V_DEDT, V_DDEDT, V_JDQ, V_QH, V_QP, V_QM, \
-    V_PHI, V_SGN, V_U, V_UA, V_T1, V_T2, V_X, V_JDQB, V_DEDTB, V_DDEDTB, V_SIG, V_PIV, \
-    V_CHECK = range(8, 35)
-N_V = 35
-# V_CHECK holds the singularity-check state: [valid, sigma_lo, sigma_hi, exact SVDs, 0, 0]
-
-# --- record columns (one row per sample t_k)
-R_Q, R_QD, R_QDD, R_CAM, R_TGT, R_E, R_EDOT, R_PHI, R_CMD = 0, 6, 12, 18, 24, 27, 33, 39, 45
-N_REC = 51
-#: length of the per-run output: final q, q', q'', the true and believed J_s, counters
-N_OUT = 18 + 72 + 2
-
-
-# --------------------------------------------------------------------------------------------
-# Fused multiply-add and the products in the rounding of NumPy's BLAS
-# --------------------------------------------------------------------------------------------
-@intrinsic
-def fma(typingctx, a, b, c):
-    """``a*b + c`` rounded once (LLVM's ``llvm.fma.f64``: the FMA instruction)."""
-    sig = types.float64(types.float64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):
-        dbl = ir.DoubleType()
-        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(dbl, [dbl] * 3),
-                                            "llvm.fma.f64")
-        vals = [context.cast(builder, v, t, types.float64) for v, t in zip(args, signature.args)]
-        return builder.call(fn, vals)
-
-    return sig, codegen
-
-
-@njit(cache=True, inline="always")
-def mm4(M, a, b, c):
-    """``M[c] = M[a] @ M[b]`` (4x4; one FMA chain along k per entry; ``c`` not ``a`` or ``b``)."""
-    for i in range(4):
-        x0, x1, x2, x3 = M[a, i, 0], M[a, i, 1], M[a, i, 2], M[a, i, 3]
-        for j in range(4):
-            M[c, i, j] = fma(x3, M[b, 3, j], fma(x2, M[b, 2, j], fma(x1, M[b, 1, j],
-                             fma(x0, M[b, 0, j], 0.0))))
-
-
-@njit(cache=True, inline="always")
-def mm4h(M, a, b, c):
-    """:func:`mm4` for homogeneous transforms (bottom rows exactly ``[0, 0, 0, 1]``, checked when
-    the model is built): the bottom row of the product is exactly ``[0, 0, 0, 1]``."""
-    for i in range(3):
-        x0, x1, x2, x3 = M[a, i, 0], M[a, i, 1], M[a, i, 2], M[a, i, 3]
-        for j in range(4):
-            M[c, i, j] = fma(x3, M[b, 3, j], fma(x2, M[b, 2, j], fma(x1, M[b, 1, j],
-                             fma(x0, M[b, 0, j], 0.0))))
-    M[c, 3, 0] = 0.0
-    M[c, 3, 1] = 0.0
-    M[c, 3, 2] = 0.0
-    M[c, 3, 3] = 1.0
-
-
-@njit(cache=True, inline="always")
-def mm3(M, a, b, c):
-    """``M[c] = M[a] @ M[b]`` (3x3)."""
-    for i in range(3):
-        x0, x1, x2 = M[a, i, 0], M[a, i, 1], M[a, i, 2]
-        for j in range(3):
-            M[c, i, j] = fma(x2, M[b, 2, j], fma(x1, M[b, 1, j], fma(x0, M[b, 0, j], 0.0)))
-
-
-@njit(cache=True, inline="always")
-def mm6(M, a, b, c):
-    """``M[c] = M[a] @ M[b]`` (6x6)."""
-    for i in range(6):
-        x0, x1, x2 = M[a, i, 0], M[a, i, 1], M[a, i, 2]
-        x3, x4, x5 = M[a, i, 3], M[a, i, 4], M[a, i, 5]
-        for j in range(6):
-            M[c, i, j] = fma(x5, M[b, 5, j], fma(x4, M[b, 4, j], fma(x3, M[b, 3, j], fma(
-                x2, M[b, 2, j], fma(x1, M[b, 1, j], fma(x0, M[b, 0, j], 0.0))))))
-
-
-@njit(cache=True, inline="always")
-def dot6(V, x, y):
-    """``V[x] @ V[y]`` (one FMA chain: OpenBLAS's ddot on short vectors)."""
-    acc = 0.0
-    for i in range(6):
-        acc = fma(V[x, i], V[y, i], acc)
-    return acc
-
-
-@njit(cache=True, inline="always")
-def gemv6(M, a, V, x, y):
-    """``V[y] = M[a] @ V[x]`` for a C-ordered 6x6 matrix (OpenBLAS ``dgemv_t``'s rounding)."""
-    x0, x1, x2, x3, x4, x5 = V[x, 0], V[x, 1], V[x, 2], V[x, 3], V[x, 4], V[x, 5]
-    for i in range(6):
-        V[y, i] = ((M[a, i, 0] * x0 + M[a, i, 2] * x2) + (M[a, i, 1] * x1 + M[a, i, 3] * x3)) \
-            + fma(M[a, i, 4], x4, M[a, i, 5] * x5)
-
-
-@njit(cache=True, inline="always")
-def gemv6_t(M, a, V, x, y):
-    """``V[y] = M[a].T @ V[x]`` (OpenBLAS ``dgemv_n``'s rounding)."""
-    x0, x1, x2, x3, x4, x5 = V[x, 0], V[x, 1], V[x, 2], V[x, 3], V[x, 4], V[x, 5]
-    for j in range(4):
-        V[y, j] = fma(M[a, 3, j], x3, fma(M[a, 2, j], x2, fma(M[a, 0, j], x0, M[a, 1, j] * x1))) \
-            + fma(M[a, 4, j], x4, M[a, 5, j] * x5)
-    for j in range(4, 6):
-        V[y, j] = fma(M[a, 5, j], x5, fma(M[a, 4, j], x4, fma(M[a, 3, j], x3, fma(
-            M[a, 2, j], x2, fma(M[a, 1, j], x1, fma(M[a, 0, j], x0, 0.0))))))
-
+# The scalar formulas the reference path also calls (plain Python there), compiled here: one
+# source for both paths, the same IEEE operations in the same order.
+_shared = njit(cache=True, inline="always")
+rate_step = _shared(spatial.rate_step)               # J_s' q' (eq. 4): step and denominator
+rate_points = _shared(spatial.rate_points)           # J_s' q': q +- d q'
+ellipsoidal_compact_pose = _shared(_targets.ellipsoidal_compact_pose)   # Sec. 10.1 v
+signed_error = _shared(_errors.signed_error)         # x + c p o |x| (eqs. 61, Sec. 11.3)
+executed_command = _shared(_errors.executed_command)  # u + c_e p o |u| + c_g p o u (59-60)
 
 # --------------------------------------------------------------------------------------------
 # Spatial maths (smcvs.spatial)
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, inline="always")
-def square(x, two):
-    """``x ** 2`` as NumPy computes it for a scalar: libm's ``pow(x, 2)``. That is the correctly
-    rounded ``x * x`` except (glibc: error < 0.52 ulp) when ``x^2`` lies within 0.02 ulp of a
-    rounding tie; there, and near powers of two or outside the normal range, call ``pow``."""
-    p = x * x
-    if not 1e-290 < p < 1e290:
-        return x ** two
-    err = fma(x, x, -p)  # x^2 = p + err exactly
-    m, e = math.frexp(p)
-    if m == 0.5 or abs(err) > 0.46 * ((p / m) * 1.1102230246251565e-16):  # ulp = 2^(e-53)
-        return x ** two
-    return p
-
-
-@njit(cache=True, inline="always")
-def sinc(x):
-    """``sin(x)/x`` with its series near 0 (:func:`smcvs.spatial.sinc`)."""
-    if abs(x) < 1e-4:
-        return 1.0 - x * x / 6.0
-    return math.sin(x) / x
+#: ``sin(x)/x`` with its series near 0: :func:`smcvs.spatial.sinc`, compiled.
+sinc = _shared(spatial.sinc)
 
 
 @njit(cache=True, inline="always")
@@ -456,15 +291,9 @@ def rot_xyz(a, b, g, M3, M4, out):
 
 @njit(cache=True, inline="always")
 def ellipsoidal_pose(t, M3, M4, out):
-    """``M4[out] = F_M_O(t)``, the moving object of Sec. 10.1 v (``EllipsoidalTarget.pose``)."""
-    et, ct, st = math.exp(-t), math.cos(t), math.sin(t)
-    r = t - 1.0 + et * ct
-    x = 0.542 + 0.1 * ct + 0.01 * t + et * (0.1 - 0.09 * ct)
-    y = -0.15 * (st + et * ct - 1.0)
-    z = 0.105 + (t + et * ct) / 40.0
-    a = math.pi - 0.00763 * r
-    b = -0.00763 * r
-    g = math.pi / 2 + 0.061 * r
+    """``M4[out] = F_M_O(t)``, the moving object of Sec. 10.1 v (``EllipsoidalTarget.pose``,
+    the compact pose from :func:`smcvs.sim.targets.ellipsoidal_compact_pose`)."""
+    x, y, z, a, b, g = ellipsoidal_compact_pose(t)
     rot_xyz(a, b, g, M3, M4, out)
     M4[out, 0, 3] = x
     M4[out, 1, 3] = y
@@ -529,23 +358,24 @@ def belief_jacobian(V, qr, inv, truth_feature, ip, fp, DH, M3, M4, M6, out):
     if ip[I_JAC_ERR] != 0:
         for i in range(6):
             for j in range(6):
-                M6[out, i, j] = M6[out, i, j] + M6[M6_JEPP, i, j] * abs(M6[out, i, j])
+                M6[out, i, j] = signed_error(M6[out, i, j], M6[M6_JEPP, i, j])
 
 
 @njit(cache=True)
 def jdot_qdot(V, qr, qdr, inv, belief, ip, fp, DH, M3, M4, M6, out):
     """``V[out] = J_s' q'`` with the target frozen (eq. 4): central difference of ``J_s`` along
     ``q'``, step ``h / |q'|``, ``h = 1e-6`` (``PBVSTask.jdot_qdot``; ``ModelBelief.jdot_qdot``
-    with ``belief``)."""
+    with ``belief``): :func:`smcvs.spatial.jacobian_rate`'s :func:`~smcvs.spatial.rate_step`
+    and :func:`~smcvs.spatial.rate_points`, with ``|q'|`` and the product in the rounding of
+    NumPy's BLAS (:func:`dot6`, :func:`gemv6`)."""
     nrm = math.sqrt(dot6(V, qdr, qdr))
     if nrm == 0.0:
         for i in range(6):
             V[out, i] = 0.0
         return
-    dt = fp[F_HJ] / nrm
+    dt, den = rate_step(fp[F_HJ], nrm)
     for i in range(6):
-        V[V_QP, i] = V[qr, i] + dt * V[qdr, i]
-        V[V_QM, i] = V[qr, i] - dt * V[qdr, i]
+        V[V_QP, i], V[V_QM, i] = rate_points(V[qr, i], V[qdr, i], dt)
     if belief:
         belief_jacobian(V, V_QP, inv, False, ip, fp, DH, M3, M4, M6, M6_JP)
         belief_jacobian(V, V_QM, inv, False, ip, fp, DH, M3, M4, M6, M6_JM)
@@ -556,7 +386,6 @@ def jdot_qdot(V, qr, qdr, inv, belief, ip, fp, DH, M3, M4, M6, out):
         for j in range(6):
             M6[M6_D, i, j] = M6[M6_JP, i, j] - M6[M6_JM, i, j]
     gemv6(M6, M6_D, V, qdr, out)
-    den = 2.0 * dt
     for i in range(6):
         V[out, i] = V[out, i] / den
 
@@ -650,194 +479,8 @@ def belief_eval(ip, fp, DH, M3, M4, M6, V):
     tm = ip[I_TM_ERR] != 0
     for i in range(6):
         x, y = V[V_DEDT, i], V[V_DDEDT, i]
-        V[V_DEDTB, i] = x + V[V_TMP, i] * abs(x) if tm else x
-        V[V_DDEDTB, i] = y + V[V_TMP, i] * abs(y) if tm else y
-
-
-# --------------------------------------------------------------------------------------------
-# Singular values, the inverse and the loop's singularity check
-# --------------------------------------------------------------------------------------------
-@njit(cache=True)
-def svd_jacobi(M6, a, V):
-    """One-sided (Hestenes) Jacobi SVD of ``M6[a]``: ``M6[a] M6_SVV = M6_SVW`` with orthogonal
-    columns, ``V_SIG[j] = |M6_SVW[:, j]|`` (so ``U = W / sigma``). Rotations until every pair of
-    columns is orthogonal to 1e-15 (relative). Returns ``(sigma_min, sigma_max)``."""
-    W, Q = M6_SVW, M6_SVV
-    for i in range(6):
-        for j in range(6):
-            M6[W, i, j] = M6[a, i, j]
-            M6[Q, i, j] = 1.0 if i == j else 0.0
-    for sweep in range(40):
-        rotated = False
-        for p in range(5):
-            for r in range(p + 1, 6):
-                alpha = 0.0
-                beta = 0.0
-                gamma = 0.0
-                for i in range(6):
-                    wp, wr = M6[W, i, p], M6[W, i, r]
-                    alpha += wp * wp
-                    beta += wr * wr
-                    gamma += wp * wr
-                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
-                    continue
-                rotated = True
-                zeta = (beta - alpha) / (2.0 * gamma)
-                if abs(zeta) > 1e150:
-                    tn = 0.5 / zeta
-                else:
-                    tn = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                c = 1.0 / math.sqrt(1.0 + tn * tn)
-                s = c * tn
-                for i in range(6):
-                    wp, wr = M6[W, i, p], M6[W, i, r]
-                    M6[W, i, p] = c * wp - s * wr
-                    M6[W, i, r] = s * wp + c * wr
-                    vp, vr = M6[Q, i, p], M6[Q, i, r]
-                    M6[Q, i, p] = c * vp - s * vr
-                    M6[Q, i, r] = s * vp + c * vr
-        if not rotated:
-            break
-    lo, hi = np.inf, 0.0
-    for j in range(6):
-        acc = 0.0
-        for i in range(6):
-            acc += M6[W, i, j] * M6[W, i, j]
-        V[V_SIG, j] = math.sqrt(acc)
-        lo = min(lo, V[V_SIG, j])
-        hi = max(hi, V[V_SIG, j])
-    return lo, hi
-
-
-@njit(cache=True)
-def pinv_from_svd(M6, V, out):
-    """``M6[out] = V diag(1/sigma) U^T`` from :func:`svd_jacobi` (the reference's
-    ``(Vt.T / S) @ U.T`` with ``U = W / sigma``)."""
-    for i in range(6):
-        for l in range(6):
-            acc = 0.0
-            for j in range(6):
-                sj = V[V_SIG, j]
-                acc = fma(M6[M6_SVV, i, j] / sj, M6[M6_SVW, l, j] / sj, acc)
-            M6[out, i, l] = acc
-
-
-@njit(cache=True)
-def svd_lapack(M6, a, out, want_pinv):
-    """Singular values of ``M6[a]`` by LAPACK (``np.linalg.svd``, as the reference; allocates)
-    and, with ``want_pinv``, ``M6[out] = (Vt.T / S) @ U.T`` bit for bit. Returns
-    ``(sigma_min, sigma_max)``."""
-    U, S, Vt = np.linalg.svd(np.ascontiguousarray(M6[a]), full_matrices=False)
-    if want_pinv and S[5] > 0.0:
-        for i in range(6):
-            for l in range(6):
-                acc = 0.0
-                for j in range(6):
-                    acc = fma(Vt[j, i] / S[j], U[l, j], acc)
-                M6[out, i, l] = acc
-    return S[5], S[0]
-
-
-@njit(cache=True)
-def lu_inverse(M6, a, out, V):
-    """``M6[out] = M6[a]^-1`` by LU with partial pivoting (the pivots' reciprocals multiply);
-    returns ``(ok, |A|_F |A^-1|_F)``, ``ok`` False on an exact zero pivot."""
-    LU = M6_LU
-    nrm = 0.0
-    for i in range(6):
-        V[V_PIV, i] = i
-        for j in range(6):
-            x = M6[a, i, j]
-            M6[LU, i, j] = x
-            nrm += x * x
-    for c in range(6):
-        p, big = c, abs(M6[LU, c, c])
-        for r in range(c + 1, 6):
-            if abs(M6[LU, r, c]) > big:
-                p, big = r, abs(M6[LU, r, c])
-        if big == 0.0:
-            return False, np.inf
-        if p != c:
-            for j in range(6):
-                M6[LU, c, j], M6[LU, p, j] = M6[LU, p, j], M6[LU, c, j]
-            V[V_PIV, c], V[V_PIV, p] = V[V_PIV, p], V[V_PIV, c]
-        rp = 1.0 / M6[LU, c, c]
-        V[V_X, c] = rp  # reciprocal pivots, used by the back substitution
-        for r in range(c + 1, 6):
-            f = M6[LU, r, c] * rp
-            M6[LU, r, c] = f
-            for j in range(c + 1, 6):
-                M6[LU, r, j] -= f * M6[LU, c, j]
-    inrm = 0.0
-    for col in range(6):  # L U x = P e_col: forward (into out[:, col]), then back substitution
-        for r in range(6):
-            y = 1.0 if V[V_PIV, r] == col else 0.0
-            for k in range(r):
-                y -= M6[LU, r, k] * M6[out, k, col]
-            M6[out, r, col] = y
-        for r in range(5, -1, -1):
-            y = M6[out, r, col]
-            for k in range(r + 1, 6):
-                y -= M6[LU, r, k] * M6[out, k, col]
-            y *= V[V_X, r]
-            M6[out, r, col] = y
-            inrm += y * y
-    return True, math.sqrt(nrm) * math.sqrt(inrm)
-
-
-@njit(cache=True)
-def inverse(ip, fp, M6, V):
-    """``M6_JINV = J_s^+`` of the believed ``M6_JB`` (eq. 21); False when the reference's
-    ``pinv`` raises ``SingularityError`` (``sigma_min / sigma_max <= rcond``)."""
-    rcond = fp[F_RCOND]
-    method = ip[I_PINV_METHOD]
-    if method == 0:
-        ok, prod = lu_inverse(M6, M6_JB, M6_JINV, V)
-        # sigma_min / sigma_max >= 1 / (|J|_F |J^-1|_F) > 2 rcond: certainly not singular
-        if ok and np.isfinite(prod) and 1.0 / prod > 2.0 * rcond:
-            return True
-        method = 1
-    if method == 1:
-        lo, hi = svd_jacobi(M6, M6_JB, V)
-        if lo <= rcond * hi:
-            return False
-        pinv_from_svd(M6, V, M6_JINV)
-        return True
-    lo, hi = svd_lapack(M6, M6_JB, M6_JINV, True)
-    return not lo <= rcond * hi
-
-
-@njit(cache=True)
-def singular_configuration(ip, fp, M6, V):
-    """The loop's check ``sigma_min / sigma_max < min_sigma_ratio`` on the true ``M6_J``.
-
-    Weyl's inequality bounds the singular values by those of the last exactly decomposed
-    ``J_ref`` (``M6_JPREV``): ``|sigma_i(J) - sigma_i(J_ref)| <= |J - J_ref|_F``. When the bounds
-    cannot decide with a margin of 4, an exact SVD (Jacobi, or LAPACK with ``pinv_method = 2``)
-    decides and becomes the new reference.
-    """
-    ratio = fp[F_MINSIG]
-    C = V_CHECK
-    if V[C, 0] != 0.0:
-        dd = 0.0
-        for i in range(6):
-            for j in range(6):
-                x = M6[M6_J, i, j] - M6[M6_JPREV, i, j]
-                dd += x * x
-        d = math.sqrt(dd) * (1.0 + 1e-12)
-        lo, hi = V[C, 1] - d, V[C, 2] + d
-        if lo >= 4.0 * ratio * hi and hi < np.inf:
-            return False
-    if ip[I_PINV_METHOD] == 2:
-        lo, hi = svd_lapack(M6, M6_J, M6_J, False)
-    else:
-        lo, hi = svd_jacobi(M6, M6_J, V)
-    for i in range(6):
-        for j in range(6):
-            M6[M6_JPREV, i, j] = M6[M6_J, i, j]
-    V[C, 0], V[C, 1], V[C, 2] = 1.0, lo, hi
-    V[C, 3] += 1.0
-    return lo < ratio * hi
+        V[V_DEDTB, i] = signed_error(x, V[V_TMP, i]) if tm else x
+        V[V_DDEDTB, i] = signed_error(y, V[V_TMP, i]) if tm else y
 
 
 # --------------------------------------------------------------------------------------------
@@ -957,7 +600,7 @@ def step(k, ip, fp, DH, M3, M4, M6, V, rec):
         return ST_NONFINITE_CMD
     for i in range(6):
         u = V[V_U, i]
-        V[V_UA, i] = u + V[V_CEP, i] * abs(u) + V[V_CGP, i] * u if ip[I_LOWLEVEL] != 0 else u
+        V[V_UA, i] = executed_command(u, V[V_CEP, i], V[V_CGP, i]) if ip[I_LOWLEVEL] != 0 else u
     order = ip[I_ORDER]
     for i in range(6):  # hold: the executed command is the state during the coming step
         if order == VEL:
@@ -1013,3 +656,50 @@ def run_one(ip, fp, DH, mats, cve, vecs, jepp, n_steps, rec, out):
             out[54 + 6 * i + j] = M6[M6_JB, i, j]
     out[90] = V[V_CHECK, 3]
     return status, k
+
+
+# --------------------------------------------------------------------------------------------
+# Numba's cache and the shared formulas
+# --------------------------------------------------------------------------------------------
+#: The reference's functions compiled into the kernels (see the module notes).
+SHARED_FORMULAS = (spatial.sinc, spatial.rate_step, spatial.rate_points,
+                   _targets.ellipsoidal_compact_pose, _errors.signed_error,
+                   _errors.executed_command)
+#: The modules of the kernels; a kernel compiled from one of them inlines or links the others.
+_MODULES = (_fast_layout, _fast_blas, _fast_linalg)
+
+
+def _shared_digest() -> str:
+    """SHA-256 of the kernels' sources: the code (bytecode and constants) of
+    :data:`SHARED_FORMULAS` and the text of the kernel modules."""
+    h = hashlib.sha256()
+    for f in SHARED_FORMULAS:
+        h.update(f.__code__.co_code)
+        h.update(repr(f.__code__.co_consts).encode())
+    for mod in _MODULES + (globals(),):
+        path = mod["__file__"] if isinstance(mod, dict) else mod.__file__
+        h.update(Path(path).read_bytes())
+    return h.hexdigest()
+
+
+def _flush_stale_cache() -> None:
+    """Numba keys a cached kernel on its own source file only: a change to a shared formula or
+    to another kernel module would leave the kernels compiled with the old code. Keep the
+    digest of all of them beside the cache and empty the kernels' cache indexes when it
+    changes (they then compile once again)."""
+    dispatchers = [f for mod in (vars(m) for m in _MODULES) for f in mod.values()]
+    dispatchers += list(globals().values())
+    dispatchers = [f for f in dispatchers if hasattr(f, "_cache") and hasattr(f, "py_func")]
+    try:
+        stamp = Path(run_one._cache.cache_path) / "_fast_kernels.sources.sha256"
+        digest = _shared_digest()
+        if stamp.exists() and stamp.read_text() == digest:
+            return
+        for f in dispatchers:
+            f._cache.flush()
+        stamp.write_text(digest)
+    except (AttributeError, OSError):  # no cache (or not writable): nothing stale to keep
+        pass
+
+
+_flush_stale_cache()

@@ -35,16 +35,93 @@ import numpy as np
 from .._validate import finite, nonnegative
 from ..control.laws import Measurement
 from ..errors import ParameterError
-from ..spatial import matrix_to_pose, pose_to_matrix
+from ..spatial import jacobian_rate, matrix_to_pose, pose_to_matrix
 
-__all__ = ["ERROR_NAMES", "P_JOINT", "P_D", "P_A", "P_CAMERA_T", "P_CAMERA_R", "ModelErrors",
-           "ModelBelief", "parse_error"]
+__all__ = ["ERROR_NAMES", "P_JOINT", "P_D", "P_A", "P_CAMERA_T", "P_CAMERA_R", "signed_error",
+           "executed_command", "LowLevelError", "ModelErrors", "ModelBelief", "parse_error"]
 
 P_JOINT = np.array([-1.0, 1.0, -1.0, -1.0, -1.0, 1.0])
 P_D = np.array([-1.0, -1.0, 1.0, -1.0, 1.0, 1.0])
 P_A = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0])
 P_CAMERA_T = np.array([1.0, -1.0, 1.0])
 P_CAMERA_R = np.array([1.0, -1.0, -1.0])
+
+# The two formulas of the errors, plain Python on purpose: the reference path calls them on NumPy
+# arrays, the compiled fast path (smcvs.sim._fast_kernels) compiles these same functions with
+# Numba and calls them element by element, in the same order of IEEE operations.
+
+def signed_error(x, cp):
+    """``x + c p o |x|``: a magnitude ``c`` times a sign pattern ``p``, relative to ``|x|``.
+
+    The form of eqs. 59-61 (``c_e``, ``t_e``), 63 (``DH_e``) and of the Jacobian error of
+    Sec. 11.3 (``j_e P``).
+
+    Parameters
+    ----------
+    x : float or ndarray
+        The true value (element-wise).
+    cp : float or ndarray
+        ``c p`` (or ``j_e P``), broadcast against ``x``.
+
+    Returns
+    -------
+    float or ndarray
+        ``x + cp * |x|``.
+    """
+    return x + cp * abs(x)
+
+
+def executed_command(u, cep, cgp):
+    """The low-level loop's execution of a command: ``u + c_e p o |u| + c_g p o u`` (eqs. 59-60).
+
+    Parameters
+    ----------
+    u : float or ndarray
+        The commanded ``u_c`` (element-wise).
+    cep, cgp : float or ndarray
+        ``c_e p`` (the printed, sign-dependent error) and ``c_g p`` (the per-joint gain error).
+
+    Returns
+    -------
+    float or ndarray
+        The executed command.
+    """
+    return u + cep * abs(u) + cgp * u
+
+
+@dataclass(frozen=True)
+class LowLevelError:
+    """The plant's low-level hook of eqs. 59-60: ``u -> u + c_e p o |u| + c_g p o u``.
+
+    A callable object (:meth:`ModelErrors.lowlevel` builds it) whose magnitudes the fast path
+    reads.
+
+    Parameters
+    ----------
+    c_e : float, optional
+        ``c_e`` of eqs. 59-60 as printed (``low-level``); default 0.
+    c_g : float, optional
+        ``c_e`` read as a per-joint gain error (``low-level-gain``); default 0.
+    """
+
+    c_e: float = 0.0
+    c_g: float = 0.0
+
+    def __call__(self, u) -> np.ndarray:
+        """The executed command.
+
+        Parameters
+        ----------
+        u : ndarray, shape (6,)
+            The commanded ``u_c``.
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            ``u + c_e p o |u| + c_g p o u`` (:func:`executed_command`).
+        """
+        return executed_command(u, self.c_e * P_JOINT, self.c_g * P_JOINT)
+
 
 #: CLI name -> attribute of :class:`ModelErrors`.
 ERROR_NAMES = {
@@ -146,14 +223,19 @@ class ModelErrors:
                    ("camera_translation", "camera_rotation", "dh", "joint", "jacobian"))
 
     # --- the pieces -----------------------------------------------------------------------
-    def lowlevel(self):
-        """The plant's low-level hook ``u -> u + c_e p o |u| + c_g p o u`` (or None)."""
+    def lowlevel(self) -> LowLevelError | None:
+        """The plant's low-level hook ``u -> u + c_e p o |u| + c_g p o u`` (or None).
+
+        Returns
+        -------
+        LowLevelError or None
+            The hook with ``c_e = low_level`` and ``c_g = low_level_gain``; None when both
+            are 0 (an ideal low-level loop).
+        """
         ce, cg = self.low_level, self.low_level_gain
         if ce == 0.0 and cg == 0.0:
             return None
-        def hook(u, ce=ce, cg=cg):
-            return u + ce * P_JOINT * np.abs(u) + cg * P_JOINT * u
-        return hook
+        return LowLevelError(ce, cg)
 
     def corrupt_target_motion(self, x: np.ndarray) -> np.ndarray:
         """Eq. 61 on a target-motion estimate.
@@ -169,7 +251,7 @@ class ModelErrors:
         ndarray, shape (6,)
             ``x + t_e p o |x|``; ``x`` itself when ``target_motion`` is 0.
         """
-        return x if self.target_motion == 0.0 else x + self.target_motion * P_JOINT * np.abs(x)
+        return x if self.target_motion == 0.0 else signed_error(x, self.target_motion * P_JOINT)
 
     def model_cMe(self, cMe: np.ndarray) -> np.ndarray:
         """Eq. 62 on the compact pose of ``cMe``.
@@ -208,8 +290,8 @@ class ModelErrors:
         """
         if self.dh == 0.0:
             return robot
-        return robot.with_lengths(d=robot.d + self.dh * P_D * np.abs(robot.d),
-                                  a=robot.a + self.dh * P_A * np.abs(robot.a))
+        return robot.with_lengths(d=signed_error(robot.d, self.dh * P_D),
+                                  a=signed_error(robot.a, self.dh * P_A))
 
     def model_q(self, q: np.ndarray) -> np.ndarray:
         """Eq. 64 on the controller's joint reading.
@@ -241,7 +323,7 @@ class ModelErrors:
         """
         if self.jacobian == 0.0:
             return J
-        return J + self.jacobian * np.outer(P_JOINT, P_JOINT) * np.abs(J)
+        return signed_error(J, self.jacobian * np.outer(P_JOINT, P_JOINT))
 
 
 class ModelBelief:
@@ -324,7 +406,6 @@ class ModelBelief:
         ndarray, shape (6,)
             The model's ``J_s' q'`` (eq. 4); zeros when ``q' = 0``.
         """
-        from ..control.derivatives import jacobian_rate
         if not np.any(np.asarray(qd, dtype=float)):
             return np.zeros(6)
         return jacobian_rate(lambda x: self.jacobian(x, fMcs), q, qd, h)

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import choice, positive
+from ..control.inverses import singular_message
 from . import _fast_kernels as K
 from .loop import IdealBelief, SimResult
 
@@ -126,26 +127,6 @@ def _dh_table(robot) -> np.ndarray:
                       math.sin(robot.alpha[i])] for i in range(robot.n)], dtype=float)
 
 
-def _rcond(controller) -> float:
-    """``rcond`` of the controller's pseudoinverse (the closure of ``make_inverse('pinv')``)."""
-    f = controller._inv
-    cells = dict(zip(f.__code__.co_freevars, (c.cell_contents for c in (f.__closure__ or ()))))
-    if "rcond" not in cells:
-        raise Unsupported("cannot read rcond of the controller's pseudoinverse")
-    return float(cells["rcond"])
-
-
-def _lowlevel_of(plant, errors):
-    """``(c_e, c_g)`` of the plant's low-level hook, which must be ``errors.lowlevel()``."""
-    hook = plant.lowlevel
-    if hook is None:
-        return 0.0, 0.0
-    if getattr(hook, "__qualname__", "") != "ModelErrors.lowlevel.<locals>.hook":
-        raise Unsupported("the plant has a user low-level hook")
-    ce, cg = hook.__defaults__
-    return float(ce), float(cg)
-
-
 def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: float = 2.0,
                pinv: str = "lu") -> FastModel:
     """Read the model arrays of one run from a :class:`~smcvs.scenarios.paper.RunSetup`.
@@ -180,7 +161,7 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
     from ..control.laws import ContinuousVS, SlidingModeVS
     from ..robot.dh import DHRobot
     from ..vision.pbvs import PBVSTask
-    from .errors import P_JOINT, ModelBelief, ModelErrors
+    from .errors import P_JOINT, LowLevelError, ModelBelief, ModelErrors
     from .oracle import TaskOracle
     from .plant import KinematicPlant
     from .targets import EllipsoidalTarget, StaticTarget
@@ -192,17 +173,18 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
     fp = np.zeros(K.N_FP)
     # --- controller
     if type(ctrl) is SlidingModeVS:
-        if ctrl.inverse not in ("pinv", "transpose"):
-            raise Unsupported(f"inverse {ctrl.inverse!r} (the fast path has pinv and transpose)")
+        kind = ctrl.inverse_option.kind
+        if kind not in ("pinv", "transpose"):
+            raise Unsupported(f"inverse {kind!r} (the fast path has pinv and transpose)")
         if ctrl.u_plus_schedule is not None:
             raise Unsupported("an adaptive switching gain (u_plus_schedule)")
         ip[K.I_FAMILY] = K.SMC
-        ip[K.I_INVERSE] = K.PINV if ctrl.inverse == "pinv" else K.TRANSPOSE
+        ip[K.I_INVERSE] = K.PINV if kind == "pinv" else K.TRANSPOSE
         fp[K.F_UPLUS] = ctrl.u_plus
         fp[K.F_LG] = ctrl.surface.lg_scale
     elif type(ctrl) is ContinuousVS:
-        if ctrl.inverse != "pinv":
-            raise Unsupported(f"inverse {ctrl.inverse!r} in a continuous law")
+        if ctrl.inverse_option.kind != "pinv":
+            raise Unsupported(f"inverse {ctrl.inverse_option.kind!r} in a continuous law")
         ip[K.I_FAMILY] = K.CONTINUOUS
         ip[K.I_INVERSE] = K.PINV
         ip[K.I_ESTIMATE] = int(ctrl.target_motion == "estimate")
@@ -212,7 +194,7 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
     surface = ctrl.surface
     ip[K.I_SURFACE] = _ORDER[surface.order]
     fp[K.F_K1], fp[K.F_K2] = surface.K1, surface.K2
-    fp[K.F_RCOND] = _rcond(ctrl) if ip[K.I_INVERSE] == K.PINV else 1e-10
+    fp[K.F_RCOND] = ctrl.inverse_option.rcond if ip[K.I_INVERSE] == K.PINV else 1e-10
     ip[K.I_SECOND] = int(bool(getattr(ctrl, "needs_second_order", True)))
     ip[K.I_PINV_METHOD] = _PINV[pinv]
     # --- the true task
@@ -274,8 +256,11 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
     if type(plant) is not KinematicPlant or plant.q.shape != (6,):
         raise Unsupported("a plant other than the 6-joint KinematicPlant")
     ip[K.I_ORDER] = _ORDER[plant.order]
-    ce, cg = _lowlevel_of(plant, errors)
-    ip[K.I_LOWLEVEL] = int(plant.lowlevel is not None)
+    hook = plant.lowlevel
+    if hook is not None and type(hook) is not LowLevelError:
+        raise Unsupported("the plant has a user low-level hook")
+    ce, cg = (0.0, 0.0) if hook is None else (hook.c_e, hook.c_g)
+    ip[K.I_LOWLEVEL] = int(hook is not None)
     vecs = np.zeros((K.N_MODEL_V, 6))
     vecs[K.V_Q0], vecs[K.V_QD0], vecs[K.V_QDD0] = plant.q, plant.qd, plant.qdd
     qd_max = getattr(robot, "qd_max", None)
@@ -333,8 +318,7 @@ def _message(code: int, k: int, ts: float, model: FastModel, out: np.ndarray) ->
         sv = np.linalg.svd(out[3 * n:3 * n + 36].reshape(6, 6), compute_uv=False)
         return f"singular configuration at t = {t:.4f} s (sigma ratio {sv[-1] / sv[0]:.2e})"
     S = np.linalg.svd(out[3 * n + 36:3 * n + 72].reshape(6, 6), full_matrices=False)[1]
-    return (f"t = {t:.4f} s: J is singular (sigma_min/sigma_max = {S[-1] / S[0]:.3g} < "
-            f"rcond = {model.rcond:g}): use inverse='dls', 'adjugate', 'tsvd' or 'transpose'")
+    return f"t = {t:.4f} s: {singular_message(S, model.rcond)}"
 
 
 def _result(model: FastModel, rec: np.ndarray, n_steps: int, code: int, k: int,

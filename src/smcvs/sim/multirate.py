@@ -60,7 +60,7 @@ from .._validate import as_vector, choice, nonnegative, positive
 from ..control.derivatives import DerivativeEstimator
 from ..control.laws import Measurement
 from ..errors import ParameterError, SingularityError
-from ..spatial import thetau
+from ..spatial import jacobian_rate, thetau
 from ..vision.camera import CameraParameters
 from ..vision.markers import DetectionError, DotTracker, MarkerTarget, dot_centroids, render_image
 from ..vision.pose import PoseEstimationError, estimate_pose, pose_error
@@ -293,7 +293,6 @@ def _integrate(order, u, q_c, qd_c, qdd_c, dt):
 def _jdot_qdot(jacobian, q, feature, qd, h: float = 1e-6) -> np.ndarray:
     """The controller's ``J_s' q'`` (eq. 46): central difference of its ``J_s`` along ``q'``
     with the feature (hence ``L_s``) frozen at the latest measurement."""
-    from ..control.derivatives import jacobian_rate
     return jacobian_rate(lambda x: jacobian(x, feature), q, qd, h)
 
 

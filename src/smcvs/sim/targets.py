@@ -9,7 +9,7 @@ import numpy as np
 from .._validate import as_transform
 from ..spatial import pose_to_matrix
 
-__all__ = ["StaticTarget", "EllipsoidalTarget", "TARGETS"]
+__all__ = ["StaticTarget", "EllipsoidalTarget", "ellipsoidal_compact_pose", "TARGETS"]
 
 
 class StaticTarget:
@@ -52,6 +52,33 @@ class StaticTarget:
         return {"kind": "static", "fMo": self.fMo.tolist()}
 
 
+def ellipsoidal_compact_pose(t: float):
+    """The compact pose ``[x, y, z, a, b, g]`` of the moving object of Sec. 10.1 v at ``t``.
+
+    Plain Python on purpose: :class:`EllipsoidalTarget` calls it, and the compiled fast path
+    (``smcvs.sim._fast_kernels``) compiles this same function with Numba, so both evaluate the
+    same IEEE operations in the same order and give the same floats.
+
+    Parameters
+    ----------
+    t : float
+        Time (s) since the start of the tracking task.
+
+    Returns
+    -------
+    tuple of 6 floats
+        ``x, y, z`` (m) and ``a, b, g`` (rad) of ``F_M_O(t)`` (see :class:`EllipsoidalTarget`).
+    """
+    et, ct, st = math.exp(-t), math.cos(t), math.sin(t)
+    r = t - 1.0 + et * ct
+    return (0.542 + 0.1 * ct + 0.01 * t + et * (0.1 - 0.09 * ct),
+            -0.15 * (st + et * ct - 1.0),
+            0.105 + (t + et * ct) / 40.0,
+            math.pi - 0.00763 * r,
+            -0.00763 * r,
+            math.pi / 2 + 0.061 * r)
+
+
 class EllipsoidalTarget:
     """The moving object of Sec. 10.1 v: an ellipse in the horizontal plane plus linear drifts,
     with an ``e^-t`` transient so that velocity and acceleration start at zero.
@@ -78,16 +105,7 @@ class EllipsoidalTarget:
             Pose of the object frame O in the base/world frame F, with
             ``R = Rx(a) Ry(b) Rz(g)`` (DESIGN.md sec. 3).
         """
-        et, ct, st = math.exp(-t), math.cos(t), math.sin(t)
-        r = t - 1.0 + et * ct
-        return pose_to_matrix([
-            0.542 + 0.1 * ct + 0.01 * t + et * (0.1 - 0.09 * ct),
-            -0.15 * (st + et * ct - 1.0),
-            0.105 + (t + et * ct) / 40.0,
-            math.pi - 0.00763 * r,
-            -0.00763 * r,
-            math.pi / 2 + 0.061 * r,
-        ])
+        return pose_to_matrix(list(ellipsoidal_compact_pose(t)))
 
     def describe(self) -> dict:
         """The target's parameters, for the record of a run.

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validate import as_transform, as_vector
-from ..spatial import inv, sinc, skew, thetau, twist_transform
+from ..spatial import inv, jacobian_rate, sinc, skew, thetau, twist_transform
 
 __all__ = ["FeaturePBVS", "PBVSTask", "interaction_thetau"]
 
@@ -206,7 +206,6 @@ class PBVSTask:
         ndarray, shape (6,)
             ``J_s' q'`` (m/s^2 and rad/s^2); zeros when ``q' = 0``.
         """
-        from ..control.derivatives import jacobian_rate
         if not np.any(np.asarray(qd, dtype=float)):
             return np.zeros(6)
         return jacobian_rate(lambda x: self.jacobian(x, fMcs), q, qd, h)

@@ -1,0 +1,56 @@
+"""The layout of the fast path's model and workspace: flag, parameter and slot indices.
+
+As in Pinocchio, the immutable model (DH table ``DH``, flags ``ip``, parameters ``fp``, and the
+model's matrices and vectors, copied into reserved slots) is kept apart from the workspace. The
+workspace is four arrays of named slots, ``M4`` (4x4), ``M6`` (6x6), ``M3`` (3x3) and ``V``
+(vectors of 6); kernels address slots by index (``M4[M4_FE, i, j]``) rather than by views,
+because every view costs a reference count (about 10 ns) and a step makes hundreds of them.
+Numba freezes these module constants into the compiled kernels.
+"""
+
+#: ip, int64 flags
+I_ORDER, I_FAMILY, I_INVERSE, I_SURFACE, I_SECOND, I_TARGET, I_ESTIMATE, I_ANY_MODEL, \
+    I_JOINT_ERR, I_JAC_ERR, I_TM_ERR, I_LOWLEVEL, I_SPEED, I_PINV_METHOD, I_DH_ERR, \
+    I_CVE_UR0, I_CVEB_UR0 = range(17)
+N_IP = 17
+#: fp, float64 parameters
+F_TS, F_UPLUS, F_K1, F_K2, F_LG, F_RCOND, F_HT, F_HJ, F_MINSIG, F_TWO = range(10)
+N_FP = 10
+#: DH, shape (2, 6, 5): [true robot, controller's robot] x joint x [d, a, offset, cos, sin alpha]
+DH_TRUE, DH_MODEL = 0, 1
+
+VEL, ACC, JERK = 0, 1, 2
+SMC, CONTINUOUS = 0, 1
+PINV, TRANSPOSE = 0, 1
+STATIC, ELLIPSOIDAL = 0, 1
+ST_OK, ST_NONFINITE_STATE, ST_SPEED, ST_SINGULAR_CONFIG, ST_SINGULAR, ST_NONFINITE_CMD = range(6)
+
+# --- 4x4 slots: frames F_M_0..F_M_6 (0..6), the model's transforms, scratch
+M4_BASE, M4_TOOL, M4_EMC, M4_FMCS0, M4_OMCS = 7, 8, 9, 10, 11
+N_MODEL_M4 = 5                      # model mats (base, tool, eMc, static F_M_C*, oMcs) -> 7..11
+M4_A, M4_FE, M4_FMC, M4_CSMC, M4_FMCS, M4_FMCS_P, M4_FMCS_M, M4_INV, M4_INV_P, M4_INV_M, \
+    M4_POSE, M4_FMC_H = range(12, 24)
+N_M4 = 24
+# --- 6x6 slots: the model's (true cVe, controller's cVe, j_e P), then scratch
+M6_CVE, M6_CVE_B, M6_JEPP = 0, 1, 2
+N_MODEL_M6 = 3
+M6_L, M6_LT, M6_LC, M6_EJE, M6_EJE_H, M6_J0, M6_J, M6_JP, M6_JM, M6_D, M6_JB, M6_JINV, \
+    M6_SVW, M6_SVV, M6_JPREV, M6_LU = range(3, 19)
+N_M6 = 19
+# --- 3x3 scratch
+M3_RX, M3_RY, M3_RZ, M3_RXY, M3_S, M3_SS, M3_B = range(7)
+N_M3 = 7
+# --- vectors: the model's (initial state, speed stop, error patterns), then scratch
+V_Q0, V_QD0, V_QDD0, V_QDSTOP, V_QEP, V_TMP, V_CEP, V_CGP = range(8)
+N_MODEL_V = 8
+V_Q, V_QD, V_QDD, V_S, V_SP, V_SM, V_EDOT, V_EDDOT, V_DEDT, V_DDEDT, V_JDQ, V_QH, V_QP, V_QM, \
+    V_PHI, V_SGN, V_U, V_UA, V_T1, V_T2, V_X, V_JDQB, V_DEDTB, V_DDEDTB, V_SIG, V_PIV, \
+    V_CHECK = range(8, 35)
+N_V = 35
+# V_CHECK holds the singularity-check state: [valid, sigma_lo, sigma_hi, exact SVDs, 0, 0]
+
+# --- record columns (one row per sample t_k)
+R_Q, R_QD, R_QDD, R_CAM, R_TGT, R_E, R_EDOT, R_PHI, R_CMD = 0, 6, 12, 18, 24, 27, 33, 39, 45
+N_REC = 51
+#: length of the per-run output: final q, q', q'', the true and believed J_s, counters
+N_OUT = 18 + 72 + 2
