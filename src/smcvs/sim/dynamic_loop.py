@@ -11,8 +11,9 @@ and :class:`~smcvs.sim.dynamic_plant.DynamicPlant` holds it over the period and 
 full eq. 50 - gravity, Coriolis/centrifugal terms and friction included, whatever the
 controller believes.
 
-:func:`simulate_dynamic` returns the same :class:`~smcvs.sim.loop.SimResult` as the kinematic
-loop, with the same stop statuses (``ok``, ``non-finite``, ``singular``, ``left-workspace``);
+:func:`simulate_dynamic` is the kinematic loop's :class:`~smcvs.sim.loop.FixedStepLoop` with a
+:class:`TorqueActuation`: it returns the same :class:`~smcvs.sim.loop.SimResult`, with the same
+stop statuses (``ok``, ``non-finite``, ``singular``, ``left-workspace``);
 ``command`` is the law's discontinuous action (``tau`` for eq. 53, ``tau'`` for eq. 57,
 ``q''_c`` or ``q'''_c`` for the computed-torque variant) and ``extra`` holds ``tau`` (the
 applied torque, N m, one row per sample) and ``u_plus`` (the switching gain used).
@@ -20,19 +21,17 @@ applied torque, N m, one row per sample) and ``u_plus`` (the switching gain used
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from .._validate import choice, finite, positive
-from ..errors import ParameterError, SimulationError, SingularityError
+from ..errors import ParameterError
 from ..robot.dynamics import RobotDynamics
-from ..spatial import thetau
 from .dynamic_plant import DynamicPlant
 from .errors import P_JOINT
-from .loop import IdealBelief, SimResult, jacobian_stop, state_stop
+from .loop import FixedStepLoop, SimResult
 
-__all__ = ["DynamicsBelief", "simulate_dynamic", "MASS_PATTERNS", "NLE_MODELS"]
+__all__ = ["DynamicsBelief", "TorqueActuation", "simulate_dynamic", "MASS_PATTERNS",
+           "NLE_MODELS"]
 
 #: How the controller's inertia error is spread over the joints.
 MASS_PATTERNS = ("uniform", "joint")
@@ -156,6 +155,116 @@ def _gain_used(law) -> float:
     return float(getattr(inner, "u_plus", np.nan))
 
 
+class TorqueActuation:
+    """A torque law driving the plant of eq. 50 (the actuation of :func:`simulate_dynamic`).
+
+    Parameters
+    ----------
+    law : object
+        ``torque(Measurement, M_hat, n_hat) -> tau``, ``phi(Measurement)``,
+        ``needs_second_order`` and ``last_command``.
+    plant : DynamicPlant
+        The true arm; it holds ``tau`` over its period.
+    dynamics_belief : DynamicsBelief
+        The controller's ``M_hat`` and ``n_hat``.
+    qdd0 : array_like, optional
+        The measured ``q''(0^-)``; default zeros.
+    """
+
+    command_name = "torque"
+
+    def __init__(self, law, plant: DynamicPlant, dynamics_belief: DynamicsBelief, qdd0=None):
+        self.law, self.plant, self.dynamics_belief = law, plant, dynamics_belief
+        self.n = n = plant.n
+        self.needs_second_order = bool(getattr(law, "needs_second_order", True))
+        self.extra_shapes = {"tau": n, "u_plus": ()}
+        self.qdd_meas = np.zeros(n) if qdd0 is None else np.array(qdd0, dtype=float).reshape(n)
+        self._tau = None
+
+    def measured(self):
+        """The joint state at the sample.
+
+        Returns
+        -------
+        tuple of 3 ndarrays
+            ``(q, q', q''(t_k^-))``: the plant's state and the acceleration at the end of the
+            previous period (what differentiating a measured ``q'`` gives).
+        """
+        return self.plant.q, self.plant.qd, self.qdd_meas
+
+    def decide(self, meas, q, qd):
+        """The law's torque and constraint vector.
+
+        Parameters
+        ----------
+        meas : Measurement
+            What the controller sees at this sample.
+        q, qd : ndarray, shape (n,)
+            The measured joint state, where ``M_hat(q)`` and ``n_hat(q, q')`` are evaluated.
+
+        Returns
+        -------
+        tau : ndarray, shape (n,)
+            Joint torques (N m).
+        phi : ndarray, shape (m,)
+            The constraint vector.
+
+        Raises
+        ------
+        SingularityError
+            When the law's inverse meets a singular ``J_s``.
+        """
+        phi = self.law.phi(meas)
+        dbel = self.dynamics_belief
+        return self.law.torque(meas, dbel.M(q), dbel.nle(q, qd)), phi
+
+    def commit(self, rec, k: int, truth, tau, phi, q, qd) -> None:
+        """Record row ``k``: the state, the acceleration ``tau`` produces, ``tau`` and the gain.
+
+        Parameters
+        ----------
+        rec : Recorder
+            The loop's recorder.
+        k : int
+            The sample's row.
+        truth : TaskState
+            The true task at the sample.
+        tau : ndarray, shape (n,)
+            The torque, held over the coming period.
+        phi : ndarray, shape (m,)
+            The constraint vector (recorded by the loop).
+        q, qd : ndarray, shape (n,)
+            The measured joint state.
+        """
+        law = self.law
+        self._tau = tau
+        rec.write(k, q=q, qd=qd, qdd=self.plant.dynamics.forward_dynamics(q, qd, tau),
+                  e_dot=truth.e_dot, tau=tau, u_plus=_gain_used(law),
+                  command=law.last_command if law.last_command is not None else tau)
+
+    def advance(self) -> None:
+        """Hold ``tau`` over the period (:meth:`DynamicPlant.step`, which may raise
+        :class:`~smcvs.errors.SimulationError`)."""
+        self.plant.step(self._tau)
+        self.qdd_meas = self.plant.qdd
+
+    def extra(self, arrays: dict) -> dict:
+        """The loop-specific signals of the result.
+
+        Parameters
+        ----------
+        arrays : dict of str to ndarray
+            The recorded (truncated) signals.
+
+        Returns
+        -------
+        dict
+            ``tau`` (N, n), ``u_plus`` (N,) and the dynamics belief's description.
+        """
+        return {"tau": arrays["tau"], "u_plus": arrays["u_plus"],
+                "dynamics_belief": self.dynamics_belief.describe()}
+
+
 def simulate_dynamic(law, oracle, plant: DynamicPlant, ts: float, duration: float,
                      dynamics_belief: DynamicsBelief | None = None, belief=None, qdd0=None,
                      progress=None, min_sigma_ratio: float = 1e-6, speed_factor: float = 2.0) -> SimResult:
@@ -195,73 +304,12 @@ def simulate_dynamic(law, oracle, plant: DynamicPlant, ts: float, duration: floa
         then; ``extra = {"tau": (N, n), "u_plus": (N,), "dynamics_belief": dict}``.
     """
     ts = positive("ts", ts)
-    duration = positive("duration", duration)
+    positive("duration", duration)
     if not isinstance(plant, DynamicPlant):
         raise ParameterError("plant", plant, "must be a DynamicPlant")
     if abs(plant.dt - ts) > 1e-12 * ts:
         raise ParameterError("plant.dt", plant.dt, f"must equal ts = {ts}")
-    dyn = plant.dynamics
-    dbel = dynamics_belief or DynamicsBelief(dyn)
-    belief = belief or IdealBelief()
-    n_steps = int(round(duration / ts))
-    n, m = plant.n, 6
-    rec = {k: np.full((n_steps, w), np.nan) for k, w in
-           (("q", n), ("qd", n), ("qdd", n), ("camera", 6), ("target", 3), ("e", m),
-            ("e_dot", m), ("phi", m), ("command", n), ("tau", n))}
-    gain = np.full(n_steps, np.nan)
-    t_arr = np.arange(n_steps) * ts
-    status, message = "ok", ""
-    start = time.perf_counter()
-    second = bool(getattr(law, "needs_second_order", True))
-    qd_max = getattr(oracle.task.robot, "qd_max", None)
-    qdd_meas = np.zeros(n) if qdd0 is None else np.array(qdd0, dtype=float).reshape(n)
-    k = 0
-    for k in range(n_steps):
-        t = t_arr[k]
-        q, qd = plant.q, plant.qd
-        stop = state_stop(t, q, qd, qdd_meas, qd_max, speed_factor)
-        if stop is None:
-            truth = oracle.evaluate(q, qd, qdd_meas, t, second)
-            stop = jacobian_stop(t, truth.J, min_sigma_ratio)
-        if stop is not None:
-            status, message = stop
-            break
-        meas = belief.measurement(truth, q, qd, qdd_meas, t)
-        try:
-            phi = law.phi(meas)
-            tau = law.torque(meas, dbel.M(q), dbel.nle(q, qd))
-        except SingularityError as exc:
-            status, message = "singular", f"t = {t:.4f} s: {exc}"
-            break
-        if not np.all(np.isfinite(tau)):
-            status, message = "non-finite", f"non-finite torque at t = {t:.4f} s"
-            break
-        rec["q"][k], rec["qd"][k] = q, qd
-        rec["qdd"][k] = dyn.forward_dynamics(q, qd, tau)
-        rec["camera"][k, :3] = truth.fMc[:3, 3]
-        rec["camera"][k, 3:] = thetau(truth.fMc[:3, :3])
-        rec["target"][k] = oracle.desired_pose(t)[:3, 3]
-        rec["e"][k], rec["e_dot"][k], rec["phi"][k] = truth.e, truth.e_dot, phi
-        rec["command"][k] = law.last_command if law.last_command is not None else tau
-        rec["tau"][k] = tau
-        gain[k] = _gain_used(law)
-        try:
-            plant.step(tau)
-        except SimulationError as exc:
-            status, message = "non-finite", f"t = {t:.4f} s: {exc}"
-            k += 1
-            break
-        qdd_meas = plant.qdd
-        if progress is not None and k % 500 == 0:
-            progress(k, n_steps)
-    else:
-        k = n_steps
-    if status != "ok":
-        for key in rec:
-            rec[key] = rec[key][:k]
-        t_arr, gain = t_arr[:k], gain[:k]
-    tau_rec = rec.pop("tau")
-    return SimResult(t=t_arr, status=status, message=message,
-                     wall_time=time.perf_counter() - start,
-                     extra={"tau": tau_rec, "u_plus": gain,
-                            "dynamics_belief": dbel.describe()}, **rec)
+    dbel = dynamics_belief or DynamicsBelief(plant.dynamics)
+    loop = FixedStepLoop(TorqueActuation(law, plant, dbel, qdd0), oracle, ts, duration, belief,
+                         progress, min_sigma_ratio, speed_factor)
+    return loop.run()

@@ -42,15 +42,18 @@ import numpy as np
 from .._validate import choice, positive
 from ..control.inverses import singular_message
 from . import _fast_kernels as K
+from .closed_loop import STOP_REASONS, stop_message
 from .loop import IdealBelief, SimResult
 
 __all__ = ["Unsupported", "FastModel", "fast_model", "supported", "simulate_fast",
-           "simulate_batch", "blas_compatible", "STATUS_CODES"]
+           "simulate_batch", "blas_compatible", "STATUS_CODES", "STOP_REASON_CODES"]
 
-#: Kernel status code -> status of :data:`smcvs.sim.loop.STATUSES`.
-STATUS_CODES = {K.ST_OK: "ok", K.ST_NONFINITE_STATE: "non-finite", K.ST_SPEED: "left-workspace",
-                K.ST_SINGULAR_CONFIG: "left-workspace", K.ST_SINGULAR: "singular",
-                K.ST_NONFINITE_CMD: "non-finite"}
+#: Kernel status code -> stop reason of :data:`smcvs.sim.closed_loop.STOP_REASONS` ("" for ok).
+STOP_REASON_CODES = {K.ST_OK: "", K.ST_NONFINITE_STATE: "non-finite-state",
+                     K.ST_SPEED: "joint-speed", K.ST_SINGULAR_CONFIG: "singular-configuration",
+                     K.ST_SINGULAR: "singular-jacobian", K.ST_NONFINITE_CMD: "non-finite-command"}
+#: Kernel status code -> status of :data:`smcvs.sim.closed_loop.STATUSES` (through the reason).
+STATUS_CODES = {code: STOP_REASONS[r] if r else "ok" for code, r in STOP_REASON_CODES.items()}
 
 _PINV = {"lu": 0, "jacobi": 1, "lapack": 2}
 _ORDER = {"vel": K.VEL, "acc": K.ACC, "jerk": K.JERK}
@@ -298,27 +301,19 @@ def supported(setup) -> tuple[bool, str]:
 
 
 def _message(code: int, k: int, ts: float, model: FastModel, out: np.ndarray) -> str:
-    """The reference loop's stop message for a kernel status (same wording and numbers)."""
-    if code == K.ST_OK:
+    """The reference loop's stop message for a kernel status (the same functions, the same
+    wording and numbers), from the state and Jacobians the kernel left in ``out``."""
+    reason = STOP_REASON_CODES[code]
+    if not reason:
         return ""
     t = (np.arange(k + 1) * ts)[k]
     n = 6
-    if code == K.ST_NONFINITE_STATE:
-        return f"non-finite joint state at t = {t:.4f} s"
-    if code == K.ST_NONFINITE_CMD:
-        return f"non-finite command at t = {t:.4f} s"
-    if code == K.ST_SPEED:
-        qd = out[n:2 * n]
-        qd_stop = model.vecs[K.V_QDSTOP]
-        j = int(np.argmax(np.abs(qd) / qd_stop))
-        return (f"t = {t:.4f} s: joint {j + 1} speed {abs(qd[j]):.3g} rad/s exceeds "
-                f"{model.speed_factor:g} x its limit {model.qd_max[j]:.3g} rad/s "
-                f"(target out of reach)")
-    if code == K.ST_SINGULAR_CONFIG:
-        sv = np.linalg.svd(out[3 * n:3 * n + 36].reshape(6, 6), compute_uv=False)
-        return f"singular configuration at t = {t:.4f} s (sigma ratio {sv[-1] / sv[0]:.2e})"
-    S = np.linalg.svd(out[3 * n + 36:3 * n + 72].reshape(6, 6), full_matrices=False)[1]
-    return f"t = {t:.4f} s: {singular_message(S, model.rcond)}"
+    if reason == "singular-jacobian":
+        S = np.linalg.svd(out[3 * n + 36:3 * n + 72].reshape(6, 6), full_matrices=False)[1]
+        return f"t = {t:.4f} s: {singular_message(S, model.rcond)}"
+    return stop_message(reason, t, qd=out[n:2 * n], qd_max=model.qd_max,
+                        speed_factor=model.speed_factor,
+                        J=out[3 * n:3 * n + 36].reshape(6, 6))
 
 
 def _result(model: FastModel, rec: np.ndarray, n_steps: int, code: int, k: int,
@@ -334,7 +329,8 @@ def _result(model: FastModel, rec: np.ndarray, n_steps: int, code: int, k: int,
             "phi": (K.R_PHI, 6), "command": (K.R_CMD, 6)}
     arrays = {name: np.ascontiguousarray(rec[:k, c:c + w]) for name, (c, w) in cols.items()}
     return SimResult(t=t_arr, status=STATUS_CODES[code], message=_message(code, k, ts, model, out),
-                     wall_time=wall, extra={"engine": "fast", "pinv": pinv}, **arrays)
+                     wall_time=wall, extra={"engine": "fast", "pinv": pinv},
+                     reason=STOP_REASON_CODES[code], **arrays)
 
 
 def _n_steps(ts: float, duration: float) -> int:

@@ -1,29 +1,33 @@
-"""The fixed-step closed loop: true task -> measurement -> controller -> low-level loop -> plant.
+"""The fixed-step closed loop: true task -> measurement -> controller -> actuation -> plant.
 
 At every sample ``t_k = k Ts`` the oracle evaluates the true task, the controller's *belief*
 turns it into a :class:`~smcvs.control.laws.Measurement` (with an ideal belief this is the truth; the
-modelling errors of Sec. 10.3 corrupt it), the controller computes its command, the low-level
-hook executes it and the plant advances by forward Euler. The run stops with a clear status if
-the state or command becomes non-finite, the controller meets a singular Jacobian, or the arm
-reaches a singular configuration (leaves its workspace).
+modelling errors of Sec. 10.3 corrupt it), the controller computes its command, and an
+*actuation* executes it: the kinematic plant's low-level hook and forward Euler (eqs. 7-9,
+:func:`simulate`), or the torque-driven plant of eq. 50
+(:func:`smcvs.sim.dynamic_loop.simulate_dynamic`). Both are one :class:`FixedStepLoop`, a
+:class:`~smcvs.sim.closed_loop.ClosedLoop`. The run stops with a clear status if the state or
+command becomes non-finite, the controller meets a singular Jacobian, or the arm reaches a
+singular configuration (leaves its workspace).
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .._validate import positive
 from ..control.laws import Measurement
-from ..errors import SingularityError
+from ..errors import SimulationError, SingularityError
 from ..spatial import thetau
+from .closed_loop import FIXED_STEP_STATUSES, ClosedLoop, Recorder, Stop, jacobian_stop, state_stop
 
-__all__ = ["IdealBelief", "SimResult", "simulate", "STATUSES"]
+__all__ = ["IdealBelief", "SimResult", "FixedStepLoop", "KinematicActuation", "simulate",
+           "STATUSES"]
 
 #: How a run of the fixed-step loops can end (``SimResult.status``).
-STATUSES = ("ok", "non-finite", "singular", "left-workspace")
+STATUSES = FIXED_STEP_STATUSES
 
 
 class IdealBelief:
@@ -104,6 +108,9 @@ class SimResult:
     extra : dict, optional
         Loop-specific signals and facts (e.g. ``engine``, ``tau``, ``e_true``); empty by
         default.
+    reason : str, optional
+        The stop reason, a key of :data:`smcvs.sim.closed_loop.STOP_REASONS` (e.g.
+        ``'joint-speed'`` for a ``'left-workspace'`` status); empty for ``'ok'``.
     """
 
     t: np.ndarray
@@ -120,6 +127,7 @@ class SimResult:
     message: str = ""
     wall_time: float = 0.0
     extra: dict = field(default_factory=dict)
+    reason: str = ""
 
     def arrays(self) -> dict:
         """The recorded signals by name, without the status fields and ``extra``.
@@ -134,27 +142,197 @@ class SimResult:
                                               "e_dot", "phi", "command")}
 
 
-def state_stop(t, q, qd, qdd, qd_max, speed_factor):
-    """``(status, message)`` when the joint state must stop a run (non-finite, or a joint speed
-    beyond ``speed_factor`` times its limit: the target is out of reach), else None."""
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
-        return "non-finite", f"non-finite joint state at t = {t:.4f} s"
-    if qd_max is not None:
-        ratio = np.abs(qd) / (speed_factor * qd_max)
-        if np.any(ratio > 1.0):
-            j = int(np.argmax(ratio))
-            return "left-workspace", (f"t = {t:.4f} s: joint {j + 1} speed {abs(qd[j]):.3g} rad/s "
-                                      f"exceeds {speed_factor:g} x its limit {qd_max[j]:.3g} rad/s "
-                                      "(target out of reach)")
-    return None
+#: The signals of :class:`SimResult` recorded by every fixed-step loop, with their row widths
+#: (``n`` stands for the number of joints, ``m`` for the task dimension).
+_CORE = (("q", "n"), ("qd", "n"), ("qdd", "n"), ("camera", 6), ("target", 3), ("e", "m"),
+         ("e_dot", "m"), ("phi", "m"), ("command", "n"))
 
 
-def jacobian_stop(t, J, min_sigma_ratio):
-    """``(status, message)`` when the true ``J_s`` is singular (the arm left its workspace)."""
-    sv = np.linalg.svd(J, compute_uv=False)
-    if sv[-1] < min_sigma_ratio * sv[0]:
-        return "left-workspace", f"singular configuration at t = {t:.4f} s (sigma ratio {sv[-1] / sv[0]:.2e})"
-    return None
+class KinematicActuation:
+    """The kinematic plant of eqs. 7-9 under a command law (the actuation of :func:`simulate`).
+
+    Parameters
+    ----------
+    controller : object
+        ``command(Measurement) -> u`` and ``phi(Measurement)``.
+    plant : smcvs.sim.plant.KinematicPlant
+        The true arm and its low-level loop; its order must match the controller's.
+    ts : float
+        Sampling time (s): the forward-Euler step.
+    """
+
+    command_name = "command"
+    extra_shapes: dict = {}
+
+    def __init__(self, controller, plant, ts: float):
+        self.controller, self.plant, self.ts = controller, plant, ts
+        self.n = plant.q.shape[0]
+        self.needs_second_order = bool(getattr(controller, "needs_second_order", True))
+        self._applied = None
+
+    def measured(self):
+        """The joint state at the sample.
+
+        Returns
+        -------
+        tuple of 3 ndarrays
+            ``(q, q', q'')`` of the plant (its arrays, not copies).
+        """
+        p = self.plant
+        return p.q, p.qd, p.qdd
+
+    def decide(self, meas, q, qd):
+        """The controller's command and constraint vector.
+
+        Parameters
+        ----------
+        meas : Measurement
+            What the controller sees at this sample.
+        q, qd : ndarray, shape (n,)
+            The measured joint state (unused by a kinematic law).
+
+        Returns
+        -------
+        u : ndarray, shape (n,)
+            The command ``u_c``.
+        phi : ndarray, shape (m,)
+            The constraint vector.
+
+        Raises
+        ------
+        SingularityError
+            When the law's inverse meets a singular ``J_s``.
+        """
+        u = self.controller.command(meas)
+        return u, self.controller.phi(meas)
+
+    def commit(self, rec: Recorder, k: int, truth, u, phi, q, qd) -> None:
+        """Execute ``u`` (low-level hook, hold) and record row ``k``'s joint signals.
+
+        Parameters
+        ----------
+        rec : Recorder
+            The loop's recorder.
+        k : int
+            The sample's row.
+        truth : TaskState
+            The true task at the sample.
+        u : ndarray, shape (n,)
+            The command.
+        phi : ndarray, shape (m,)
+            The constraint vector (recorded by the loop).
+        q, qd : ndarray, shape (n,)
+            The measured joint state.
+        """
+        plant = self.plant
+        self._applied = plant.apply(u)
+        plant.hold(self._applied)
+        rec.write(k, q=plant.q, qd=plant.qd, qdd=plant.qdd, command=u,
+                  e_dot=truth.J @ plant.qd + truth.de_dt)
+
+    def advance(self) -> None:
+        """Forward Euler over the period with the executed command."""
+        self.plant.step(self._applied, self.ts)
+
+    def extra(self, arrays: dict) -> dict:
+        """The loop-specific signals of the result.
+
+        Parameters
+        ----------
+        arrays : dict of str to ndarray
+            The recorded (truncated) signals.
+
+        Returns
+        -------
+        dict
+            ``{}``: none.
+        """
+        return {}
+
+
+class FixedStepLoop(ClosedLoop):
+    """The fixed-step closed loop of :func:`simulate` and
+    :func:`~smcvs.sim.dynamic_loop.simulate_dynamic`, one sample per :meth:`step`.
+
+    Parameters
+    ----------
+    actuation : object
+        :class:`KinematicActuation` or :class:`~smcvs.sim.dynamic_loop.TorqueActuation`: the
+        law and the plant (``measured``, ``decide``, ``commit``, ``advance``, ``extra``,
+        ``n``, ``needs_second_order``, ``command_name``, ``extra_shapes``).
+    oracle : smcvs.sim.oracle.TaskOracle
+        The true task.
+    ts, duration : float
+        Sampling time and length of the run (s), > 0.
+    belief : object, optional
+        ``measurement(truth, q, qd, qdd, t) -> Measurement``; :class:`IdealBelief` by default.
+    progress : callable, optional
+        ``progress(k, n)`` every 500 samples.
+    min_sigma_ratio, speed_factor : float, optional
+        The stop rules (see :func:`simulate`); defaults 1e-6 and 2.
+
+    Raises
+    ------
+    ParameterError
+        If ``ts`` or ``duration`` is not a finite number > 0.
+    """
+
+    def __init__(self, actuation, oracle, ts: float, duration: float, belief=None,
+                 progress=None, min_sigma_ratio: float = 1e-6, speed_factor: float = 2.0):
+        ts = positive("ts", ts)
+        duration = positive("duration", duration)
+        n_steps = int(round(duration / ts))
+        super().__init__(n_steps, progress)
+        self.actuation, self.oracle, self.ts = actuation, oracle, ts
+        self.belief = belief or IdealBelief()
+        self.min_sigma_ratio, self.speed_factor = min_sigma_ratio, speed_factor
+        self.qd_max = getattr(oracle.task.robot, "qd_max", None)
+        widths = {"n": actuation.n, "m": 6}
+        self.rec = Recorder(n_steps, {**{k: widths.get(w, w) for k, w in _CORE},
+                                      **actuation.extra_shapes})
+        self.t_grid = np.arange(n_steps) * ts
+
+    def _step(self, k: int) -> Stop | None:
+        t = self.t_grid[k]
+        act = self.actuation
+        q, qd, qdd = act.measured()
+        stop = state_stop(t, q, qd, qdd, self.qd_max, self.speed_factor)
+        if stop is None:
+            truth = self.oracle.evaluate(q, qd, qdd, t, act.needs_second_order)
+            stop = jacobian_stop(t, truth.J, self.min_sigma_ratio)
+        if stop is not None:
+            return stop
+        meas = self.belief.measurement(truth, q, qd, qdd, t)
+        try:
+            u, phi = act.decide(meas, q, qd)
+        except SingularityError as exc:
+            return Stop("singular-jacobian", f"t = {t:.4f} s: {exc}")
+        if not np.all(np.isfinite(u)):
+            return Stop("non-finite-command", f"non-finite {act.command_name} at t = {t:.4f} s")
+        rec = self.rec
+        act.commit(rec, k, truth, u, phi, q, qd)
+        rec["camera"][k, :3] = truth.fMc[:3, 3]
+        rec["camera"][k, 3:] = thetau(truth.fMc[:3, :3])
+        rec.write(k, target=self.oracle.desired_pose(t)[:3, 3], e=truth.e, phi=phi)
+        try:
+            act.advance()
+        except SimulationError as exc:
+            return Stop("non-finite-plant", f"t = {t:.4f} s: {exc}", recorded=True)
+        return None
+
+    def result(self) -> SimResult:
+        """The recorded run: every sample, or the samples before the stop.
+
+        Returns
+        -------
+        SimResult
+            With ``extra`` from the actuation.
+        """
+        arrays = self.rec.truncated(self.k)
+        extra = self.actuation.extra(arrays)
+        return SimResult(t=self.t_grid[:self.k], status=self.status, message=self.message,
+                         wall_time=self.wall_time, extra=extra, reason=self.reason,
+                         **{key: arrays[key] for key, _ in _CORE})
 
 
 def simulate(controller, oracle, plant, ts: float, duration: float, belief=None,
@@ -195,55 +373,6 @@ def simulate(controller, oracle, plant, ts: float, duration: float, belief=None,
         If ``ts`` or ``duration`` is not a finite number > 0.
     """
     ts = positive("ts", ts)
-    duration = positive("duration", duration)
-    belief = belief or IdealBelief()
-    n_steps = int(round(duration / ts))
-    n, m = plant.q.shape[0], 6
-    rec = {k: np.full((n_steps, w), np.nan) for k, w in
-           (("q", n), ("qd", n), ("qdd", n), ("camera", 6), ("target", 3), ("e", m),
-            ("e_dot", m), ("phi", m), ("command", n))}
-    t_arr = np.arange(n_steps) * ts
-    status, message = "ok", ""
-    start = time.perf_counter()
-    second = bool(getattr(controller, "needs_second_order", True))
-    qd_max = getattr(oracle.task.robot, "qd_max", None)
-    k = 0
-    for k in range(n_steps):
-        t = t_arr[k]
-        q, qd, qdd = plant.q, plant.qd, plant.qdd
-        stop = state_stop(t, q, qd, qdd, qd_max, speed_factor)
-        if stop is None:
-            truth = oracle.evaluate(q, qd, qdd, t, second)
-            stop = jacobian_stop(t, truth.J, min_sigma_ratio)
-        if stop is not None:
-            status, message = stop
-            break
-        meas = belief.measurement(truth, q, qd, qdd, t)
-        try:
-            u = controller.command(meas)
-            phi = controller.phi(meas)
-        except SingularityError as exc:
-            status, message = "singular", f"t = {t:.4f} s: {exc}"
-            break
-        if not np.all(np.isfinite(u)):
-            status, message = "non-finite", f"non-finite command at t = {t:.4f} s"
-            break
-        u_applied = plant.apply(u)
-        plant.hold(u_applied)
-        rec["q"][k], rec["qd"][k], rec["qdd"][k] = plant.q, plant.qd, plant.qdd
-        rec["camera"][k, :3] = truth.fMc[:3, 3]
-        rec["camera"][k, 3:] = thetau(truth.fMc[:3, :3])
-        rec["target"][k] = oracle.desired_pose(t)[:3, 3]
-        rec["e"][k], rec["phi"][k], rec["command"][k] = truth.e, phi, u
-        rec["e_dot"][k] = truth.J @ plant.qd + truth.de_dt
-        plant.step(u_applied, ts)
-        if progress is not None and k % 500 == 0:
-            progress(k, n_steps)
-    else:
-        k = n_steps
-    if status != "ok":
-        for key in rec:
-            rec[key] = rec[key][:k]
-        t_arr = t_arr[:k]
-    return SimResult(t=t_arr, status=status, message=message,
-                     wall_time=time.perf_counter() - start, **rec)
+    loop = FixedStepLoop(KinematicActuation(controller, plant, ts), oracle, ts, duration, belief,
+                         progress, min_sigma_ratio, speed_factor)
+    return loop.run()

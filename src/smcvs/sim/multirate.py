@@ -38,6 +38,9 @@ control, then the server step. With the default delay of one vision period and
 ``vision = control``, the control step at ``t_k`` uses the image captured at ``t_{k-1}``: the
 fixed-priority schedule of Sec. 11.1 ii (control before vision when both are released together).
 
+:func:`simulate_multirate` runs a :class:`MultirateLoop`, a
+:class:`~smcvs.sim.closed_loop.ClosedLoop` whose :meth:`~MultirateLoop.step` is one server tick.
+
 Recorded (one row per control step that had a measurement): the :class:`~smcvs.sim.loop.SimResult` signals with
 ``e``, ``e_dot``, ``phi`` as the controller saw them (the paper's plotted, measured signals),
 plus in ``extra`` the true error ``e_true``, the unfiltered measured error ``e_raw``, the age of
@@ -50,7 +53,6 @@ at the desired pose.
 from __future__ import annotations
 
 import math
-import time
 from collections import deque
 from dataclasses import dataclass
 
@@ -64,12 +66,15 @@ from ..spatial import jacobian_rate, thetau
 from ..vision.camera import CameraParameters
 from ..vision.markers import DetectionError, DotTracker, MarkerTarget, dot_centroids, render_image
 from ..vision.pose import PoseEstimationError, estimate_pose, pose_error
+from .closed_loop import STATUSES, ClosedLoop, Recorder, Stop
 from .errors import ModelErrors
 from .loop import SimResult
 
-__all__ = ["Timing", "Vision", "VisionPipeline", "simulate_multirate", "MULTIRATE_STATUSES"]
+__all__ = ["Timing", "Vision", "VisionPipeline", "MultirateLoop", "simulate_multirate",
+           "MULTIRATE_STATUSES"]
 
-MULTIRATE_STATUSES = ("ok", "non-finite", "singular", "left-workspace", "tracking-lost")
+#: How a multi-rate run can end: every status of :data:`smcvs.sim.closed_loop.STATUSES`.
+MULTIRATE_STATUSES = STATUSES
 
 
 def _ticks(name: str, period: float, server: float) -> int:
@@ -290,10 +295,230 @@ def _integrate(order, u, q_c, qd_c, qdd_c, dt):
     return q_c + dt * qd_c, qd_c, qdd_c
 
 
-def _jdot_qdot(jacobian, q, feature, qd, h: float = 1e-6) -> np.ndarray:
-    """The controller's ``J_s' q'`` (eq. 46): central difference of its ``J_s`` along ``q'``
-    with the feature (hence ``L_s``) frozen at the latest measurement."""
-    return jacobian_rate(lambda x: jacobian(x, feature), q, qd, h)
+class MultirateLoop(ClosedLoop):
+    """The multi-rate closed loop, one server tick per :meth:`step` (see the module notes).
+
+    The parameters are those of :func:`simulate_multirate`.
+
+    Parameters
+    ----------
+    controller : object
+        A law of :mod:`smcvs.control` (``order``, ``command(Measurement)``, ``phi``).
+    task : EyeInHandPBVS, EyeInHandIBVS or EyeToHandPBVS
+        See :mod:`smcvs.sim.camera_tasks`.
+    q0 : array_like (n,)
+        Initial joint positions.
+    duration : float
+        Simulated time (s).
+    timing : Timing, optional
+        Server / control / vision periods, delay, axis lag.
+    vision : Vision
+        Camera, markers and image model (required).
+    errors : ModelErrors, optional
+        Modelling errors of the controller's model and of the command execution.
+    filter_pole : float or None
+        Pole of the IIR filter on ``e``; ``None`` or 0: no filter.
+    progress : callable, optional
+        ``progress(k, n)`` every 500 server ticks.
+    speed_factor, min_sigma_ratio : float
+        The stop rules.
+    qd0 : array_like (n,), optional
+        Initial joint velocities.
+    record_server : bool
+        Also record every server tick.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`simulate_multirate`.
+    """
+
+    def __init__(self, controller, task, q0, duration: float, timing: Timing | None = None,
+                 vision: Vision | None = None, errors: ModelErrors | None = None,
+                 filter_pole: float | None = 0.4, progress=None, speed_factor: float = 2.0,
+                 min_sigma_ratio: float = 1e-6, qd0=None, record_server: bool = False):
+        timing = timing or Timing()
+        if not isinstance(timing, Timing):
+            raise ParameterError("timing", timing, "must be a Timing")
+        if not isinstance(vision, Vision):
+            raise ParameterError("vision", vision, "must be a Vision (camera, markers, image model)")
+        duration = positive("duration", duration)
+        if duration < timing.control:
+            raise ParameterError("duration", duration,
+                                 f"must be >= the control period {timing.control}")
+        errors = errors or ModelErrors()
+        self.order = choice("controller order", getattr(controller, "order", None),
+                            ("vel", "acc", "jerk"))
+        self.controller, self.task, self.timing, self.vision = controller, task, timing, vision
+        self.jacobian = task.model(errors)
+        self.lowlevel = errors.lowlevel()
+        self.pipe = VisionPipeline(vision)
+        self.dt = dt = timing.server
+        self.nc, self.nv, self.nd = timing.control_ticks, timing.vision_ticks, timing.delay_ticks
+        self.alpha = 1.0 if timing.axis_tau == 0.0 else 1.0 - math.exp(-dt / timing.axis_tau)
+        n_srv = int(round(duration / dt))
+        super().__init__(n_srv, progress)
+        self.speed_factor, self.min_sigma_ratio = speed_factor, min_sigma_ratio
+        self.qd_max = qd_max = getattr(task.robot, "qd_max", None)
+        self.qd_stop = None if qd_max is None else speed_factor * qd_max
+
+        self.q = q = np.array(q0, dtype=float)
+        self.n = n = q.shape[0]
+        self.qd = np.zeros(n) if qd0 is None else as_vector("qd0", qd0, n).copy()
+        self.qdd = np.zeros(n)
+        self.q_c, self.qd_c, self.qdd_c = q.copy(), self.qd.copy(), np.zeros(n)
+        self.u = np.zeros(n)
+        self.est_e = DerivativeEstimator(timing.vision, filter_pole)
+        self.est_q = DerivativeEstimator(timing.vision, filter_pole)
+        self.pending: deque = deque()
+        self.latest = None
+        self.filt = None  # (e_f, e_d, e_dd, q_d, q_dd) of the latest sample
+        self.second = bool(getattr(controller, "needs_second_order", False)) or self.order == "jerk"
+        self.feedforward = getattr(controller, "target_motion", None) == "given"
+        if self.feedforward and self.second:
+            raise ParameterError("target_motion", "given", "the feed-forward of the target motion "
+                                 "is implemented for continuous-vel only (eq. 43)")
+        m = task.m
+        self.control_rec = Recorder(-(-n_srv // self.nc), {
+            "t": (), "q": n, "qd": n, "qdd": n, "camera": 6, "target": 3, "e": m, "e_dot": m,
+            "phi": m, "command": n, "e_true": m, "e_raw": m, "sample_age": (), "q_c": n})
+        self.vision_rec = Recorder(-(-n_srv // self.nv), {"t": (), "uv": (4, 2),
+                                                          "uv_true": (4, 2), "pose_error": 2})
+        self.server_rec = Recorder(n_srv, {"t": (), "u": n, "q_c": n, "q": n}) \
+            if record_server else None
+        self._cMo_true = self._f_moving = self._e_meas = None
+
+    @property
+    def counters(self) -> dict:
+        """``steps`` (server ticks), ``control`` (control steps with a measurement) and
+        ``vision`` (images processed)."""
+        return {"steps": self.k, "control": self.control_rec.n, "vision": self.pipe.frames}
+
+    def _step(self, i: int) -> Stop | None:
+        t = i * self.dt
+        task, vision = self.task, self.vision
+        # --- vision thread: capture and process (result available nd ticks later)
+        is_v = i % self.nv == 0
+        is_c = i % self.nc == 0
+        if is_v or is_c:
+            self._cMo_true, self._f_moving = task.poses(self.q, t)
+        if is_v:
+            stop = self._capture(i, t)
+            if stop is not None:
+                return stop
+        while self.pending and self.pending[0][0] <= i:
+            self.latest = latest = self.pending.popleft()[1]
+            ef, ed, edd = self.est_e.update(latest.e)
+            _, qdf, qddf = self.est_q.update(latest.q)
+            self.filt = (ef, ed, edd, qdf, qddf)
+        # --- control thread
+        if is_c and self.latest is not None:
+            stop = self._control(t, is_v)
+            if stop is not None:
+                return stop
+        return self._serve(t)
+
+    def _capture(self, i: int, t: float) -> Stop | None:
+        """The vision thread at a capture instant: image, dots, pose, feature."""
+        task, vision, cMo_true = self.task, self.vision, self._cMo_true
+        try:
+            uv, cMo_est = self.pipe.observe(cMo_true)
+            feat = task.feature(cMo_est, uv if vision.mode == "image" else None, vision.camera)
+        except (DetectionError, PoseEstimationError, ParameterError) as exc:
+            return Stop("tracking-lost", f"vision at t = {t:.3f} s: {exc}")
+        self._e_meas = task.error(feat)
+        self.pending.append((i + self.nd, _Sample(t, feat, self._e_meas, self.q.copy(), cMo_est)))
+        if vision.mode == "image":
+            self.vision_rec.append(t=t, uv=uv,
+                                   uv_true=_project(vision.camera, vision.markers.points, cMo_true),
+                                   pose_error=pose_error(cMo_est, cMo_true))
+        else:
+            self.vision_rec.append(t=t, uv=uv, uv_true=uv, pose_error=(0.0, 0.0))
+        return None
+
+    def _control(self, t: float, is_v: bool) -> Stop | None:
+        """The control thread: the controller's ``J_s``, the measurement, the command."""
+        task, latest, q = self.task, self.latest, self.q
+        try:
+            J = self.jacobian(q, latest.feature)
+            sv = np.linalg.svd(J, compute_uv=False)
+            if not np.all(np.isfinite(sv)) or sv[-1] < self.min_sigma_ratio * sv[0]:
+                return Stop("singular-configuration", f"singular J_s at t = {t:.3f} s")
+            ef, ed, edd, qdf, qddf = self.filt
+            second = self.second
+            # the controller's J_s' q' (eq. 46): its J_s along q', the feature (L_s) frozen
+            jdq = jacobian_rate(lambda x: self.jacobian(x, latest.feature), q, qdf) \
+                if second else None
+            de_dt = task.target_rate(latest.cMo, t) if self.feedforward else None
+            m = Measurement(e=ef, J=J, e_dot=ed, e_ddot=edd if second else None,
+                            q_dot=qdf, q_ddot=qddf if second else None, Jdot_qdot=jdq,
+                            de_dt=de_dt)
+            u_new = self.controller.command(m)
+            phi = self.controller.phi(m)
+        except SingularityError as exc:
+            return Stop("singular-jacobian", f"t = {t:.3f} s: {exc}")
+        if not np.all(np.isfinite(u_new)):
+            return Stop("non-finite-command", f"non-finite command at t = {t:.3f} s")
+        lowlevel = self.lowlevel
+        self.u = np.asarray(u_new if lowlevel is None else lowlevel(u_new), dtype=float)
+        fm, vision = self._f_moving, self.vision
+        exact_now = vision.mode == "exact" and is_v and self.nd == 0
+        self.control_rec.append(
+            t=t, q=q.copy(), qd=self.qd.copy(), qdd=self.qdd.copy(),
+            camera=np.concatenate((fm[:3, 3], thetau(fm[:3, :3]))),
+            target=task.desired_pose(t)[:3, 3], e=ef, e_dot=ed, phi=phi,
+            command=np.asarray(u_new, dtype=float),
+            e_true=self._e_meas if exact_now else task.error(task.feature(self._cMo_true)),
+            e_raw=latest.e, sample_age=t - latest.t, q_c=self.q_c.copy())
+        return None
+
+    def _serve(self, t: float) -> Stop | None:
+        """The server thread: integrate the held command; the axes follow."""
+        dt, q, qd = self.dt, self.q, self.qd
+        self.q_c, self.qd_c, self.qdd_c = _integrate(self.order, self.u, self.q_c, self.qd_c,
+                                                     self.qdd_c, dt)
+        q_new = q + self.alpha * (self.q_c - q)
+        qd_new = (q_new - q) / dt
+        self.qdd = (qd_new - qd) / dt
+        self.q, self.qd = q, qd = q_new, qd_new
+        if self.server_rec is not None:
+            self.server_rec.append(t=t, u=self.u, q_c=self.q_c, q=q)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            return Stop("non-finite-state", f"non-finite joint state at t = {t + dt:.3f} s")
+        qd_stop = self.qd_stop
+        if qd_stop is not None and np.any(np.abs(qd) > qd_stop):
+            j = int(np.argmax(np.abs(qd) / qd_stop))
+            return Stop("joint-speed", f"t = {t + dt:.3f} s: joint {j + 1} speed "
+                                       f"{abs(qd[j]):.3g} rad/s exceeds {self.speed_factor:g} "
+                                       f"x its limit {self.qd_max[j]:.3g} rad/s")
+        return None
+
+    def result(self) -> SimResult:
+        """The recorded run (see the module notes for ``extra``).
+
+        Returns
+        -------
+        SimResult
+            One row per control step with a measurement.
+        """
+        rows, vis, vision = self.control_rec.truncated(), self.vision_rec.truncated(), self.vision
+        res = SimResult(t=rows["t"], q=rows["q"], qd=rows["qd"], qdd=rows["qdd"],
+                        camera=rows["camera"], target=rows["target"], e=rows["e"],
+                        e_dot=rows["e_dot"], phi=rows["phi"], command=rows["command"],
+                        status=self.status, message=self.message, wall_time=self.wall_time,
+                        reason=self.reason)
+        res.extra = {
+            "e_true": rows["e_true"], "e_raw": rows["e_raw"], "sample_age": rows["sample_age"],
+            "q_c": rows["q_c"], "vision_t": vis["t"], "uv": vis["uv"], "uv_true": vis["uv_true"],
+            "pose_error": vis["pose_error"],
+            "uv_desired": _project(vision.camera, vision.markers.points, self.task.desired_cMo),
+            "frames": self.pipe.frames,
+        }
+        if self.server_rec is not None:
+            srv = self.server_rec.truncated()
+            res.extra.update({"server_t": srv["t"], "server_u": srv["u"],
+                              "server_q_c": srv["q_c"], "server_q": srv["q"]})
+        return res
 
 
 def simulate_multirate(controller, task, q0, duration: float, timing: Timing | None = None,
@@ -346,168 +571,5 @@ def simulate_multirate(controller, task, q0, duration: float, timing: Timing | N
         control period, the controller's ``order`` is unknown, the task does not model an
         active error, or a feed-forward of the target motion is asked of a second-order law.
     """
-    timing = timing or Timing()
-    if not isinstance(timing, Timing):
-        raise ParameterError("timing", timing, "must be a Timing")
-    if not isinstance(vision, Vision):
-        raise ParameterError("vision", vision, "must be a Vision (camera, markers, image model)")
-    duration = positive("duration", duration)
-    if duration < timing.control:
-        raise ParameterError("duration", duration,
-                             f"must be >= the control period {timing.control}")
-    errors = errors or ModelErrors()
-    order = choice("controller order", getattr(controller, "order", None), ("vel", "acc", "jerk"))
-    jacobian = task.model(errors)
-    lowlevel = errors.lowlevel()
-    pipe = VisionPipeline(vision)
-    dt = timing.server
-    nc, nv, nd = timing.control_ticks, timing.vision_ticks, timing.delay_ticks
-    alpha = 1.0 if timing.axis_tau == 0.0 else 1.0 - math.exp(-dt / timing.axis_tau)
-    n_srv = int(round(duration / dt))
-    robot = task.robot
-    qd_max = getattr(robot, "qd_max", None)
-    qd_stop = None if qd_max is None else speed_factor * qd_max
-
-    q = np.array(q0, dtype=float)
-    n = q.shape[0]
-    qd = np.zeros(n) if qd0 is None else as_vector("qd0", qd0, n).copy()
-    qdd = np.zeros(n)
-    q_c, qd_c, qdd_c = q.copy(), qd.copy(), np.zeros(n)
-    u = np.zeros(n)
-    est_e = DerivativeEstimator(timing.vision, filter_pole)
-    est_q = DerivativeEstimator(timing.vision, filter_pole)
-    pending: deque = deque()
-    latest = None
-    filt = None  # (e_f, e_d, e_dd, q_d, q_dd) of the latest sample
-    second = bool(getattr(controller, "needs_second_order", False)) or order == "jerk"
-    feedforward = getattr(controller, "target_motion", None) == "given"
-    if feedforward and second:
-        raise ParameterError("target_motion", "given", "the feed-forward of the target motion "
-                             "is implemented for continuous-vel only (eq. 43)")
-
-    rows = {k: [] for k in ("t", "q", "qd", "qdd", "camera", "target", "e", "e_dot", "phi",
-                            "command", "e_true", "e_raw", "sample_age", "q_c")}
-    vis = {k: [] for k in ("t", "uv", "uv_true", "pose_error")}
-    srv = {k: [] for k in ("t", "u", "q_c", "q")}
-    status, message = "ok", ""
-    start = time.perf_counter()
-    for i in range(n_srv):
-        t = i * dt
-        # --- vision thread: capture and process (result available nd ticks later)
-        is_v = i % nv == 0
-        if is_v or i % nc == 0:
-            cMo_true, f_moving = task.poses(q, t)
-        if is_v:
-            try:
-                uv, cMo_est = pipe.observe(cMo_true)
-                feat = task.feature(cMo_est, uv if vision.mode == "image" else None,
-                                    vision.camera)
-            except (DetectionError, PoseEstimationError, ParameterError) as exc:
-                status, message = "tracking-lost", f"vision at t = {t:.3f} s: {exc}"
-                break
-            e_meas = task.error(feat)
-            pending.append((i + nd, _Sample(t, feat, e_meas, q.copy(), cMo_est)))
-            vis["t"].append(t)
-            vis["uv"].append(uv)
-            if vision.mode == "image":
-                vis["uv_true"].append(_project(vision.camera, vision.markers.points, cMo_true))
-                vis["pose_error"].append(pose_error(cMo_est, cMo_true))
-            else:
-                vis["uv_true"].append(uv)
-                vis["pose_error"].append((0.0, 0.0))
-        while pending and pending[0][0] <= i:
-            latest = pending.popleft()[1]
-            ef, ed, edd = est_e.update(latest.e)
-            _, qdf, qddf = est_q.update(latest.q)
-            filt = (ef, ed, edd, qdf, qddf)
-        # --- control thread
-        if i % nc == 0 and latest is not None:
-            try:
-                J = jacobian(q, latest.feature)
-                sv = np.linalg.svd(J, compute_uv=False)
-                if not np.all(np.isfinite(sv)) or sv[-1] < min_sigma_ratio * sv[0]:
-                    status = "left-workspace"
-                    message = f"singular J_s at t = {t:.3f} s"
-                    break
-                ef, ed, edd, qdf, qddf = filt
-                jdq = _jdot_qdot(jacobian, q, latest.feature, qdf) if second else None
-                de_dt = task.target_rate(latest.cMo, t) if feedforward else None
-                m = Measurement(e=ef, J=J, e_dot=ed, e_ddot=edd if second else None,
-                                q_dot=qdf, q_ddot=qddf if second else None, Jdot_qdot=jdq,
-                                de_dt=de_dt)
-                u_new = controller.command(m)
-                phi = controller.phi(m)
-            except SingularityError as exc:
-                status, message = "singular", f"t = {t:.3f} s: {exc}"
-                break
-            if not np.all(np.isfinite(u_new)):
-                status, message = "non-finite", f"non-finite command at t = {t:.3f} s"
-                break
-            u = np.asarray(u_new if lowlevel is None else lowlevel(u_new), dtype=float)
-            fm = f_moving
-            rows["t"].append(t)
-            rows["q"].append(q.copy())
-            rows["qd"].append(qd.copy())
-            rows["qdd"].append(qdd.copy())
-            rows["camera"].append(np.concatenate((fm[:3, 3], thetau(fm[:3, :3]))))
-            rows["target"].append(task.desired_pose(t)[:3, 3])
-            rows["e"].append(ef)
-            rows["e_dot"].append(ed)
-            rows["phi"].append(phi)
-            rows["command"].append(np.asarray(u_new, dtype=float))
-            rows["e_true"].append(e_meas if vision.mode == "exact" and is_v and nd == 0
-                                  else task.error(task.feature(cMo_true)))
-            rows["e_raw"].append(latest.e)
-            rows["sample_age"].append(t - latest.t)
-            rows["q_c"].append(q_c.copy())
-        # --- server thread: integrate the held command, the axes follow
-        if record_server:
-            srv["t"].append(t)
-            srv["u"].append(u.copy())
-        q_c, qd_c, qdd_c = _integrate(order, u, q_c, qd_c, qdd_c, dt)
-        q_new = q + alpha * (q_c - q)
-        qd_new = (q_new - q) / dt
-        qdd = (qd_new - qd) / dt
-        q, qd = q_new, qd_new
-        if record_server:
-            srv["q_c"].append(q_c.copy())
-            srv["q"].append(q.copy())
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            status, message = "non-finite", f"non-finite joint state at t = {t + dt:.3f} s"
-            break
-        if qd_stop is not None and np.any(np.abs(qd) > qd_stop):
-            j = int(np.argmax(np.abs(qd) / qd_stop))
-            status = "left-workspace"
-            message = (f"t = {t + dt:.3f} s: joint {j + 1} speed {abs(qd[j]):.3g} rad/s exceeds "
-                       f"{speed_factor:g} x its limit {qd_max[j]:.3g} rad/s")
-            break
-        if progress is not None and i % 500 == 0:
-            progress(i, n_srv)
-
-    def stack(key, width):
-        return np.array(rows[key], dtype=float).reshape(-1, width)
-
-    m_dim = task.m
-    res = SimResult(
-        t=np.array(rows["t"], dtype=float), q=stack("q", n), qd=stack("qd", n),
-        qdd=stack("qdd", n), camera=stack("camera", 6), target=stack("target", 3),
-        e=stack("e", m_dim), e_dot=stack("e_dot", m_dim), phi=stack("phi", m_dim),
-        command=stack("command", n), status=status, message=message,
-        wall_time=time.perf_counter() - start)
-    res.extra = {
-        "e_true": stack("e_true", m_dim), "e_raw": stack("e_raw", m_dim),
-        "sample_age": np.array(rows["sample_age"], dtype=float), "q_c": stack("q_c", n),
-        "vision_t": np.array(vis["t"], dtype=float),
-        "uv": np.array(vis["uv"], dtype=float).reshape(-1, 4, 2),
-        "uv_true": np.array(vis["uv_true"], dtype=float).reshape(-1, 4, 2),
-        "pose_error": np.array(vis["pose_error"], dtype=float).reshape(-1, 2),
-        "uv_desired": _project(vision.camera, vision.markers.points, task.desired_cMo),
-        "frames": pipe.frames,
-    }
-    if record_server:
-        k = len(srv["q"])
-        res.extra.update({"server_t": np.array(srv["t"][:k]),
-                          "server_u": np.array(srv["u"][:k]).reshape(-1, n),
-                          "server_q_c": np.array(srv["q_c"]).reshape(-1, n),
-                          "server_q": np.array(srv["q"]).reshape(-1, n)})
-    return res
+    return MultirateLoop(controller, task, q0, duration, timing, vision, errors, filter_pole,
+                         progress, speed_factor, min_sigma_ratio, qd0, record_server).run()
