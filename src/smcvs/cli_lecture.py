@@ -75,7 +75,7 @@ def run(args) -> int:
     ----------
     args : argparse.Namespace
         The parsed options of the ``lecture`` subparser made by :func:`register`: ``name``
-        (an example name of ``smcvs.scenarios.lecture.EXAMPLES`` or ``"all"``), ``list``
+        (an example name of ``smcvs.study.lecture.EXAMPLES`` or ``"all"``), ``list``
         (bool: print the names and return), ``out`` (output directory), ``overrides`` (list of
         ``"KEY=VALUE"`` strings from ``--set``), ``tf`` and ``dt`` (strings, simulated duration
         and fixed step in s, or ``None``) and ``no_figures`` (bool).
@@ -87,7 +87,8 @@ def run(args) -> int:
         ``--out``, invalid value), 1 a failure while running or saving. Errors are printed
         on standard error rather than raised.
     """
-    from .scenarios import lecture as L
+    from .study import lecture as L
+    from .study.lecture_result import json_default
 
     if args.list:
         width = max(len(n) for n in L.EXAMPLES)
@@ -131,7 +132,7 @@ def run(args) -> int:
                 from .plots.lecture import save_figures
                 paths += save_figures(result, out)
             print(f"{name}: " + ", ".join(str(pth) for pth in paths))
-            print(json.dumps(_headline(result), default=L._json_default))
+            print(json.dumps(_headline(result), default=json_default))
     except ParameterError as exc:
         print(f"smcvs lecture: error: {exc}", file=sys.stderr)
         return 2

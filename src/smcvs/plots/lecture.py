@@ -1,6 +1,6 @@
 """Figures of the Lecture 6 sliding-mode examples, drawn from stored results.
 
-Nothing here simulates: every function reads a :class:`smcvs.scenarios.lecture.LectureResult`
+Nothing here simulates: every function reads a :class:`smcvs.study.lecture_result.LectureResult`
 (fresh, or read back with ``LectureResult.load``). Figures are plain
 :class:`matplotlib.figure.Figure` objects on an Agg canvas (no pyplot, no GUI).
 
@@ -33,7 +33,7 @@ def _grid(ax):
 
 def draw_phase_portrait(ax, pp, title: str | None = None, surface_slope: float | None = None,
                         labels=(r"$x_1$", r"$x_2$")):
-    """Draw a :class:`~smcvs.scenarios.lecture.PhasePortrait` on ``ax``.
+    """Draw a :class:`~smcvs.sim.phase_portrait.PhasePortrait` on ``ax``.
 
     Parameters
     ----------
@@ -182,23 +182,15 @@ def _gain_bound(res) -> dict:
     return {"gain_bound": fig}
 
 
-def _two_link(res) -> dict:
+def _arm_error_and_torque(res, stem: str, joint: int, floor: float, zoom_title: str) -> dict:
+    """The error-norm / gain-requirement figure and the torque figure of a robust
+    inverse-dynamics result (``two-link``, ``kr6``): ``{stem_error, stem_torque}``."""
     A, S = res.arrays, res.summary
     out = {}
     t = A["smoothed_t"]
-    fig, ax = _figure()
-    for i in range(2):
-        ax[0, 0].plot(t, A["smoothed_x"][:, i], label=rf"$q_{i + 1}$ (smoothed)")
-        ax[0, 0].plot(t, A["q_desired"][:, i], "k--", linewidth=0.8)
-    ax[0, 0].set(xlabel=r"Time $t$ (s)", ylabel="joint angle (rad)", xlim=(t[0], t[-1]),
-                 title="two-link arm, robust inverse dynamics (dashed: desired)")
-    ax[0, 0].legend(fontsize=8)
-    _grid(ax[0, 0])
-    out["two_link_tracking"] = fig
-
     fig, ax = _figure(2, 1, size=(6.4, 6.4))
     for name in ("switching", "smoothed", "computed_torque"):
-        ax[0, 0].semilogy(A[f"{name}_t"], np.linalg.norm(A[f"{name}_e"], axis=1) + 1e-12,
+        ax[0, 0].semilogy(A[f"{name}_t"], np.maximum(np.linalg.norm(A[f"{name}_e"], axis=1), floor),
                           label=name.replace("_", " "), linewidth=0.8)
     ax[0, 0].axhline(S["err_bound"], color="k", linestyle="--",
                      label=rf"$\epsilon/\lambda_{{min}} = {S['err_bound']:g}$")
@@ -210,25 +202,40 @@ def _two_link(res) -> dict:
     ax[1, 0].legend(fontsize=8)
     for a in ax[:, 0]:
         _grid(a)
-    out["two_link_error"] = fig
+    out[f"{stem}_error"] = fig
 
     fig, ax = _figure(2, 1, size=(6.4, 6.4))
     for a in ax[:, 0]:
         for name in ("switching", "smoothed"):
-            a.plot(A[f"{name}_t"], A[f"{name}_u"][:, 0], label=rf"$u_1$ {name}", linewidth=0.7)
+            a.plot(A[f"{name}_t"], A[f"{name}_u"][:, joint], label=rf"$u_{joint + 1}$ {name}",
+                   linewidth=0.7)
         a.set(xlabel=r"Time $t$ (s)", ylabel="torque (N m)")
         _grid(a)
     ax[0, 0].legend(fontsize=8)
     z0 = min(3.0, t[-1] - 0.2)
     ax[1, 0].set_xlim(z0, z0 + 0.1)
-    ax[1, 0].set_title("zoom: chattering of the switching law", fontsize=9)
-    out["two_link_torque"] = fig
+    ax[1, 0].set_title(zoom_title, fontsize=9)
+    out[f"{stem}_torque"] = fig
     return out
 
 
+def _two_link(res) -> dict:
+    A = res.arrays
+    t = A["smoothed_t"]
+    fig, ax = _figure()
+    for i in range(2):
+        ax[0, 0].plot(t, A["smoothed_x"][:, i], label=rf"$q_{i + 1}$ (smoothed)")
+        ax[0, 0].plot(t, A["q_desired"][:, i], "k--", linewidth=0.8)
+    ax[0, 0].set(xlabel=r"Time $t$ (s)", ylabel="joint angle (rad)", xlim=(t[0], t[-1]),
+                 title="two-link arm, robust inverse dynamics (dashed: desired)")
+    ax[0, 0].legend(fontsize=8)
+    _grid(ax[0, 0])
+    return {"two_link_tracking": fig, **_arm_error_and_torque(
+        res, "two_link", 0, 1e-12, "zoom: chattering of the switching law")}
+
+
 def _kr6(res) -> dict:
-    A, S = res.arrays, res.summary
-    out = {}
+    A = res.arrays
     t = A["smoothed_t"]
     n = A["q_desired"].shape[1]
     fig, ax = _figure(2, 1, size=(7.5, 6.4))
@@ -243,36 +250,8 @@ def _kr6(res) -> dict:
     for a in ax[:, 0]:
         a.legend(fontsize=7, ncol=3)
         _grid(a)
-    out["kr6_tracking"] = fig
-
-    fig, ax = _figure(2, 1, size=(6.4, 6.4))
-    for name in ("switching", "smoothed", "computed_torque"):
-        ax[0, 0].semilogy(A[f"{name}_t"], np.maximum(np.linalg.norm(A[f"{name}_e"], axis=1), 1e-7),
-                          label=name.replace("_", " "), linewidth=0.8)
-    ax[0, 0].axhline(S["err_bound"], color="k", linestyle="--",
-                     label=rf"$\epsilon/\lambda_{{min}} = {S['err_bound']:g}$")
-    ax[0, 0].set(xlabel=r"Time $t$ (s)", ylabel=r"$\|\tilde q\|$ (rad)")
-    ax[0, 0].legend(fontsize=8)
-    ax[1, 0].plot(A["rho_required_t"], A["rho_required"], label=r"required $\rho$")
-    ax[1, 0].axhline(S["smoothed"]["rho"], color="k", linestyle="--", label=r"$\rho$ used")
-    ax[1, 0].set(xlabel=r"Time $t$ (s)", ylabel=r"$(\|w\| + \eta)/\lambda_{min}(B)$")
-    ax[1, 0].legend(fontsize=8)
-    for a in ax[:, 0]:
-        _grid(a)
-    out["kr6_error"] = fig
-
-    fig, ax = _figure(2, 1, size=(6.4, 6.4))
-    for a in ax[:, 0]:
-        for name in ("switching", "smoothed"):
-            a.plot(A[f"{name}_t"], A[f"{name}_u"][:, 1], label=rf"$u_2$ {name}", linewidth=0.7)
-        a.set(xlabel=r"Time $t$ (s)", ylabel="torque (N m)")
-        _grid(a)
-    ax[0, 0].legend(fontsize=8)
-    z0 = min(3.0, t[-1] - 0.2)
-    ax[1, 0].set_xlim(z0, z0 + 0.1)
-    ax[1, 0].set_title("zoom: chattering of the switching law (joint 2)", fontsize=9)
-    out["kr6_torque"] = fig
-    return out
+    return {"kr6_tracking": fig, **_arm_error_and_torque(
+        res, "kr6", 1, 1e-7, "zoom: chattering of the switching law (joint 2)")}
 
 
 _DRAW = {"rotation": _rotation, "second-order": _second_order, "underwater": _underwater,
@@ -285,7 +264,7 @@ def figures(result) -> dict:
     Parameters
     ----------
     result : LectureResult
-        A result of :func:`smcvs.scenarios.lecture.run_example` (or read back from disk).
+        A result of :func:`smcvs.study.lecture.run_example` (or read back from disk).
 
     Returns
     -------
@@ -310,7 +289,7 @@ def save_figures(result, out_dir, dpi: int = 120) -> list[Path]:
 
     Parameters
     ----------
-    result : smcvs.scenarios.lecture.LectureResult
+    result : smcvs.study.lecture_result.LectureResult
         A lecture result, fresh or read back with ``LectureResult.load``.
     out_dir : str or path-like
         Output directory, created if missing.
