@@ -36,14 +36,140 @@ from ..vision.pbvs import FeaturePBVS, PBVSTask
 __all__ = ["EyeInHandPBVS", "EyeInHandIBVS", "EyeToHandPBVS", "ScreenCircleTarget"]
 
 
-def _check_errors(errors, allowed: tuple, task: str):
-    for name in errors.active():
-        if name not in allowed:
-            raise ParameterError("error", name, f"is not modelled for the {task} task "
-                                 f"(supported: {', '.join(allowed)})")
+class _CameraTask:
+    """What every camera task shares: the true ``cMo`` from :meth:`poses`, the feed-forward of a
+    known target motion and the controller's ``J_s`` under the modelling errors.
+
+    A task provides ``poses(q, t)``, ``feature``, ``error``, ``m``, ``kind``, ``target`` (None
+    for a still goal), ``errors_supported`` and ``_model_jacobian(errors)``: the
+    controller's ``J_s(q_hat, feature)`` of its own kinematic model, before the Jacobian error.
+    """
+
+    target = None
+
+    def cMo(self, q, t: float) -> np.ndarray:
+        """True pose of the object (marker) frame O in the camera frame C at ``(q, t)``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            True joint positions (rad).
+        t : float
+            Time (s) at which the target pose is taken.
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            ``cMo``, from which the image is rendered (the first pose of :meth:`poses`).
+        """
+        return self.poses(q, t)[0]
+
+    def target_rate(self, cMo, t: float, h: float = 1e-3) -> np.ndarray:
+        """Feed-forward ``de/dt`` of the displayed target's known motion at the measured pose.
+
+        The object's displacement ``inv(F_M_O(t)) F_M_O(t +- h)`` (known to whoever displays
+        it) is applied to the measured ``cMo``; central difference of the error in time.
+
+        Parameters
+        ----------
+        cMo : ndarray, shape (4, 4)
+            Measured (estimated) pose of the object frame O in the camera frame C.
+        t : float
+            Time (s) of the measurement.
+        h : float, optional
+            Half-width (s) of the central difference in time, default 1e-3.
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            ``de/dt`` (the term of eq. 2 due to the target motion); zeros for a still target
+            (or a still goal, as in the eye-to-hand task).
+        """
+        if self.target is None or not self.target.moving:
+            return np.zeros(self.m)
+        fMo = self.target.pose(t)
+        iM = inv(fMo)
+        ep = self.error(self.feature(cMo @ iM @ self.target.pose(t + h)))
+        em = self.error(self.feature(cMo @ iM @ self.target.pose(t - h)))
+        return (ep - em) / (2.0 * h)
+
+    def model(self, errors):
+        """The controller's ``J_s(q_reading, feature)``: its own kinematic model at the joint
+        reading ``q_hat`` (eq. 64), then the Jacobian error of Sec. 11.3.
+
+        Parameters
+        ----------
+        errors : ModelErrors
+            Modelling errors of the controller's model; each active one must be in
+            ``errors_supported`` (the low-level ones are accepted here and applied by the loop
+            to the command).
+
+        Returns
+        -------
+        callable
+            ``jacobian(q, feature) -> ndarray (m, n)``: the controller's ``J_s`` at the true
+            joint positions ``q`` (rad) and the latest measured ``feature``.
+
+        Raises
+        ------
+        ParameterError
+            If an active error is not modelled for this task (e.g. ``target-motion``).
+        """
+        for name in errors.active():
+            if name not in self.errors_supported:
+                raise ParameterError("error", name, f"is not modelled for the {self.kind} task "
+                                     f"(supported: {', '.join(self.errors_supported)})")
+        model_jacobian = self._model_jacobian(errors)
+
+        def jacobian(q, feature):
+            return errors.corrupt_jacobian(model_jacobian(errors.model_q(q), feature))
+        return jacobian
 
 
-class _EyeInHand:
+class _PBVSFeature:
+    """The PBVS feature of a task: ``s = [c*t_c, thetau]`` of ``C*_M_C = c*M_o inv(cMo)``
+    (``c*M_o = desired_cMo``, the object as the desired camera sees it), ``s_ref = 0``."""
+
+    m = 6
+
+    def feature(self, cMo, uv=None, camera=None) -> FeaturePBVS:
+        """The PBVS feature of eq. 58 from a pose of the object in the camera.
+
+        Parameters
+        ----------
+        cMo : ndarray, shape (4, 4)
+            Pose of the object frame O in the camera frame C (estimated, or true); not
+            validated.
+        uv : ndarray, shape (4, 2), optional
+            Dot pixels; unused (PBVS needs only the pose), accepted for the common task
+            interface.
+        camera : CameraParameters, optional
+            Unused, as ``uv``.
+
+        Returns
+        -------
+        FeaturePBVS
+            The feature of ``C*_M_C = c*M_o inv(cMo)``.
+        """
+        return FeaturePBVS(self.desired_cMo @ inv(cMo), check=False)
+
+    def error(self, feature) -> np.ndarray:
+        """Task error ``e = s - s_ref`` with ``s_ref = 0`` (eq. 23).
+
+        Parameters
+        ----------
+        feature : FeaturePBVS
+            The feature from :meth:`feature`.
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            ``[c*t_c (m), thetau (rad)]``.
+        """
+        return feature.error()
+
+
+class _EyeInHand(_CameraTask):
     """Shared part of the eye-in-hand tasks: a robot with a camera at ``cMe``, a target
     ``F_M_O(t)`` and the desired object pose ``C*_M_O`` in the desired camera frame."""
 
@@ -103,23 +229,6 @@ class _EyeInHand:
         """
         return self.target.pose(t) @ self.oMcs
 
-    def cMo(self, q, t: float) -> np.ndarray:
-        """True pose of the object in the camera, ``inv(F_M_C(q)) F_M_O(t)``.
-
-        Parameters
-        ----------
-        q : array_like, shape (n,)
-            True joint positions (rad).
-        t : float
-            Time (s) at which the target pose is taken.
-
-        Returns
-        -------
-        ndarray, shape (4, 4)
-            Pose of the object frame O in the camera frame C, from which the image is rendered.
-        """
-        return self.poses(q, t)[0]
-
     def poses(self, q, t: float):
         """``(cMo, F_M_C)``: the true object pose in the camera and the recorded frame, with one
         forward-kinematics pass.
@@ -141,39 +250,14 @@ class _EyeInHand:
         fMc = self.camera_pose(q)
         return inv(fMc) @ self.target.pose(t), fMc
 
-    def target_rate(self, cMo, t: float, h: float = 1e-3) -> np.ndarray:
-        """Feed-forward ``de/dt`` of the displayed target's known motion at the measured pose.
-
-        The object's displacement ``inv(F_M_O(t)) F_M_O(t +- h)`` (known to whoever displays
-        it) is applied to the measured ``cMo``; central difference of the error in time.
-
-        Parameters
-        ----------
-        cMo : ndarray, shape (4, 4)
-            Measured (estimated) pose of the object frame O in the camera frame C.
-        t : float
-            Time (s) of the measurement.
-        h : float, optional
-            Half-width (s) of the central difference in time, default 1e-3.
-
-        Returns
-        -------
-        ndarray, shape (m,)
-            ``de/dt`` (the term of eq. 2 due to the target motion); zeros for a still target.
-        """
-        if not self.target.moving:
-            return np.zeros(self.m)
-        fMo = self.target.pose(t)
-        iM = inv(fMo)
-        ep = self.error(self.feature(cMo @ iM @ self.target.pose(t + h)))
-        em = self.error(self.feature(cMo @ iM @ self.target.pose(t - h)))
-        return (ep - em) / (2.0 * h)
-
-    def _model_task(self, errors) -> PBVSTask:
-        return PBVSTask(errors.model_robot(self.robot), errors.model_cMe(self.pbvs.cMe))
+    def _model_jacobian(self, errors):
+        """``J_s = L_s cVe_hat eJe_hat(q_hat)`` (eq. 3) of the controller's model: the DH lengths
+        of eq. 63 and the camera mounting of eq. 62; ``L_s`` is the measured feature's."""
+        task = PBVSTask(errors.model_robot(self.robot), errors.model_cMe(self.pbvs.cMe))
+        return lambda q_hat, feature: task.jacobian(q_hat, feature=feature)
 
 
-class EyeInHandPBVS(_EyeInHand):
+class EyeInHandPBVS(_PBVSFeature, _EyeInHand):
     """The paper's PBVS task (eq. 58): ``s = [c*t_c, thetau(c*R_c)]`` from ``C*_M_C``.
 
     The feature is formed from the estimated ``cMo`` as ``C*_M_C = C*_M_O inv(cMo)``;
@@ -190,79 +274,15 @@ class EyeInHandPBVS(_EyeInHand):
         ``pose(t) -> F_M_O`` and ``moving``.
     csMo : ndarray (4, 4)
         Desired pose of the object in the desired camera frame.
+
+    Notes
+    -----
+    The controller's ``J_s = L_s cVe_hat eJe_hat(q_hat)`` (:meth:`model`, eq. 3) takes the joint
+    reading ``q_hat`` of eq. 64, the DH lengths of eq. 63 and the camera mounting of eq. 62,
+    then the Jacobian error of Sec. 11.3; ``L_s`` is the measured feature's.
     """
 
     kind = "pbvs-eye-in-hand"
-    m = 6
-
-    def feature(self, cMo, uv=None, camera=None) -> FeaturePBVS:
-        """The PBVS feature of eq. 58 from a pose of the object in the camera.
-
-        Parameters
-        ----------
-        cMo : ndarray, shape (4, 4)
-            Pose of the object frame O in the camera frame C (estimated, or true); not
-            validated.
-        uv : ndarray, shape (4, 2), optional
-            Dot pixels; unused (PBVS needs only the pose), accepted for the common task
-            interface.
-        camera : CameraParameters, optional
-            Unused, as ``uv``.
-
-        Returns
-        -------
-        FeaturePBVS
-            The feature of ``C*_M_C = C*_M_O inv(cMo)``.
-        """
-        return FeaturePBVS(self.csMo @ inv(cMo), check=False)
-
-    def error(self, feature) -> np.ndarray:
-        """Task error ``e = s - s_ref`` with ``s_ref = 0`` (eq. 23).
-
-        Parameters
-        ----------
-        feature : FeaturePBVS
-            The feature from :meth:`feature`.
-
-        Returns
-        -------
-        ndarray, shape (6,)
-            ``[c*t_c (m), thetau (rad)]``.
-        """
-        return feature.error()
-
-    def model(self, errors):
-        """The controller's ``J_s(q_reading, feature)``.
-
-        ``J_s = L_s cVe_hat eJe_hat(q_hat)`` (eq. 3) with the joint reading ``q_hat`` of eq. 64,
-        the DH lengths of eq. 63 and the camera mounting of eq. 62, then the Jacobian error of
-        Sec. 11.3; ``L_s`` is the measured feature's.
-
-        Parameters
-        ----------
-        errors : ModelErrors
-            Modelling errors of the controller's model; each active one must be in
-            ``errors_supported`` (the low-level ones are accepted here and applied by the loop
-            to the command).
-
-        Returns
-        -------
-        callable
-            ``jacobian(q, feature) -> ndarray (6, n)``: the controller's ``J_s`` at the true
-            joint positions ``q`` (rad) and the latest measured ``feature``.
-
-        Raises
-        ------
-        ParameterError
-            If an active error is not modelled for this task (e.g. ``target-motion``).
-        """
-        _check_errors(errors, self.errors_supported, self.kind)
-        task = self._model_task(errors)
-
-        def jacobian(q, feature):
-            q_hat = errors.model_q(q)
-            return errors.corrupt_jacobian(task.jacobian(q_hat, feature=feature))
-        return jacobian
 
 
 class EyeInHandIBVS(_EyeInHand):
@@ -278,6 +298,13 @@ class EyeInHandIBVS(_EyeInHand):
         As :class:`EyeInHandPBVS`.
     points : ndarray (4, 3)
         Dot centres in the object frame (m), in model order (e.g. ``MarkerTarget.points``).
+
+    Notes
+    -----
+    The controller's ``J_s = L_s cVe eJe`` (:meth:`model`, eq. 3) uses the point interaction
+    matrix of the measured feature (current depths of the pose estimate); ``cVe`` and ``eJe``
+    come from the controller's model (eqs. 62-64). No Jacobian error: ``jacobian`` is not in
+    ``errors_supported`` for IBVS.
     """
 
     kind = "ibvs-eye-in-hand"
@@ -340,40 +367,8 @@ class EyeInHandIBVS(_EyeInHand):
         """
         return feature.error(self.s_ref)
 
-    def model(self, errors):
-        """The controller's ``J_s = L_s cVe eJe`` (eq. 3) with the point interaction matrix.
 
-        ``L_s`` is the measured feature's (current depths of the pose estimate); ``cVe`` and
-        ``eJe`` come from the controller's model (eqs. 62-64). No Jacobian error: ``jacobian``
-        is not in ``errors_supported`` for IBVS.
-
-        Parameters
-        ----------
-        errors : ModelErrors
-            Modelling errors of the controller's model; each active one must be in
-            ``errors_supported``.
-
-        Returns
-        -------
-        callable
-            ``jacobian(q, feature) -> ndarray (m, n)``: the controller's ``J_s`` at the true
-            joint positions ``q`` (rad) and the latest measured ``feature``.
-
-        Raises
-        ------
-        ParameterError
-            If an active error is not modelled for this task.
-        """
-        _check_errors(errors, self.errors_supported, self.kind)
-        task = self._model_task(errors)
-
-        def jacobian(q, feature):
-            q_hat = errors.model_q(q)
-            return feature.interaction() @ task.cVe @ task.robot.jacobe(q_hat)
-        return jacobian
-
-
-class EyeToHandPBVS:
+class EyeToHandPBVS(_PBVSFeature, _CameraTask):
     """A static camera watching markers carried by the flange, PBVS feature (Sec. 2, Fig. 1).
 
     ``s = [c*t_c, thetau]`` from ``C*_M_C = c*M_o inv(cMo)`` where ``c*M_o`` is the desired
@@ -391,10 +386,16 @@ class EyeToHandPBVS:
         Pose of the marker frame on the flange.
     cdMo : ndarray (4, 4)
         Desired pose of the markers in the camera.
+
+    Notes
+    -----
+    The controller's ``J_s = -L_s cV_F J_O(q_hat)`` (:meth:`model`) takes ``J_O`` from its DH
+    lengths (eq. 63) at the joint reading ``q_hat`` (eq. 64), then the Jacobian error of
+    Sec. 11.3; the camera pose ``F_M_C`` and the marker mounting ``eMo`` are known exactly (no
+    camera-mounting errors in this configuration).
     """
 
     kind = "pbvs-eye-to-hand"
-    m = 6
     errors_supported = ("jacobian", "joint", "dh", "low-level", "low-level-gain")
 
     def __init__(self, robot, fMc, eMo, cdMo):
@@ -402,7 +403,6 @@ class EyeToHandPBVS:
         self.eth = EyeToHand(robot, fMc, eMo)
         self.cdMo = as_transform("cdMo", cdMo)
         self.desired_cMo = self.cdMo
-        self.target = None
 
     def camera_pose(self, q) -> np.ndarray:
         """Pose ``F_M_C`` of the static camera, whatever the configuration.
@@ -449,23 +449,6 @@ class EyeToHandPBVS:
         """
         return self.eth.fMc @ self.cdMo
 
-    def cMo(self, q, t: float) -> np.ndarray:
-        """True pose of the markers in the static camera, ``cMf F_M_E(q) eMo``.
-
-        Parameters
-        ----------
-        q : array_like, shape (n,)
-            True joint positions (rad).
-        t : float
-            Time (s); unused (the markers move only with the arm).
-
-        Returns
-        -------
-        ndarray, shape (4, 4)
-            Pose of the marker frame O in the camera frame C, from which the image is rendered.
-        """
-        return self.eth.cMo(q)
-
     def poses(self, q, t: float):
         """``(cMo, F_M_O)`` with one forward-kinematics pass.
 
@@ -486,92 +469,11 @@ class EyeToHandPBVS:
         fMo = self.eth.fMo(q)
         return self.eth.cMf @ fMo, fMo
 
-    def target_rate(self, cMo, t: float, h: float = 1e-3) -> np.ndarray:
-        """No target motion: the camera and the desired marker pose are still.
-
-        Parameters
-        ----------
-        cMo : ndarray, shape (4, 4)
-            Measured pose of the markers in the camera; unused.
-        t : float
-            Time (s); unused.
-        h : float, optional
-            Time step (s) of the eye-in-hand tasks' central difference; unused.
-
-        Returns
-        -------
-        ndarray, shape (6,)
-            Zeros.
-        """
-        return np.zeros(self.m)
-
-    def feature(self, cMo, uv=None, camera=None) -> FeaturePBVS:
-        """The PBVS feature from the pose of the markers in the static camera.
-
-        Parameters
-        ----------
-        cMo : ndarray, shape (4, 4)
-            Pose of the marker frame O in the camera frame C (estimated, or true); not
-            validated.
-        uv : ndarray, shape (4, 2), optional
-            Dot pixels; unused, accepted for the common task interface.
-        camera : CameraParameters, optional
-            Unused, as ``uv``.
-
-        Returns
-        -------
-        FeaturePBVS
-            The feature of ``C*_M_C = c*M_o inv(cMo)`` (the object frame plays the fixed
-            frame).
-        """
-        return FeaturePBVS(self.cdMo @ inv(cMo), check=False)
-
-    def error(self, feature) -> np.ndarray:
-        """Task error ``e = s - s_ref`` with ``s_ref = 0`` (eq. 23).
-
-        Parameters
-        ----------
-        feature : FeaturePBVS
-            The feature from :meth:`feature`.
-
-        Returns
-        -------
-        ndarray, shape (6,)
-            ``[c*t_c (m), thetau (rad)]``.
-        """
-        return feature.error()
-
-    def model(self, errors):
-        """The controller's ``J_s = -L_s cV_F J_O(q_hat)`` (eq. 3 for a static camera).
-
-        ``J_O`` from the controller's DH lengths (eq. 63) at the joint reading ``q_hat``
-        (eq. 64), then the Jacobian error of Sec. 11.3; the camera pose ``F_M_C`` and the
-        marker mounting ``eMo`` are taken as known exactly.
-
-        Parameters
-        ----------
-        errors : ModelErrors
-            Modelling errors of the controller's model; each active one must be in
-            ``errors_supported`` (no camera-mounting errors in this configuration).
-
-        Returns
-        -------
-        callable
-            ``jacobian(q, feature) -> ndarray (6, n)``: the controller's ``J_s`` at the true
-            joint positions ``q`` (rad) and the latest measured ``feature``.
-
-        Raises
-        ------
-        ParameterError
-            If an active error is not modelled for this task.
-        """
-        _check_errors(errors, self.errors_supported, self.kind)
+    def _model_jacobian(self, errors):
+        """``J_s = -L_s cV_F J_O(q_hat)`` (eq. 3 for a static camera) of the controller's model:
+        ``J_O`` from its DH lengths (eq. 63); ``F_M_C`` and ``eMo`` are taken as known exactly."""
         eth = EyeToHand(errors.model_robot(self.robot), self.eth.fMc, self.eth.eMo)
-
-        def jacobian(q, feature):
-            q_hat = errors.model_q(q)
-            return errors.corrupt_jacobian(eth.jacobian(feature, q_hat))
-        return jacobian
+        return lambda q_hat, feature: eth.jacobian(feature, q_hat)
 
 
 class ScreenCircleTarget:
