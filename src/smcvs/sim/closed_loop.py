@@ -30,8 +30,8 @@ import numpy as np
 
 from ..errors import SimulationError
 
-__all__ = ["STATUSES", "FIXED_STEP_STATUSES", "STOP_REASONS", "Stop", "Recorder", "ClosedLoop",
-           "state_stop", "jacobian_stop", "stop_message"]
+__all__ = ["STATUS_TABLE", "STATUSES", "FIXED_STEP_STATUSES", "STOP_REASONS", "Stop", "Recorder",
+           "ClosedLoop", "state_stop", "jacobian_stop", "stop_message"]
 
 #: How a run ends (``SimResult.status``), with what each status means.
 STATUS_TABLE = {
