@@ -183,7 +183,7 @@ def test_make_controller_refuses_bad_values_even_of_unused_gains():
 
 
 def test_jacobian_rate_matches_the_analytic_derivative():
-    from smcvs.control import jacobian_rate
+    from smcvs.spatial import jacobian_rate
     rng = np.random.default_rng(3)
     A = rng.normal(size=(4, 3))
 
