@@ -44,7 +44,8 @@ plus in ``extra`` the true error ``e_true``, the unfiltered measured error ``e_r
 the vision sample used (``sample_age``), the commanded joint positions ``q_c``, and per vision
 sample the capture time ``vision_t``, the dot pixels ``uv`` (measured) and ``uv_true``, the
 pose-estimation error ``pose_error`` (translation m, rotation rad), and ``uv_desired``, the dots
-at the desired pose.
+at the desired pose; ``frames`` counts the captured images and ``rejected_frames`` (reason ->
+count, see :data:`MAX_REJECTED_IN_A_ROW`) those without a pose.
 """
 
 from __future__ import annotations
@@ -63,13 +64,20 @@ from ..errors import ParameterError, SingularityError
 from ..spatial import thetau
 from ..vision.camera import CameraParameters
 from ..vision.markers import DetectionError, DotTracker, MarkerTarget, dot_centroids, render_image
-from ..vision.pose import PoseEstimationError, estimate_pose, pose_error
+from ..vision.pose import REJECT_REASONS, PoseEstimationError, estimate_pose, pose_error
 from .errors import ModelErrors
 from .loop import SimResult
 
-__all__ = ["Timing", "Vision", "VisionPipeline", "simulate_multirate", "MULTIRATE_STATUSES"]
+__all__ = ["Timing", "Vision", "VisionPipeline", "simulate_multirate", "MULTIRATE_STATUSES",
+           "MAX_REJECTED_IN_A_ROW"]
 
 MULTIRATE_STATUSES = ("ok", "non-finite", "singular", "left-workspace", "tracking-lost")
+
+#: A frame without a pose (:class:`~smcvs.vision.pose.PoseEstimationError`) is rejected: the
+#: control keeps the latest vision sample, and the frame is counted by its reason in
+#: ``extra["rejected_frames"]``. More rejected frames in a row than this end the run with
+#: ``tracking-lost`` (the measurement would be older than this many vision periods).
+MAX_REJECTED_IN_A_ROW = 3
 
 
 def _ticks(name: str, period: float, server: float) -> int:
@@ -391,6 +399,8 @@ def simulate_multirate(controller, task, q0, duration: float, timing: Timing | N
     vis = {k: [] for k in ("t", "uv", "uv_true", "pose_error")}
     srv = {k: [] for k in ("t", "u", "q_c", "q")}
     status, message = "ok", ""
+    rejected = dict.fromkeys(REJECT_REASONS, 0)
+    in_a_row = 0
     start = time.perf_counter()
     for i in range(n_srv):
         t = i * dt
@@ -403,9 +413,20 @@ def simulate_multirate(controller, task, q0, duration: float, timing: Timing | N
                 uv, cMo_est = pipe.observe(cMo_true)
                 feat = task.feature(cMo_est, uv if vision.mode == "image" else None,
                                     vision.camera)
-            except (DetectionError, PoseEstimationError, ParameterError) as exc:
+            except PoseEstimationError as exc:
+                rejected[exc.reason] += 1
+                in_a_row += 1
+                if in_a_row > MAX_REJECTED_IN_A_ROW:
+                    status = "tracking-lost"
+                    message = (f"vision at t = {t:.3f} s: {in_a_row} frames in a row without a "
+                               f"pose: {exc}")
+                    break
+                feat = None
+            except (DetectionError, ParameterError) as exc:
                 status, message = "tracking-lost", f"vision at t = {t:.3f} s: {exc}"
                 break
+        if is_v and feat is not None:
+            in_a_row = 0
             e_meas = task.error(feat)
             pending.append((i + nd, _Sample(t, feat, e_meas, q.copy(), cMo_est)))
             vis["t"].append(t)
@@ -504,6 +525,7 @@ def simulate_multirate(controller, task, q0, duration: float, timing: Timing | N
         "pose_error": np.array(vis["pose_error"], dtype=float).reshape(-1, 2),
         "uv_desired": _project(vision.camera, vision.markers.points, task.desired_cMo),
         "frames": pipe.frames,
+        "rejected_frames": rejected,
     }
     if record_server:
         k = len(srv["q"])

@@ -112,6 +112,7 @@ def summarize_experiment(result, setup, robot) -> dict:
             "steady_max_abs_rotation_component": comp(et, 3, 6) if pbvs else None,
         },
         "vision_frames": int(x["frames"]),
+        "rejected_frames": dict(x.get("rejected_frames", {})),
         "pose_estimation_error": {
             "translation_mean": float(pe[:, 0].mean()) if len(pe) else math.nan,
             "translation_std": float(pe[:, 0].std()) if len(pe) else math.nan,

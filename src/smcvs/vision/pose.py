@@ -11,6 +11,21 @@ or with the smaller reprojection error, is refined by ``cv2.solvePnPRefineLM``. 
 perspective bias of dot centroids (the image of a tilted disc is an ellipse whose centre is not
 the projection of the disc centre, see :func:`~smcvs.vision.markers.dot_centroids`) is removed
 by a short fixed-point iteration.
+
+Fallbacks (a good view never gives an error):
+
+* OpenCV's IPPE computes the out-of-plane components of the rotation's first two columns as
+  ``sqrt(1 - r00^2 - r10^2)`` without clamping the argument. For a view where a target edge is
+  parallel to the image plane (e.g. a pure tilt about the target's x axis, centred in the
+  image) that argument is 0 in exact arithmetic and rounding makes it about -1e-16 about as
+  often as +1e-16: then IPPE returns NaN (in about 1 of 10 inputs perturbed by 1e-11 px around
+  such a view; PhotonVision met the same, PhotonVision/photonvision#874). Non-finite IPPE-square
+  solutions are dropped; if none is left, OpenCV's generic planar IPPE (homography by DLT: other
+  rounding), then SQPnP give the closed-form pose.
+* The LM refinement is kept only when it is finite and does not raise the RMS reprojection
+  error; otherwise the closed-form pose is returned unrefined.
+* Only a view with no usable closed-form pose raises :class:`PoseEstimationError`, whose
+  ``reason`` (one of :data:`REJECT_REASONS`) lets a caller reject the frame and count it.
 """
 
 from __future__ import annotations
@@ -26,7 +41,8 @@ from ..spatial import thetau, thetau_to_rotation, transform
 from .camera import CameraParameters
 from .markers import MarkerTarget, dot_centroids
 
-__all__ = ["IPPE_ORDER", "PoseEstimationError", "estimate_pose", "pose_error"]
+__all__ = ["IPPE_ORDER", "REJECT_REASONS", "PoseEstimationError", "estimate_pose",
+           "pose_error"]
 
 #: ``SOLVEPNP_IPPE_SQUARE`` wants ``(-s/2, s/2), (s/2, s/2), (s/2, -s/2), (-s/2, -s/2)``, that is
 #: ``O_p4, O_p3, O_p2, O_p1`` of Sec. 9.1 iv: the model order reversed.
@@ -34,9 +50,33 @@ IPPE_ORDER = (3, 2, 1, 0)
 
 _LM_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 100, 1e-14)
 
+#: Why a frame has no pose: ``'degenerate'`` (the dots do not span a quadrilateral, e.g. they
+#: coincide or are collinear: IPPE-square finds no homography), ``'non-finite'`` (every
+#: closed-form solver returned a non-finite pose), ``'behind-camera'`` (the only poses found put
+#: the target behind the camera).
+REJECT_REASONS = ("degenerate", "non-finite", "behind-camera")
+
+#: Closed-form solvers tried in turn when the previous one gave no finite pose.
+_FALLBACKS = (cv2.SOLVEPNP_IPPE, cv2.SOLVEPNP_SQPNP)
+
 
 class PoseEstimationError(SmcvsError, RuntimeError):
-    """OpenCV could not compute a pose from the given points (degenerate configuration)."""
+    """No usable pose from the given points; ``reason`` says why (one of :data:`REJECT_REASONS`).
+
+    Parameters
+    ----------
+    message : str
+        What failed.
+    reason : str
+        Code of the failure, one of :data:`REJECT_REASONS`; callers that reject the frame
+        count frames by it.
+    """
+
+    def __init__(self, message: str, reason: str):
+        if reason not in REJECT_REASONS:
+            raise ParameterError("reason", reason, f"must be one of {REJECT_REASONS}")
+        self.reason = reason
+        super().__init__(f"{message} [{reason}]")
 
 
 def estimate_pose(uv, camera: CameraParameters, target: MarkerTarget, *, guess=None,
@@ -76,7 +116,8 @@ def estimate_pose(uv, camera: CameraParameters, target: MarkerTarget, *, guess=N
     ParameterError
         If ``uv`` is not a finite (4, 2) array or ``guess`` is not a transform.
     PoseEstimationError
-        If OpenCV finds no solution (collinear or coincident points).
+        If no closed-form solver gives a finite pose in front of the camera (collinear or
+        coincident points); its ``reason`` is one of :data:`REJECT_REASONS`.
     """
     uv = as_matrix("uv", uv, (4, 2))
     if guess is not None:
@@ -96,24 +137,63 @@ def _solve(uv, camera, target, guess, refine) -> np.ndarray:
     obj = np.ascontiguousarray(target.points[list(IPPE_ORDER)])
     img = np.ascontiguousarray(uv[list(IPPE_ORDER)])
     K, dist = camera.K, np.zeros(5)
-    try:
-        n, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj, img, K, dist,
-                                                    flags=cv2.SOLVEPNP_IPPE_SQUARE)
-    except cv2.error as exc:
-        raise PoseEstimationError(f"solvePnP (IPPE_SQUARE) failed: {exc.err}") from None
-    if n < 1:
-        raise PoseEstimationError("solvePnP (IPPE_SQUARE) returned no solution")
+    cands = _closed_form(obj, img, K, dist)
     if guess is None:
-        k = int(np.argmin(np.ravel(errs)))
+        k = int(np.argmin([_rms(obj, img, K, dist, r, t) for r, t in cands]))
     else:
-        k = int(np.argmin([_angle(thetau_to_rotation(np.ravel(r)), guess[:3, :3]) for r in rvecs]))
-    rvec, tvec = rvecs[k].reshape(3, 1).astype(float), tvecs[k].reshape(3, 1).astype(float)
+        k = int(np.argmin([_angle(thetau_to_rotation(np.ravel(r)), guess[:3, :3])
+                           for r, _ in cands]))
+    rvec, tvec = cands[k]
     if refine:
-        rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, dist, rvec, tvec, criteria=_LM_CRITERIA)
-    cMo = transform(thetau_to_rotation(rvec.ravel()), tvec.ravel())
-    if not np.all(np.isfinite(cMo)):
-        raise PoseEstimationError("solvePnP returned a non-finite pose")
-    return cMo
+        r_lm, t_lm = cv2.solvePnPRefineLM(obj, img, K, dist, rvec.copy(), tvec.copy(),
+                                          criteria=_LM_CRITERIA)
+        if _usable(r_lm, t_lm) and \
+                _rms(obj, img, K, dist, r_lm, t_lm) <= _rms(obj, img, K, dist, rvec, tvec):
+            rvec, tvec = r_lm, t_lm
+    return transform(thetau_to_rotation(rvec.ravel()), tvec.ravel())
+
+
+def _closed_form(obj, img, K, dist) -> list:
+    """The finite closed-form poses ``[(rvec, tvec), ...]`` in front of the camera: IPPE-square's,
+    else those of the first of :data:`_FALLBACKS` that gives one."""
+    try:
+        n, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, K, dist,
+                                                 flags=cv2.SOLVEPNP_IPPE_SQUARE)
+    except cv2.error as exc:
+        raise PoseEstimationError(f"solvePnP (IPPE_SQUARE) failed: {exc.err}",
+                                  "degenerate") from None
+    if n < 1:
+        raise PoseEstimationError("solvePnP (IPPE_SQUARE) found no homography of the square",
+                                  "degenerate")
+    finite = 0
+    for flag in (None, *_FALLBACKS):
+        if flag is not None:
+            try:
+                n, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, K, dist, flags=flag)
+            except cv2.error:
+                continue
+        sols = [(np.asarray(r, float).reshape(3, 1), np.asarray(t, float).reshape(3, 1))
+                for r, t in zip(rvecs[:n], tvecs[:n])]
+        sols = [(r, t) for r, t in sols if np.all(np.isfinite(r)) and np.all(np.isfinite(t))]
+        finite += len(sols)
+        sols = [(r, t) for r, t in sols if _usable(r, t)]
+        if sols:
+            return sols
+    if finite:
+        raise PoseEstimationError("every pose found puts the target behind the camera",
+                                  "behind-camera")
+    raise PoseEstimationError("IPPE-square and its fallbacks (IPPE, SQPnP) returned "
+                              "non-finite poses", "non-finite")
+
+
+def _usable(rvec, tvec) -> bool:
+    """Finite, and the target's centre in front of the camera."""
+    return bool(np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec)) and tvec[2, 0] > 0.0)
+
+
+def _rms(obj, img, K, dist, rvec, tvec) -> float:
+    proj, _ = cv2.projectPoints(obj, rvec, tvec, K, dist)
+    return float(np.sqrt(np.mean((proj.reshape(-1, 2) - img) ** 2)))
 
 
 def _angle(Ra, Rb) -> float:
