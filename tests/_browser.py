@@ -1,16 +1,15 @@
-"""Headless Chromium for the report's browser test: found, or installed from Debian's packages.
+"""Headless Chromium for the report's browser test: found on the machine, never installed here.
 
-The test set-up installs Debian's ``chromium`` package (``apt-get install chromium``) when no
-Chromium is on the machine and the tests run as root; CI machines start without it. Outside
-CI a machine that can't install it skips the browser test; in CI (``CI`` set) it fails, so the
-check can't silently vanish.
+``python3 dev.py test`` installs Debian's ``chromium`` package before the tests when it is
+missing (its documented set-up step, see dev.py). A test only looks for the binary: without
+it the browser test fails in CI (``CI`` set), so the check can't silently vanish, and is
+skipped elsewhere, with the command that installs it.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 
 import pytest
 
@@ -30,20 +29,8 @@ def _found():
     return shutil.which("chromium")
 
 
-def _install() -> str:
-    if os.geteuid() != 0 or shutil.which("apt-get") is None:
-        return "not root or no apt-get"
-    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-    cmd = ["apt-get", "install", "-y", "-q", "--no-install-recommends", "chromium"]
-    run = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    if run.returncode != 0:  # a fresh machine may have no package lists yet
-        subprocess.run(["apt-get", "update", "-q"], env=env, capture_output=True, text=True)
-        run = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    return f"apt-get exited {run.returncode}: {run.stderr.strip()[-500:]}"
-
-
 def chromium() -> str:
-    """Return the path of a Chromium binary, installing Debian's package if needed.
+    """Return the path of a Chromium binary (fail in CI, skip elsewhere, when there is none).
 
     Returns
     -------
@@ -51,12 +38,9 @@ def chromium() -> str:
         The executable's path.
     """
     path = _found()
-    why = ""
     if path is None:
-        why = _install()
-        path = _found()
-    if path is None:
-        msg = f"no Chromium and it could not be installed ({why})"
+        msg = ("no Chromium for the browser test: `python3 dev.py test` installs Debian's "
+               "package when run as root (or: apt-get install chromium)")
         if os.environ.get("CI"):
             pytest.fail(msg)
         pytest.skip(msg)

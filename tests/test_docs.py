@@ -175,17 +175,30 @@ def test_citation_parser():
     assert 41 not in cited_equations("eq41 and Sec. 4.1")
 
 
-def test_docs_build_without_warnings(tmp_path):
+@pytest.fixture(scope="module")
+def docs_build(tmp_path_factory):
+    """One Sphinx build per session: ``(process, wall time in s, html directory)``."""
+    html = tmp_path_factory.mktemp("docs") / "html"
     t0 = time.perf_counter()
     proc = subprocess.run(
         [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
-         str(DOCS), str(tmp_path / "html")],
-        cwd=ROOT, capture_output=True, text=True, timeout=300)
-    elapsed = time.perf_counter() - t0
+         str(DOCS), str(html)],
+        cwd=ROOT, capture_output=True, text=True, timeout=300)  # a hang guard
+    return proc, time.perf_counter() - t0, html
+
+
+def test_docs_build_without_warnings(docs_build):
+    proc, _, html = docs_build
     assert proc.returncode == 0, f"sphinx failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-8000:]}"
-    html = tmp_path / "html"
     assert (html / "equations.html").exists() and (html / "kuka.html").exists()
     assert "RSI_MOVECORR" in (html / "kuka.html").read_text(encoding="utf-8")  # README included
+
+
+@pytest.mark.realtime
+def test_docs_build_takes_under_90_s(docs_build):
+    """Wall-clock: the build's time against 90 s (a loaded machine may miss it)."""
+    proc, elapsed, _ = docs_build
+    assert proc.returncode == 0
     assert elapsed < 90, f"the docs build took {elapsed:.0f} s"
 
 

@@ -193,8 +193,10 @@ def test_interrupted_then_resumed_equals_uninterrupted(sig, spec_path, reference
     proc = subprocess.Popen([sys.executable, "-m", "smcvs.cli_sweep", str(spec_path), "--out",
                              str(out), "--workers", "2", "--no-progress"], env=env,
                             stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline:
+    # wait for the sixth stored run, however long a loaded machine takes to get there (the
+    # deadline only guards against a hang; the sweep ending first fails the assertion below)
+    deadline = time.monotonic() + 600
+    while time.monotonic() < deadline and proc.poll() is None:
         if len(_stored(out)) >= 6:
             break
         time.sleep(0.05)
