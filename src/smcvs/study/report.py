@@ -99,20 +99,25 @@ def environment() -> dict:
     dict
         ``python`` (version string), ``platform`` (OS and architecture), ``cpu`` (model name,
         from ``/proc/cpuinfo`` where present), ``cores`` (logical CPUs), ``smcvs_commit``
-        (the git commit of the source tree, where it is a checkout), and ``packages``:
-        the installed versions of smcvs and its dependencies (``"not installed"`` for a
-        missing one).
+        (the git commit of the source tree, where it is a checkout), ``lock`` (in a checkout:
+        whether the installed versions are those of ``requirements/run.txt``, else the
+        differing ones) and ``packages``: the installed versions of smcvs and of every runtime
+        dependency, direct or indirect (:func:`smcvs.environment.installed_versions`).
     """
     import os
-    from importlib import metadata
 
-    packages = {}
-    for name in ("smcvs", "numpy", "scipy", "matplotlib", "numba", "pin",
-                 "opencv-python-headless", "dask", "distributed"):
-        try:
-            packages[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            packages[name] = "not installed"
+    from ..environment import RUN_LOCK, installed_versions, lock_differences, read_lock
+
+    packages = installed_versions()
+    try:
+        lock = read_lock(RUN_LOCK)
+    except (OSError, ValueError) as exc:
+        locked = f"no lock file ({exc.__class__.__name__})"
+    else:
+        diff = lock_differences(installed_versions(lock), lock)
+        locked = (f"requirements/run.txt: all {len(lock)} as locked" if not diff else
+                  f"requirements/run.txt: {len(diff)} of {len(lock)} differ: " + ", ".join(
+                      f"{k} {d['installed']} (locked {d['locked']})" for k, d in diff.items()))
     cpu = platform.processor() or "unknown"
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -122,7 +127,8 @@ def environment() -> dict:
     except OSError:
         pass
     return {"python": sys.version.split()[0], "platform": platform.platform(), "cpu": cpu,
-            "cores": os.cpu_count(), "smcvs_commit": _commit(), "packages": packages}
+            "cores": os.cpu_count(), "smcvs_commit": _commit(), "lock": locked,
+            "packages": packages}
 
 
 def _commit() -> str:
