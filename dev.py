@@ -69,6 +69,11 @@ def ensure_env(kind):
     pip = [str(BIN / "python"), "-m", "pip", "install", "-q"]
     subprocess.run([*pip, "-r", str(LOCKS[kind])], check=True)
     subprocess.run([*pip, "--no-deps", "-e", str(ROOT)], check=True)
+    check = subprocess.run([str(BIN / "python"), "-m", "pip", "check"], capture_output=True,
+                           text=True)
+    if check.returncode != 0:  # e.g. a dependency added to pyproject.toml but not to the lock
+        raise SystemExit(f"{LOCKS[kind].relative_to(ROOT)} does not satisfy pyproject.toml:\n"
+                         f"{check.stdout.strip()}\nre-resolve with: python3 dev.py lock")
     _stamp(kind).write_text(_digest(kind))
     if kind == "test":
         _stamp("run").write_text(_digest("run"))

@@ -46,7 +46,8 @@ def test_the_test_lock_is_the_run_lock_plus_the_test_tools_within_their_ranges()
         assert req.specifier.contains(test[name], prereleases=True), \
             f"test.txt pins {name}=={test[name]}, outside pyproject.toml's {req}"
     # no test or docs tool in the light install
-    for tool in ("sphinx", "playwright", "roboticstoolbox-python", "pytest", "hypothesis"):
+    for tool in ("sphinx", "playwright", "roboticstoolbox-python", "pytest", "hypothesis",
+                 "numpydoc", "myst-parser"):
         assert tool in test and tool not in run, tool
     assert not (set(run) | set(test)) & NOT_LOCKED
 
