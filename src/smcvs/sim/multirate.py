@@ -47,7 +47,8 @@ plus in ``extra`` the true error ``e_true``, the unfiltered measured error ``e_r
 the vision sample used (``sample_age``), the commanded joint positions ``q_c``, and per vision
 sample the capture time ``vision_t``, the dot pixels ``uv`` (measured) and ``uv_true``, the
 pose-estimation error ``pose_error`` (translation m, rotation rad), and ``uv_desired``, the dots
-at the desired pose.
+at the desired pose; ``frames`` counts the captured images and ``rejected_frames`` (reason ->
+count, see :data:`MAX_REJECTED_IN_A_ROW`) those without a pose.
 """
 
 from __future__ import annotations
@@ -65,16 +66,22 @@ from ..errors import ParameterError, SingularityError
 from ..spatial import jacobian_rate, thetau
 from ..vision.camera import CameraParameters
 from ..vision.markers import DetectionError, DotTracker, MarkerTarget, dot_centroids, render_image
-from ..vision.pose import PoseEstimationError, estimate_pose, pose_error
+from ..vision.pose import REJECT_REASONS, PoseEstimationError, estimate_pose, pose_error
 from .closed_loop import STATUSES, ClosedLoop, Recorder, Stop
 from .errors import ModelErrors
 from .loop import SimResult
 
 __all__ = ["Timing", "Vision", "VisionPipeline", "MultirateLoop", "simulate_multirate",
-           "MULTIRATE_STATUSES"]
+           "MULTIRATE_STATUSES", "MAX_REJECTED_IN_A_ROW"]
 
 #: How a multi-rate run can end: every status of :data:`smcvs.sim.closed_loop.STATUSES`.
 MULTIRATE_STATUSES = STATUSES
+
+#: A frame without a pose (:class:`~smcvs.vision.pose.PoseEstimationError`) is rejected: the
+#: control keeps the latest vision sample, and the frame is counted by its reason in
+#: ``extra["rejected_frames"]``. More rejected frames in a row than this end the run with
+#: ``tracking-lost`` (the measurement would be older than this many vision periods).
+MAX_REJECTED_IN_A_ROW = 3
 
 
 def _ticks(name: str, period: float, server: float) -> int:
@@ -387,6 +394,8 @@ class MultirateLoop(ClosedLoop):
         self.server_rec = Recorder(n_srv, {"t": (), "u": n, "q_c": n, "q": n}) \
             if record_server else None
         self._cMo_true = self._f_moving = self._e_meas = None
+        self.rejected = dict.fromkeys(REJECT_REASONS, 0)  # frames without a pose, by reason
+        self._in_a_row = 0
 
     @property
     def counters(self) -> dict:
@@ -424,8 +433,16 @@ class MultirateLoop(ClosedLoop):
         try:
             uv, cMo_est = self.pipe.observe(cMo_true)
             feat = task.feature(cMo_est, uv if vision.mode == "image" else None, vision.camera)
-        except (DetectionError, PoseEstimationError, ParameterError) as exc:
+        except PoseEstimationError as exc:  # rejected and counted; the control keeps its sample
+            self.rejected[exc.reason] += 1
+            self._in_a_row += 1
+            if self._in_a_row > MAX_REJECTED_IN_A_ROW:
+                return Stop("tracking-lost", f"vision at t = {t:.3f} s: {self._in_a_row} frames "
+                                             f"in a row without a pose: {exc}")
+            return None
+        except (DetectionError, ParameterError) as exc:
             return Stop("tracking-lost", f"vision at t = {t:.3f} s: {exc}")
+        self._in_a_row = 0
         self._e_meas = task.error(feat)
         self.pending.append((i + self.nd, _Sample(t, feat, self._e_meas, self.q.copy(), cMo_est)))
         if vision.mode == "image":
@@ -513,6 +530,7 @@ class MultirateLoop(ClosedLoop):
             "pose_error": vis["pose_error"],
             "uv_desired": _project(vision.camera, vision.markers.points, self.task.desired_cMo),
             "frames": self.pipe.frames,
+            "rejected_frames": dict(self.rejected),
         }
         if self.server_rec is not None:
             srv = self.server_rec.truncated()
