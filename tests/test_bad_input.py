@@ -241,3 +241,14 @@ def test_a_damaged_store_is_refused_by_name(tmp_path, capsys):
     db.close()
     _fails(capsys, ["sweep", str(tmp_path / "s.toml"), "--out", str(good), "--no-progress"],
            "metrics='{not json'", "is not a valid JSON record")
+
+
+def test_the_sec11_twin_refuses_a_q0_outside_the_joint_limits():
+    """As the paper's scenarios do: Table I's limits, named joint and value."""
+    from smcvs.errors import ParameterError
+    from smcvs.scenarios.experiment import experiment_from_dict, get_experiment
+
+    base = get_experiment("experiment-positioning")
+    with pytest.raises(ParameterError, match=r"q0=.*joint 5 = -3 rad.*outside the KR6 R900"):
+        experiment_from_dict(base, {"q0": [2.67, -1.80, 2.14, 0.79, -3.0, -0.97]})
+    assert experiment_from_dict(base, {"q0": list(base.q0)}).q0 == base.q0

@@ -300,6 +300,31 @@ def test_overrides_and_result_roundtrip(tmp_path):
     assert back.summary == {"b": 2.0} and np.array_equal(back.arrays["z"], np.arange(3))
 
 
+def test_lecture_result_pair_is_checked_on_load(tmp_path):
+    """The JSON records its archive's SHA-256: a new JSON beside an old, truncated or garbage
+    archive is refused with a ParameterError naming the file, never loaded as a pair."""
+    old = LectureResult("rotation", {"a": 1}, {"b": 1.0}, {"z": np.arange(3)})
+    new = LectureResult("rotation", {"a": 2}, {"b": 2.0}, {"z": np.arange(4)})
+    old.save(tmp_path / "old")
+    new.save(tmp_path)
+    npz = tmp_path / "rotation.npz"
+    # a kill between the two writes of a later save: the old archive beside a new JSON
+    npz.write_bytes((tmp_path / "old" / "rotation.npz").read_bytes())
+    with pytest.raises(ParameterError, match="rotation.npz.*SHA-256"):
+        LectureResult.load(tmp_path, "rotation")
+    new.save(tmp_path)
+    npz.write_bytes(npz.read_bytes()[:20])
+    with pytest.raises(ParameterError, match="rotation.npz"):
+        LectureResult.load(tmp_path, "rotation")
+    (tmp_path / "rotation.json").write_bytes(b"\xff\xfe")
+    with pytest.raises(ParameterError, match="rotation.json"):
+        LectureResult.load(tmp_path, "rotation")
+    # no temporary file is left behind by a save
+    new.save(tmp_path)
+    assert sorted(f.name for f in tmp_path.iterdir() if f.is_file()) == [
+        "rotation.json", "rotation.npz"]
+
+
 def _cli(argv):
     parser = argparse.ArgumentParser(prog="smcvs")
     register(parser.add_subparsers(dest="command"))

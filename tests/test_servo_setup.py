@@ -80,6 +80,9 @@ def test_build_rsi_setup_takes_every_period_from_ts():
     assert build_rsi_setup("positioning", "smc-acc-pinv", overrides={"ts": 0.05}).controller.ts == 0.05
     split = servo.build_rsi_setup("positioning", "smc-acc-pinv", ts=0.1, vision_period=0.2)
     assert split.control_period == 0.1 and split.vision_period == 0.2
+    import smcvs.scenarios
+    top = smcvs.scenarios.build_rsi_setup("positioning", "smc-acc-pinv", ts=0.1, vision_period=0.2)
+    assert top.control_period == top.controller.ts == 0.1 and top.vision_period == 0.2
     with pytest.raises(ParameterError, match="ts"):
         build_rsi_setup("positioning", "smc-acc-pinv", ts=0.0)
 

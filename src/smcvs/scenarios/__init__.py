@@ -3,13 +3,14 @@
 from .paper import SCENARIOS, Scenario, build_run, get_scenario, scenario_from_dict
 
 
-def build_rsi_setup(scenario: str, controller: str, ts: float | None = None, overrides=None):
+def build_rsi_setup(scenario: str, controller: str, ts: float | None = None, overrides=None,
+                    vision_period: float | None = None):
     """See :func:`smcvs.scenarios.servo.build_rsi_setup` (imported lazily: it needs ``rsi``).
 
     Parameters
     ----------
-    scenario : {'positioning', 'tracking'}
-        The paper scenario (Secs. 9.1, 10.1).
+    scenario : {'positioning', 'tracking', 'experiment-positioning', 'experiment-tracking'}
+        The paper scenario (Secs. 9.1, 10.1) or the conditions of Sec. 11.1.
     controller : str
         An acceleration or jerk law of ``smcvs.scenarios.servo.SERVO_CONTROLLERS``, e.g.
         ``"smc-acc-pinv"``.
@@ -17,6 +18,8 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None, ove
         Control period T_s in s; default the scenario's.
     overrides : dict, optional
         ``{field name: value}`` replacing fields of the scenario.
+    vision_period : float, optional
+        Period of the pose source in s; default ``ts`` (the one source of every period).
 
     Returns
     -------
@@ -29,7 +32,7 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None, ove
         If ``scenario`` or ``controller`` is not accepted, or an override is invalid.
     """
     from .servo import build_rsi_setup as build
-    return build(scenario, controller, ts, overrides)
+    return build(scenario, controller, ts, overrides, vision_period=vision_period)
 
 
 __all__ = ["SCENARIOS", "Scenario", "build_run", "get_scenario", "scenario_from_dict",

@@ -78,6 +78,7 @@ from .._validate import as_vector, choice, nonnegative, positive
 from ..control.laws import CONTROLLERS, make_controller
 from ..errors import ParameterError
 from ..robot import KukaKR6R900
+from .paper import _check_joint_limits
 from ..sim.camera_tasks import EyeInHandIBVS, EyeInHandPBVS, EyeToHandPBVS, ScreenCircleTarget
 from ..sim.errors import ModelErrors
 from ..sim.multirate import Timing, Vision
@@ -111,7 +112,7 @@ class ExperimentScenario:
     q0 : tuple of 6 floats
         Initial joint positions q(0) in rad (Sec. 11.1 viii:
         ``[2.67, -1.80, 2.14, 0.79, -1.44, -0.97]``); the arm starts at rest unless
-        ``start_on_surface``.
+        ``start_on_surface``. Refused outside the KR6 R900's joint limits (Table I).
     task : {'pbvs-eye-in-hand', 'ibvs-eye-in-hand', 'pbvs-eye-to-hand'}, optional
         The visual task: PBVS with the eq. 58 feature and the camera on the flange (the
         default, Sec. 11), IBVS on the four dots' image points (Sec. 6.1), or PBVS with a
@@ -285,6 +286,7 @@ class ExperimentScenario:
         for key in ("q0", "cMe", "csMo", "fMc_static", "eMo", "cdMo"):
             object.__setattr__(self, key, tuple(float(x) for x in
                                                 as_vector(key, getattr(self, key), 6)))
+        _check_joint_limits("q0", self.q0)
         for key in ("s0", "fMcs"):
             v = getattr(self, key)
             if v is not None:

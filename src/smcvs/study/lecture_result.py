@@ -8,12 +8,17 @@ as arrays under a prefix (:func:`store_portrait`) and rebuilt by :meth:`LectureR
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .. import _io
+from ..errors import ParameterError
 from ..sim.phase_portrait import PhasePortrait
 
 __all__ = ["LectureResult", "store_portrait", "load_portrait", "json_default"]
@@ -147,9 +152,13 @@ class LectureResult:
         out.mkdir(parents=True, exist_ok=True)
         stem = self.name.replace("-", "_")
         js, npz = out / f"{stem}.json", out / f"{stem}.npz"
-        js.write_text(json.dumps({"example": self.name, "params": self.params,
-                                  "summary": self.summary}, indent=2, default=json_default))
-        np.savez_compressed(npz, **self.arrays)
+        # the archive first, then the JSON that names its digest: each file appears whole
+        # (temporary name + os.replace) and :meth:`load` refuses a JSON beside another archive
+        _io.write_npz(npz, self.arrays)
+        digest = hashlib.sha256(npz.read_bytes()).hexdigest()
+        _io.write_text(js, json.dumps({"example": self.name, "params": self.params,
+                                       "summary": self.summary, "arrays_sha256": digest},
+                                      indent=2, default=json_default) + "\n")
         return [js, npz]
 
     @classmethod
@@ -172,10 +181,29 @@ class LectureResult:
         ------
         FileNotFoundError
             If the JSON or NPZ file is missing.
+        smcvs.errors.ParameterError
+            If the JSON is not a lecture result, or the archive is unreadable or is not the one
+            the JSON was written with (its SHA-256 differs).
         """
         stem = Path(out_dir) / name.replace("-", "_")
-        meta = json.loads(stem.with_suffix(".json").read_text())
-        with np.load(stem.with_suffix(".npz")) as z:
-            arrays = {k: z[k] for k in z.files}
+        js, npz = stem.with_suffix(".json"), stem.with_suffix(".npz")
+        try:
+            meta = json.loads(js.read_bytes().decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ParameterError("out_dir", str(js), f"is not a lecture result JSON ({exc})")
+        if not isinstance(meta, dict) or not {"example", "params", "summary"} <= set(meta):
+            raise ParameterError("out_dir", str(js), "is not a lecture result JSON "
+                                 "(needs 'example', 'params' and 'summary')")
+        data = npz.read_bytes()
+        want = meta.get("arrays_sha256")
+        if want is not None and hashlib.sha256(data).hexdigest() != want:
+            raise ParameterError("out_dir", str(npz), f"does not belong to {js.name} (its "
+                                 "SHA-256 differs from the one recorded there: a mixed or "
+                                 "damaged result; run the example again)")
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as z:
+                arrays = {k: z[k] for k in z.files}
+        except (ValueError, OSError, zipfile.BadZipFile, EOFError) as exc:
+            raise ParameterError("out_dir", str(npz), f"is not a readable archive ({exc})")
         return cls(meta["example"], meta["params"], meta["summary"], arrays)
 
