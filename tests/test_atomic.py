@@ -340,13 +340,19 @@ _WRITER = textwrap.dedent("""
     while True:
         _write(target, A if i % 2 else B)
         i += 1
+        print("committed", i, flush=True)
 """)
 
 
 def test_sigkill_of_a_writer_at_random_moments(tmp_path):
     """A process rewrites a folder (A, B, A, ...) in a loop and is killed with SIGKILL at a
     random moment, 8 times: every time the folder reads as A or B, complete, and only its
-    files are on disk."""
+    files are on disk.
+
+    The kill comes after the writer reported its k-th commit (k = 1, 2, 3, ...: the folder
+    holds B after an odd count, A after an even one) and a random delay of up to 50 ms, so
+    that it lands anywhere in the next rewrite however slow the machine is, and both states
+    are seen whatever the machine's load."""
     rng = random.Random(13)
     code = _WRITER.format(tests=str(Path(__file__).parent))
     seen = set()
@@ -356,7 +362,9 @@ def test_sigkill_of_a_writer_at_random_moments(tmp_path):
         proc = subprocess.Popen([sys.executable, "-c", code, str(target)],
                                 stdout=subprocess.PIPE, text=True)
         assert proc.stdout.readline().strip() == "ready"
-        time.sleep(rng.uniform(0.0, 0.6))
+        for _ in range(trial % 4 + 1):
+            assert proc.stdout.readline().startswith("committed")
+        time.sleep(rng.uniform(0.0, 0.05))
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
         state = _state(target)
