@@ -1,4 +1,4 @@
-"""Pinhole camera without distortion: intrinsics, pixel <-> normalized coordinates, projection.
+"""Pinhole camera, optionally with lens distortion: intrinsics, pixel <-> normalized, projection.
 
 The model is the one of the paper's Sec. 2 ("coordinate transformation" step of the computer
 vision algorithm) and Sec. 11.1 iv ("perspective camera model without distortion"). Names follow
@@ -10,12 +10,19 @@ the pixel size (pixels) and ``(u0, v0)`` is the principal point (pixels), so tha
 for a point ``(X, Y, Z)`` in the camera frame C (z along the optical axis, x right, y down).
 
 Point arrays are ``(N, 2)`` (pixels or normalized) and ``(N, 3)`` (3D points), float64.
+
+Lens distortion (for real cameras, from :mod:`smcvs.vision.calibration`) uses OpenCV's model and
+coefficient order ``(k1, k2, p1, p2[, k3[, k4, k5, k6]])``. It is kept apart from the pinhole
+methods above, which stay distortion-free: a measured (distorted) pixel is first mapped to its
+ideal pinhole pixel by :meth:`CameraParameters.undistort_pixels`, and detection and pose
+estimation then work with the pinhole model. With the default (no coefficients) nothing changes.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from .._validate import as_matrix, as_transform, finite, positive
@@ -36,6 +43,9 @@ class CameraParameters:
         Principal point (pixels).
     width, height : int, optional
         Image resolution (pixels), > 0; default 640 x 480.
+    distortion : tuple of float, optional
+        OpenCV's distortion coefficients ``(k1, k2, p1, p2[, k3[, k4, k5, k6]])`` (4, 5 or 8
+        values, dimensionless); default ``()``: no distortion (the paper's model).
 
     Examples
     --------
@@ -50,6 +60,7 @@ class CameraParameters:
     v0: float
     width: int = 640
     height: int = 480
+    distortion: tuple = ()
 
     def __post_init__(self):
         object.__setattr__(self, "px", positive("px", self.px))
@@ -61,6 +72,15 @@ class CameraParameters:
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
                 raise ParameterError(key, value, "must be a positive integer (pixels)")
             object.__setattr__(self, key, int(value))
+        try:
+            dist = tuple(float(c) for c in np.ravel(np.asarray(self.distortion, dtype=float)))
+        except (TypeError, ValueError):
+            raise ParameterError("distortion", self.distortion, "must be numbers") from None
+        if len(dist) not in (0, 4, 5, 8) or not all(np.isfinite(dist)):
+            raise ParameterError("distortion", self.distortion,
+                                 "must be 0, 4, 5 or 8 finite OpenCV coefficients "
+                                 "(k1, k2, p1, p2[, k3[, k4, k5, k6]])")
+        object.__setattr__(self, "distortion", () if not any(dist) else dist)
 
     # --- the paper's two parameter sets -------------------------------------------------------
     @classmethod
@@ -105,13 +125,74 @@ class CameraParameters:
         if w < 1 or h < 1:
             raise ParameterError("factor", factor, "leaves an empty image")
         return CameraParameters(self.px * k, self.py * k, k * (self.u0 + 0.5) - 0.5,
-                                k * (self.v0 + 0.5) - 0.5, w, h)
+                                k * (self.v0 + 0.5) - 0.5, w, h, self.distortion)
 
     # --- matrices for OpenCV ------------------------------------------------------------------
     @property
     def K(self) -> np.ndarray:
         """Intrinsic matrix ``[[px, 0, u0], [0, py, v0], [0, 0, 1]]`` (3x3)."""
         return np.array([[self.px, 0.0, self.u0], [0.0, self.py, self.v0], [0.0, 0.0, 1.0]])
+
+    @property
+    def dist_coeffs(self) -> np.ndarray:
+        """OpenCV's distortion vector: :attr:`distortion`, or five zeros without distortion."""
+        return np.array(self.distortion if self.distortion else (0.0,) * 5)
+
+    @property
+    def has_distortion(self) -> bool:
+        """True when a distortion coefficient is non-zero."""
+        return bool(self.distortion)
+
+    def undistort_pixels(self, uv) -> np.ndarray:
+        """Measured (distorted) pixels ``(N, 2)`` to the ideal pinhole pixels ``u0 + px x``.
+
+        Inverts OpenCV's distortion model (``cv2.undistortPoints`` with ``P = K``, iterated to
+        1e-12 in normalized coordinates); without distortion ``uv`` is returned unchanged.
+
+        Parameters
+        ----------
+        uv : array_like, shape (N, 2) or (2,)
+            Pixel coordinates in the real (distorted) image (pixels).
+
+        Returns
+        -------
+        ndarray, shape (N, 2)
+            The pixels of the same rays through the distortion-free pinhole camera.
+
+        Raises
+        ------
+        ParameterError
+            If ``uv`` is not a finite array of pairs.
+        """
+        uv = as_matrix("uv", np.atleast_2d(uv), (None, 2))
+        if not self.distortion:
+            return uv
+        crit = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+        out = cv2.undistortPoints(uv.reshape(-1, 1, 2), self.K, self.dist_coeffs, None, self.K,
+                                  criteria=crit)
+        return out.reshape(-1, 2).astype(float)
+
+    def distort_normalized(self, xy) -> np.ndarray:
+        """Pixels ``(N, 2)`` of normalized coordinates through the lens (OpenCV's model).
+
+        Parameters
+        ----------
+        xy : array_like, shape (N, 2) or (2,)
+            Ideal normalized image coordinates ``(X/Z, Y/Z)``.
+
+        Returns
+        -------
+        ndarray, shape (N, 2)
+            Pixel coordinates in the real (distorted) image; equal to
+            :meth:`normalized_to_pixel` without distortion.
+        """
+        xy = as_matrix("xy", np.atleast_2d(xy), (None, 2))
+        if not self.distortion:
+            return self.normalized_to_pixel(xy)
+        pts = np.column_stack((xy, np.ones(len(xy))))
+        out, _ = cv2.projectPoints(pts.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), self.K,
+                                   self.dist_coeffs)
+        return out.reshape(-1, 2).astype(float)
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -90,7 +90,10 @@ def estimate_pose(uv, camera: CameraParameters, target: MarkerTarget, *, guess=N
         Pixel coordinates of the dots in model order ``O_p1..O_p4`` (as returned by
         :class:`~smcvs.vision.markers.DotTracker`).
     camera : CameraParameters
-        Intrinsics of the camera that took the image (no distortion).
+        Intrinsics of the camera that took the image. With lens distortion, ``uv`` (measured
+        in the real image) is first mapped to ideal pinhole pixels
+        (:meth:`~smcvs.vision.camera.CameraParameters.undistort_pixels`); everything after
+        works with the pinhole model.
     target : MarkerTarget
         Gives the side of the square and the dot radius.
     guess : ndarray, shape (4, 4), optional
@@ -120,6 +123,8 @@ def estimate_pose(uv, camera: CameraParameters, target: MarkerTarget, *, guess=N
         coincident points); its ``reason`` is one of :data:`REJECT_REASONS`.
     """
     uv = as_matrix("uv", uv, (4, 2))
+    if camera.has_distortion:
+        uv = camera.undistort_pixels(uv)
     if guess is not None:
         guess = as_transform("guess", guess)
     if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) \
