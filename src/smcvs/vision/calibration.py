@@ -242,7 +242,7 @@ def _grey(image) -> np.ndarray:
 class CameraCalibration:
     """The result of :func:`calibrate_camera`.
 
-    Attributes
+    Parameters
     ----------
     camera : CameraParameters
         Intrinsics ``px, py, u0, v0``, resolution and distortion ``(k1, k2, p1, p2, k3)``.

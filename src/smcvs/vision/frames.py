@@ -60,7 +60,7 @@ class FrameSourceError(SmcvsError, RuntimeError):
 class Frame:
     """One image and when it was taken.
 
-    Attributes
+    Parameters
     ----------
     image : ndarray, shape (H, W), dtype uint8
         The grey image.
@@ -215,6 +215,7 @@ class VideoSource(FrameSource):
         return Frame(_grey(image), t, k, t)
 
     def close(self) -> None:
+        """Release the ``cv2.VideoCapture`` (idempotent)."""
         if not self._closed:
             self._cap.release()
         super().close()

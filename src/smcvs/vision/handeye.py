@@ -86,7 +86,7 @@ class HandEyePair:
 class HandEyeResult:
     """A hand-eye solution and its residuals.
 
-    Attributes
+    Parameters
     ----------
     mode : str
         ``'eye-in-hand'`` or ``'eye-to-hand'``.
