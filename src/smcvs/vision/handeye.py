@@ -46,7 +46,8 @@ from ..spatial import inv, matrix_to_pose, pose_to_matrix, thetau, thetau_to_rot
 from .calibration import CalibrationError
 
 __all__ = ["METHODS", "MODES", "HandEyePair", "HandEyeResult", "calibrate_hand_eye",
-           "compare_methods", "read_pairs", "write_pairs", "CSV_HEADER", "MIN_PAIRS"]
+           "compare_methods", "read_pairs", "write_pairs", "write_hand_eye", "read_hand_eye",
+           "CSV_HEADER", "MIN_PAIRS"]
 
 #: OpenCV's hand-eye methods, by the names used on the command line.
 METHODS = {"tsai": cv2.CALIB_HAND_EYE_TSAI, "park": cv2.CALIB_HAND_EYE_PARK,
@@ -331,6 +332,75 @@ def write_pairs(path, pairs) -> Path:
            "units": "m, rad; compact pose [x, y, z, a, b, g], R = Rx(a) Ry(b) Rz(g)",
            "pairs": [{"fMe": a, "cMo": b} for a, b in rows]}
     return write_text(path, json.dumps(doc, indent=1) + "\n")
+
+
+def write_hand_eye(path, result: HandEyeResult, comparison: dict | None = None) -> Path:
+    """Write a hand-eye result as JSON, atomically (``format: smcvs-hand-eye``).
+
+    Keys: ``mode``, ``method``, ``transform`` (the name: ``cMe`` or ``fMc``), ``pose`` (compact
+    ``[x, y, z, a, b, g]``, m and rad), ``matrix`` (4x4), ``residuals`` (m, rad) and, with
+    ``comparison``, the same per method (a failed method as ``{"error": text}``).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output ``.json`` file.
+    result : HandEyeResult
+        The chosen solution.
+    comparison : dict, optional
+        :func:`compare_methods`' output.
+
+    Returns
+    -------
+    Path
+    """
+    def entry(r):
+        if not isinstance(r, HandEyeResult):
+            return {"error": str(r)}
+        return {"pose": matrix_to_pose(r.transform).tolist(), "matrix": r.transform.tolist(),
+                "residuals": {"rms_translation": r.rms_translation,
+                              "max_translation": r.max_translation,
+                              "rms_rotation": r.rms_rotation, "max_rotation": r.max_rotation}}
+
+    doc = {"format": "smcvs-hand-eye", "version": 1, "mode": result.mode,
+           "method": result.method,
+           "transform": "cMe" if result.mode == "eye-in-hand" else "fMc",
+           "units": "m, rad; compact pose [x, y, z, a, b, g], R = Rx(a) Ry(b) Rz(g)",
+           **entry(result)}
+    if comparison:
+        doc["methods"] = {m: entry(r) for m, r in comparison.items()}
+    return write_text(path, json.dumps(doc, indent=1) + "\n")
+
+
+def read_hand_eye(path) -> tuple[str, np.ndarray]:
+    """Read a file of :func:`write_hand_eye`: ``(mode, transform)``.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    mode : str
+        ``'eye-in-hand'`` (``transform`` is ``cMe``) or ``'eye-to-hand'`` (``fMc``).
+    transform : ndarray (4, 4)
+
+    Raises
+    ------
+    ParameterError
+        If the file is missing or not a hand-eye result.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError("hand-eye", str(path), "no such file")
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ParameterError("hand-eye", str(path), f"is not JSON: {exc}") from None
+    if not isinstance(doc, dict) or doc.get("format") != "smcvs-hand-eye":
+        raise ParameterError("hand-eye", str(path), "is not an smcvs-hand-eye file")
+    mode = choice("hand-eye mode", doc.get("mode"), MODES)
+    return mode, _compact("hand-eye pose", doc.get("pose"))
 
 
 def perturb(M, rng, sigma_t: float, sigma_r: float) -> np.ndarray:

@@ -1,0 +1,232 @@
+"""The ``smcvs calibrate`` subcommand: camera intrinsics and hand-eye calibration of a real cell.
+
+``smcvs calibrate camera IMAGES... --board chessboard:9x6:0.025 --out camera.yml`` finds the
+board in each image (files or folders of images), prints the per-image RMS reprojection error
+(and the images where the board was not found, with the reason), the intrinsics, the
+distortion and the overall RMS, and writes OpenCV's YAML (or XML) for ``cv2.FileStorage``.
+A ChArUco board is given as ``--board charuco:COLSxROWS:SQUARE:MARKER[:DICT]``
+(:func:`smcvs.vision.calibration.parse_board`).
+
+``smcvs calibrate hand-eye PAIRS --eye-in-hand|--eye-to-hand [--out hand_eye.json]`` reads
+the pairs (:func:`smcvs.vision.handeye.read_pairs`; pairs with images need ``--intrinsics``
+and ``--board``), runs every OpenCV method (or ``--method NAME``), prints each one's result
+and residuals, and writes the chosen method's (``--method``, default ``tsai``) with the
+comparison.
+
+The main ``cli`` calls :func:`register`; ``python -m smcvs.cli_calibrate calibrate ...`` runs
+the subcommand alone. Exit status: 0 done, 2 bad input, 1 a calibration that failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import ParameterError, SmcvsError
+
+__all__ = ["register", "run", "main"]
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add the ``calibrate`` subcommand (``camera``, ``hand-eye``) to argparse subparsers.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What ``ArgumentParser.add_subparsers()`` returned.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The new subparser; its ``func`` default is :func:`run`.
+    """
+    p = subparsers.add_parser("calibrate", help="calibrate the camera or the hand-eye transform",
+                              description="Calibrate a real cell's camera (intrinsics and "
+                                          "distortion) or its hand-eye transform (cMe).")
+    kinds = p.add_subparsers(dest="kind", required=True)
+    cam = kinds.add_parser("camera", help="intrinsics and distortion from board images")
+    cam.add_argument("images", nargs="+", help="image files or folders of images")
+    cam.add_argument("--board", required=True,
+                     help="chessboard:COLSxROWS:SQUARE (inner corners, m) or "
+                          "charuco:COLSxROWS:SQUARE:MARKER[:DICT] (squares, m)")
+    cam.add_argument("--out", required=True, help="output OpenCV file (.yml, .yaml or .xml)")
+    cam.add_argument("--fix-k3", action="store_true",
+                     help="keep k3 = 0 (narrow lenses, few views)")
+    he = kinds.add_parser("hand-eye", help="cMe (eye-in-hand) or the camera pose (eye-to-hand)")
+    he.add_argument("pairs", help="pairs file (.json or .csv, see docs/real_cell.md)")
+    mode = he.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--eye-in-hand", dest="mode", action="store_const", const="eye-in-hand",
+                      help="camera on the flange: gives cMe")
+    mode.add_argument("--eye-to-hand", dest="mode", action="store_const", const="eye-to-hand",
+                      help="camera fixed in the cell: gives its pose in the base frame")
+    he.add_argument("--method", default="tsai",
+                    help="method whose result is written: tsai, park, horaud, andreff, "
+                         "daniilidis (all are compared); default tsai")
+    he.add_argument("--intrinsics", help="camera file, for pairs given by an image")
+    he.add_argument("--board", help="board, for pairs given by an image")
+    he.add_argument("--out", help="output JSON file")
+    p.set_defaults(func=run)
+    return p
+
+
+def _image_files(items) -> list[Path]:
+    from .vision.frames import IMAGE_SUFFIXES, _natural_key
+    files = []
+    for item in items:
+        path = Path(item)
+        if path.is_dir():
+            found = sorted((f for f in path.iterdir() if f.suffix.lower() in IMAGE_SUFFIXES),
+                           key=_natural_key)
+            if not found:
+                raise ParameterError("images", str(path), "folder holds no image")
+            files.extend(found)
+        elif path.is_file():
+            files.append(path)
+        else:
+            raise ParameterError("images", str(path), "no such file or folder")
+    return files
+
+
+def _camera(args) -> int:
+    import cv2
+
+    from .vision.calibration import calibrate_camera, parse_board, write_intrinsics
+
+    board = parse_board(args.board)
+    out = Path(args.out)
+    if out.suffix.lower() not in (".yml", ".yaml", ".xml"):
+        raise ParameterError("--out", args.out, "must end in .yml, .yaml or .xml")
+    files = _image_files(args.images)
+    images, names, unreadable = [], [], {}
+    for f in files:
+        img = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
+        if img is None:
+            unreadable[str(f)] = "not a readable image"
+        else:
+            images.append(img)
+            names.append(str(f))
+    flags = cv2.CALIB_FIX_K3 if args.fix_k3 else 0
+    cal = calibrate_camera(images, board, names=names, flags=flags)
+    rejected = {**unreadable, **cal.rejected}
+    print(f"board {board.spec()}: found in {len(cal.per_image)} of {len(files)} image(s)")
+    for name in names:
+        if name in cal.per_image:
+            print(f"  {name}: rms {cal.per_image[name]:.3f} px")
+    for name, reason in rejected.items():
+        print(f"  {name}: not used: {reason}")
+    c = cal.camera
+    print(f"fx {c.px:.3f} px  fy {c.py:.3f} px  cx {c.u0:.3f} px  cy {c.v0:.3f} px  "
+          f"({c.width}x{c.height})")
+    print("distortion (k1, k2, p1, p2, k3): " + ", ".join(f"{d:.6g}" for d in c.dist_coeffs))
+    print(f"RMS reprojection error {cal.rms:.4f} px over {len(cal.per_image)} view(s)")
+    path = write_intrinsics(out, cal)
+    print(f"wrote {path}")
+    return 0
+
+
+def _hand_eye(args) -> int:
+    from .vision.handeye import METHODS, compare_methods, read_pairs, write_hand_eye
+
+    if args.method not in METHODS:
+        raise ParameterError("--method", args.method, f"must be one of {', '.join(METHODS)}")
+    pose_from_image = None
+    if args.intrinsics or args.board:
+        pose_from_image = _board_pose_reader(args)
+    pairs = read_pairs(args.pairs, pose_from_image=pose_from_image)
+    comparison = compare_methods(pairs, args.mode)
+    name = "cMe" if args.mode == "eye-in-hand" else "fMc (camera in base)"
+    print(f"{len(pairs)} pair(s), {args.mode}: {name} [x y z (m), a b g (rad)] and residuals "
+          "(spread of the board pose that must stay constant)")
+    from .spatial import matrix_to_pose
+    for method, res in comparison.items():
+        if isinstance(res, SmcvsError):
+            print(f"  {method:10s} failed: {res}")
+            continue
+        pose = " ".join(f"{v:+.5f}" for v in matrix_to_pose(res.transform))
+        print(f"  {method:10s} {pose}   rms {res.rms_translation * 1e3:.3f} mm "
+              f"{res.rms_rotation * 1e3:.3f} mrad, max {res.max_translation * 1e3:.3f} mm "
+              f"{res.max_rotation * 1e3:.3f} mrad")
+    chosen = comparison[args.method]
+    if isinstance(chosen, SmcvsError):
+        print(f"smcvs calibrate: failed: {args.method}: {chosen}", file=sys.stderr)
+        return 1
+    if args.out:
+        print(f"wrote {write_hand_eye(args.out, chosen, comparison)} ({args.method})")
+    return 0
+
+
+def _board_pose_reader(args):
+    import cv2
+
+    from .vision.calibration import find_board, parse_board, read_intrinsics
+
+    if not (args.intrinsics and args.board):
+        raise ParameterError("--intrinsics/--board", (args.intrinsics, args.board),
+                             "pairs given by images need both")
+    camera = read_intrinsics(args.intrinsics)
+    board = parse_board(args.board)
+
+    def pose(path):
+        img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        if img is None:
+            raise ParameterError("image", str(path), "not a readable image")
+        found, reason = find_board(img, board)
+        if found is None:
+            raise ParameterError("image", str(path), reason)
+        ok, rvec, tvec = cv2.solvePnP(found[0], found[1], camera.K, camera.dist_coeffs,
+                                      flags=cv2.SOLVEPNP_ITERATIVE)
+        if not ok:
+            raise ParameterError("image", str(path), "solvePnP found no board pose")
+        from .spatial import thetau_to_rotation, transform
+        return transform(thetau_to_rotation(rvec.ravel()), tvec.ravel())
+
+    return pose
+
+
+def run(args) -> int:
+    """Handle ``smcvs calibrate camera|hand-eye``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of the subparser made by :func:`register`: ``kind``
+        (``'camera'`` or ``'hand-eye'``) and that kind's options.
+
+    Returns
+    -------
+    int
+        0 on success, 2 for bad input, 1 when the calibration failed.
+    """
+    try:
+        return _camera(args) if args.kind == "camera" else _hand_eye(args)
+    except ParameterError as exc:
+        print(f"smcvs calibrate: error: {exc}", file=sys.stderr)
+        return 2
+    except (SmcvsError, OSError) as exc:
+        print(f"smcvs calibrate: failed: {exc}", file=sys.stderr)
+        return 1
+
+
+def main(argv=None) -> int:
+    """Run ``calibrate`` as a standalone command (``python -m smcvs.cli_calibrate``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments, starting with ``calibrate``; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status of :func:`run`.
+    """
+    parser = argparse.ArgumentParser(prog="smcvs")
+    sub = parser.add_subparsers(dest="command", required=True)
+    register(sub)
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
