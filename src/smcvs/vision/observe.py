@@ -69,6 +69,16 @@ class TargetPoseEstimator:
         if self.tracker is not None:
             self.tracker = DotTracker(4, **self.tracker.detect_options)
 
+    def set_prior(self, cMo) -> None:
+        """Use ``cMo`` as the previous pose (the IPPE solution closest to it is kept).
+
+        Parameters
+        ----------
+        cMo : ndarray (4, 4) or None
+            The prior pose; None forgets it.
+        """
+        self._cMo = None if cMo is None else np.asarray(cMo, dtype=float)
+
     def estimate(self, image, guess_uv=None) -> np.ndarray:
         """The pose ``cMo`` (4x4) of the target in this image.
 
