@@ -225,10 +225,12 @@ class CameraPoseSource:
         -------
         dict
             ``frames_grabbed``, ``poses_estimated``, ``poses_rejected`` (by reason),
-            ``jumps_accepted``,
+            ``jumps_accepted``, ``frames_missed`` (a virtual camera's frames that passed
+            while the thread was busy; 0 for other sources, whose drivers do not say),
             ``measure_without_pose`` (by reason), ``camera_stopped`` (None or why).
         """
         return {"frames_grabbed": self.frames_grabbed, "poses_estimated": self.poses_estimated,
                 "poses_rejected": dict(self.rejected), "jumps_accepted": self.jumps_accepted,
+                "frames_missed": int(getattr(self.frames, "frames_missed", 0)),
                 "measure_without_pose": dict(self.no_pose),
                 "camera_stopped": self.stopped}

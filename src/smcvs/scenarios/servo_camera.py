@@ -1,0 +1,137 @@
+"""``smcvs servo`` through a camera: the setup of :func:`build_rsi_setup` with a real pose source.
+
+:func:`build_camera_setup` takes the setup of a scenario and controller
+(:func:`smcvs.scenarios.servo.build_rsi_setup`: the control thread of Sec. 11.1, its gains,
+desired pose ``csMo``, filter and q(0)) and replaces its simulated camera with a
+:class:`~smcvs.vision.camera_pose_source.CameraPoseSource` on a frame source:
+
+* the camera's intrinsics and distortion from ``smcvs calibrate camera`` (OpenCV YAML/XML);
+* the controller's camera mounting ``cMe`` from ``smcvs calibrate hand-eye --eye-in-hand``
+  (the scenario's ``cMe`` when none is given);
+* the target (dots or an ArUco marker) from a target file;
+* the frames from a device, a video, a folder, or ``'virtual'``: a
+  :class:`~smcvs.vision.virtual_camera.VirtualCamera` that renders the scenario's true target
+  from the joints the runner last measured (``CameraPoseSource.last_q``, one vision period old
+  at most), on the host's monotonic clock: the emulated cell without hardware.
+
+The wiring of these options into the ``smcvs servo`` command (``--camera``, ``--intrinsics``,
+``--hand-eye``, ``--target``) is left to the command-line package.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..vision.calibration import read_intrinsics
+from ..vision.camera import CameraParameters
+from ..vision.camera_pose_source import CameraPoseSource
+from ..vision.frames import FrameSource, open_source
+from ..vision.handeye import read_hand_eye
+from ..vision.markers import MarkerTarget
+from ..vision.observe import TargetPoseEstimator
+from ..vision.pbvs import PBVSTask
+from ..vision.target_file import load_target
+from ..vision.virtual_camera import VirtualCamera
+from .servo import build_rsi_setup
+
+__all__ = ["build_camera_setup"]
+
+
+def build_camera_setup(scenario: str, controller: str, camera="virtual", *, intrinsics=None,
+                       hand_eye=None, target=None, ts: float | None = None,
+                       overrides: dict | None = None, vision_period: float | None = None,
+                       rate: float = 30.0, noise_sigma: float = 2.0, blur_sigma: float = 1.0,
+                       latency: float = 0.0, max_age: float | None = None, max_jump=(0.05, 0.2),
+                       start: bool = True):
+    """The servo setup of a scenario with the pose measured by a camera.
+
+    Parameters
+    ----------
+    scenario, controller : str
+        As for :func:`~smcvs.scenarios.servo.build_rsi_setup` (an eye-in-hand PBVS scenario).
+    camera : str, int or FrameSource, optional
+        ``'virtual'`` (default), a device index, a video file, a URL, a folder, or a source.
+    intrinsics : str, Path or CameraParameters, optional
+        The camera file (``smcvs calibrate camera --out``); default the paper's experimental
+        camera (Sec. 11.1 iv), for the virtual camera.
+    hand_eye : str, Path or ndarray (4, 4), optional
+        ``cMe``: a ``smcvs calibrate hand-eye --eye-in-hand`` file or the matrix; default the
+        scenario's.
+    target : str, Path, MarkerTarget or ArucoTarget, optional
+        The target file or object; default the paper's experimental dots (side 0.17 m).
+    ts, overrides, vision_period : optional
+        Passed to :func:`~smcvs.scenarios.servo.build_rsi_setup`.
+    rate, noise_sigma, blur_sigma, latency : float, optional
+        The virtual camera's frame rate (Hz), image noise (grey levels), blur (px) and
+        latency (s).
+    max_age : float, optional
+        Oldest pose handed to the controller (s); default twice the vision period.
+    max_jump : (float, float) or None, optional
+        Largest accepted pose change between frames (m, rad).
+    start : bool, optional
+        Start the vision thread now (default True); call ``setup.pose_source.close()`` at the
+        end.
+
+    Returns
+    -------
+    smcvs.rsi.runner.ServoSetup
+        Its ``pose_source`` is the :class:`CameraPoseSource` (``stats()`` for the report)
+        and its controller uses the calibrated ``cMe``.
+
+    Raises
+    ------
+    ParameterError
+        If a file is missing or malformed, the hand-eye file is not eye-in-hand, or the
+        frame source cannot be opened (:class:`~smcvs.vision.frames.FrameSourceError`).
+    """
+    setup = build_rsi_setup(scenario, controller, ts=ts, overrides=overrides,
+                            vision_period=vision_period)
+    truth = setup.pose_source  # SimulatedCamera: the scenario's true mounting and target
+    if intrinsics is None:
+        cam = CameraParameters.paper_experiment()
+    elif isinstance(intrinsics, CameraParameters):
+        cam = intrinsics
+    else:
+        cam = read_intrinsics(intrinsics)
+    if hand_eye is None:
+        cMe = truth.task.cMe
+    elif isinstance(hand_eye, (str, bytes)) or hasattr(hand_eye, "__fspath__"):
+        mode, cMe = read_hand_eye(hand_eye)
+        if mode != "eye-in-hand":
+            raise ParameterError("hand-eye", str(hand_eye), "must be an eye-in-hand result (cMe)")
+    else:
+        cMe = np.asarray(hand_eye, dtype=float)
+    if target is None:
+        target = MarkerTarget.paper_experiment()
+    elif not hasattr(target, "points"):
+        target = load_target(target)
+    ctrl = setup.controller
+    ctrl.task = PBVSTask(ctrl.task.robot, cMe)
+    estimator = TargetPoseEstimator(cam, target, blur_sigma=blur_sigma)
+    max_age = 2.0 * setup.vision_period if max_age is None else max_age
+    holder = {}
+    q_start = np.array(setup.q_start, dtype=float)
+    if isinstance(camera, FrameSource):
+        frames = camera
+    elif camera == "virtual":
+        def joints(t):
+            src = holder.get("src")
+            return q_start if src is None or src.last_q is None else src.last_q
+
+        clock = time.monotonic
+        t_origin = clock()
+        frames = VirtualCamera(cam, target, joints, truth.task.camera_pose,
+                               lambda t: truth.target.pose(t - t_origin), rate=rate,
+                               latency=latency, noise_sigma=noise_sigma, blur_sigma=blur_sigma,
+                               clock=clock)
+    else:
+        frames = open_source(camera, rate=rate)
+    src = CameraPoseSource(frames, estimator, max_age=max_age, max_jump=max_jump)
+    holder["src"] = src
+    setup.pose_source = src
+    if start:
+        src.start()
+    return setup

@@ -1,0 +1,94 @@
+"""The servo setup through a camera (smcvs.scenarios.servo_camera): the virtual camera at the
+Sec. 11.1 experiment's q(0) measures the pose the simulated camera gives, the controller takes
+the calibrated cMe, files are read, and a short run of the runner against the RSI emulator
+gets its poses from the camera."""
+
+import threading
+
+import numpy as np
+import pytest
+
+from smcvs.errors import ParameterError
+from smcvs.scenarios.servo import PBVSServoController
+from smcvs.scenarios.servo_camera import build_camera_setup
+from smcvs.spatial import pose_to_matrix
+from smcvs.vision.aruco import ArucoTarget
+from smcvs.vision.camera import CameraParameters
+from smcvs.vision.camera_pose_source import CameraPoseSource
+from smcvs.vision.handeye import HandEyeResult, write_hand_eye
+from smcvs.vision.pose import pose_error
+
+
+def _first_pose(setup):
+    src = setup.pose_source
+    q0 = np.array(setup.q_start)
+    src.measure(q0, 0.0)          # the virtual camera renders from the joints measured last
+    src.process(src.frames.read())
+    return src.measure(q0, 0.0)
+
+
+#: At the paper's q(0) the Sec. 11.1 iv camera (710 px focal) sees two of the 0.17 m target's
+#: dots cut by the left image edge (centres at u = 9 and 18 px, radius 26 px): no pose. The
+#: Sec. 9.1 i camera (640 px) sees all four.
+WIDER = CameraParameters.paper_simulation()
+
+
+def test_paper_camera_does_not_see_the_whole_target_at_q0():
+    setup = build_camera_setup("experiment-positioning", "smc-acc-pinv", start=False)
+    assert _first_pose(setup) is None
+    assert setup.pose_source.rejected == {"detection": 1}
+
+
+def test_virtual_camera_at_q0_measures_the_simulated_cameras_pose():
+    from smcvs.scenarios.servo import build_rsi_setup
+    scenario = "experiment-positioning"
+    exact = build_rsi_setup(scenario, "smc-acc-pinv").pose_source
+    setup = build_camera_setup(scenario, "smc-acc-pinv", intrinsics=WIDER, start=False)
+    assert isinstance(setup.pose_source, CameraPoseSource)
+    cMo = _first_pose(setup)
+    assert cMo is not None, setup.pose_source.stats()
+    dt, dr = pose_error(cMo, exact.measure(np.array(setup.q_start), 0.0))
+    assert dt < 2e-3 and dr < 5e-3, (dt, dr)
+    assert isinstance(setup.controller, PBVSServoController)
+    setup.pose_source.close()
+
+
+def test_files_and_the_calibrated_cMe(tmp_path):
+    cMe = pose_to_matrix([0.001, 0.07, -0.05, 0.0, 0.0, -np.pi / 2])
+    res = HandEyeResult("eye-in-hand", "tsai", cMe, np.eye(4), 0, 0, 0, 0)
+    he = write_hand_eye(tmp_path / "he.json", res)
+    target = tmp_path / "target.toml"
+    target.write_text('[target]\ntype = "aruco"\nside = 0.1\nid = 3\n')
+    setup = build_camera_setup("experiment-positioning", "smc-acc-pinv", hand_eye=he,
+                               target=target, start=False)
+    np.testing.assert_allclose(setup.controller.task.cMe, cMe, atol=1e-12)
+    assert setup.pose_source.estimator.target == ArucoTarget(0.1, 3)
+    eth = HandEyeResult("eye-to-hand", "tsai", cMe, np.eye(4), 0, 0, 0, 0)
+    with pytest.raises(ParameterError, match="eye-in-hand"):
+        build_camera_setup("experiment-positioning", "smc-acc-pinv",
+                           hand_eye=write_hand_eye(tmp_path / "e2h.json", eth), start=False)
+
+
+@pytest.mark.realtime
+def test_runner_and_emulator_get_poses_from_the_virtual_camera():
+    from smcvs.rsi import (RsiEmulator, RunnerOptions, SafetyLimits, ServoRunner,
+                           default_config_path, load_config)
+    setup = build_camera_setup("experiment-positioning", "smc-acc-pinv", intrinsics=WIDER,
+                               rate=30.0)
+    cfg = load_config(default_config_path())
+    runner = ServoRunner(cfg, setup, RunnerOptions(duration=2.0,
+                                                   limits=SafetyLimits.kr6r900(max_step_deg=0.1)),
+                         bind=("127.0.0.1", 0))
+    emulator = RsiEmulator(cfg, target=runner.address, q0=setup.q_start, max_cycles=800,
+                           timeout=1000)
+    out = {}
+    th = threading.Thread(target=lambda: out.setdefault("r", runner.run(handle_signals=False)))
+    th.start()
+    emulator.run()
+    th.join(10)
+    setup.pose_source.close()
+    rr, stats = out["r"], setup.pose_source.stats()
+    print(rr.vision_samples, rr.vision_errors, rr.control_steps, stats)
+    assert rr.started and rr.vision_errors == 0
+    assert stats["frames_grabbed"] >= 20 and stats["poses_estimated"] >= 0.9 * stats["frames_grabbed"]
+    assert rr.vision_samples >= 10 and rr.control_steps >= 10
