@@ -92,3 +92,32 @@ def test_runner_and_emulator_get_poses_from_the_virtual_camera():
     assert rr.started and rr.vision_errors == 0
     assert stats["frames_grabbed"] >= 20 and stats["poses_estimated"] >= 0.9 * stats["frames_grabbed"]
     assert rr.vision_samples >= 10 and rr.control_steps >= 10
+
+
+def test_cli_options_build_the_camera_setup_and_format_the_counts():
+    import argparse
+
+    from smcvs.cli_servo_camera import add_camera_arguments, camera_setup, format_camera_stats
+    p = argparse.ArgumentParser()
+    p.add_argument("--scenario")
+    p.add_argument("--controller")
+    add_camera_arguments(p)
+    args = p.parse_args(["--scenario", "experiment-positioning", "--controller", "smc-acc-pinv"])
+    assert camera_setup(args) is None
+    args = p.parse_args(["--scenario", "experiment-positioning", "--controller", "smc-acc-pinv",
+                         "--camera", "virtual", "--camera-rate", "60", "--max-pose-jump",
+                         "0.02", "0.1"])
+    setup = camera_setup(args)
+    try:
+        src = setup.pose_source
+        assert isinstance(src, CameraPoseSource)
+        assert src.frames.rate == 60.0 and src.max_jump == (0.02, 0.1)
+    finally:
+        setup.pose_source.close()
+    text = format_camera_stats({"frames_grabbed": 10, "poses_estimated": 8,
+                                "poses_rejected": {"jump": 1, "not-found": 1},
+                                "jumps_accepted": 0, "frames_missed": 2,
+                                "measure_without_pose": {"stale": 3},
+                                "camera_stopped": "end of stream"})
+    assert "frames grabbed 10, poses estimated 8, frames missed 2" in text
+    assert "jump 1, not-found 1" in text and "stale 3" in text and "stopped: end of stream" in text
