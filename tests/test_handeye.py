@@ -101,15 +101,20 @@ def test_eye_to_hand_gives_the_camera_in_the_base_frame():
             res.cMe
 
 
-def test_rotations_about_one_axis_are_reported_not_returned_as_a_result():
+def test_rotations_about_one_axis_are_refused_with_a_reason():
     fMc0 = FMO @ inv(pose_to_matrix([0, 0, 0.5, 0, 0, 0]))
-    pairs = [HandEyePair(fMc0 @ pose_to_matrix([0, 0, 0.01 * k, 0, 0, 0.3 * k]) @ CME,
-                         inv(fMc0 @ pose_to_matrix([0, 0, 0.01 * k, 0, 0, 0.3 * k])) @ FMO)
+    pairs = [HandEyePair(fMc0 @ pose_to_matrix([0.01 * k, 0, 0.01 * k, 0, 0, 0.3 * k]) @ CME,
+                         inv(fMc0 @ pose_to_matrix([0.01 * k, 0, 0.01 * k, 0, 0, 0.3 * k])) @ FMO)
              for k in range(6)]
     for method, res in compare_methods(pairs).items():
-        # one rotation axis leaves the translation along it unobservable: either OpenCV
-        # fails (reported) or the residual is fine but the answer is not unique
-        assert isinstance(res, CalibrationError) or res.rms_translation < 1e-3
+        assert isinstance(res, CalibrationError) and "single axis" in str(res), method
+    # one pose tilted about another axis is enough to make it observable
+    extra = fMc0 @ pose_to_matrix([0, 0.02, 0, 0.4, 0.0, 0.0])
+    pairs.append(HandEyePair(extra @ CME, inv(extra) @ FMO))
+    pairs.append(HandEyePair(fMc0 @ pose_to_matrix([0, 0, 0, 0, 0.4, 0.2]) @ CME,
+                             inv(fMc0 @ pose_to_matrix([0, 0, 0, 0, 0.4, 0.2])) @ FMO))
+    dt, dr = pose_error(calibrate_hand_eye(pairs).cMe, CME)
+    assert dt < 1e-6 and dr < 1e-6
 
 
 def test_too_few_pairs_and_bad_names():

@@ -138,8 +138,10 @@ def _grey(image) -> np.ndarray:
     if image.ndim == 3:
         code = cv2.COLOR_BGRA2GRAY if image.shape[2] == 4 else cv2.COLOR_BGR2GRAY
         image = cv2.cvtColor(image, code)
-    if image.dtype != np.uint8:
-        image = cv2.convertScaleAbs(image, alpha=255.0 / max(1.0, float(image.max())))
+    if image.dtype == np.uint16:  # 16-bit camera images: the top 8 bits
+        image = (image >> 8).astype(np.uint8)
+    elif image.dtype != np.uint8:
+        raise ParameterError("image", f"dtype {image.dtype}", "must be 8- or 16-bit")
     return np.ascontiguousarray(image)
 
 
@@ -271,8 +273,12 @@ class FolderSource(FrameSource):
         image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if image is None:
             raise FrameSourceError(str(path), "not a readable image")
+        try:
+            grey = _grey(image)
+        except ParameterError as exc:
+            raise FrameSourceError(str(path), exc.reason) from None
         t = k / self.rate
-        return Frame(_grey(image), t, k, t)
+        return Frame(grey, t, k, t)
 
 
 def open_source(spec, rate: float = 30.0) -> FrameSource:

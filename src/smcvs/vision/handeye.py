@@ -60,6 +60,12 @@ MODES = ("eye-in-hand", "eye-to-hand")
 #: Fewest pairs accepted (3 is OpenCV's minimum; rotations about two non-parallel axes needed).
 MIN_PAIRS = 3
 
+#: The flange's rotations between pairs must span at least two axes: the second singular
+#: value of the stacked relative rotation vectors ``theta u`` (rad) must reach this fraction
+#: of the first. With rotations about one axis only, the translation of ``cMe`` along it is
+#: unobservable (Tsai-Lenz 1989) and every method returns *some* answer with a small residual.
+MIN_AXIS_SPREAD = 0.05
+
 CSV_HEADER = [f"{m}_{k}" for m in ("fMe", "cMo") for k in "xyzabg"]
 
 
@@ -159,12 +165,13 @@ def calibrate_hand_eye(pairs, mode: str = "eye-in-hand", method: str = "tsai") -
     ParameterError
         If ``mode`` or ``method`` is unknown or a pair is not a :class:`HandEyePair`.
     CalibrationError
-        If there are too few pairs or OpenCV returns no finite solution (e.g. all rotations
-        about one axis).
+        If there are too few pairs, the flange rotates about one axis only (see
+        :data:`MIN_AXIS_SPREAD`), or OpenCV returns no finite solution.
     """
     choice("mode", mode, MODES)
     choice("method", method, tuple(METHODS))
     pairs = _check_pairs(pairs)
+    _check_rotations(pairs)
     if mode == "eye-in-hand":
         robot = [p.fMe for p in pairs]
     else:
@@ -192,6 +199,18 @@ def calibrate_hand_eye(pairs, mode: str = "eye-in-hand", method: str = "tsai") -
     mean, dts, drs = _spread(consts)
     return HandEyeResult(mode, method, result, mean, float(np.sqrt(np.mean(dts ** 2))),
                          float(dts.max()), float(np.sqrt(np.mean(drs ** 2))), float(drs.max()))
+
+
+def _check_rotations(pairs) -> None:
+    """Raise :class:`CalibrationError` if the flange rotates about (nearly) one axis only."""
+    tus = np.array([thetau(a.fMe[:3, :3].T @ b.fMe[:3, :3])
+                    for i, a in enumerate(pairs) for b in pairs[i + 1:]])
+    s = np.linalg.svd(tus, compute_uv=False)
+    if s[0] < 1e-3 or s[1] < MIN_AXIS_SPREAD * s[0]:
+        raise CalibrationError(
+            "the flange rotates about a single axis between the pairs (spread "
+            f"{(s[1] / s[0]) if s[0] > 0 else 0.0:.3f} < {MIN_AXIS_SPREAD}): cMe is not "
+            "observable; add poses rotated about two other axes")
 
 
 def _spread(Ms):

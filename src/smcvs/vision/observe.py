@@ -111,7 +111,6 @@ class TargetPoseEstimator:
                 uv = self.tracker.initialize(image, guess=guess_uv)
             else:
                 uv = self.tracker.track(image)
-            cMo = estimate_pose(uv, self.camera, self.target, guess=self._cMo,
-                                centroid_correction=not self.camera.has_distortion)
+            cMo = estimate_pose(uv, self.camera, self.target, guess=self._cMo)
         self._cMo, self.last_uv = cMo, uv
         return cMo
