@@ -172,3 +172,31 @@ def test_virtual_camera_bad_arguments():
         VirtualCamera(CAM, MarkerTarget(0.1), None, TASK.camera_pose, FMO)
     with pytest.raises(ParameterError, match="target_pose"):
         VirtualCamera(CAM, MarkerTarget(0.1), lambda t: Q0, TASK.camera_pose, np.eye(3))
+
+
+def test_offline_poses_from_a_recorded_video(tmp_path):
+    """The virtual camera's frames recorded to an MJPG video, read back, a pose per frame; a
+    frame without the target is a row with its reason."""
+    import csv
+
+    from smcvs.vision.offline import poses_from_frames, write_pose_csv
+
+    target = ArucoTarget(0.1, 2)
+    cam, _ = _virtual(target, rate=30.0, n_frames=5, noise_sigma=1.0)
+    path = tmp_path / "run.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (640, 480), False)
+    truth = []
+    for frame in cam:
+        writer.write(frame.image)
+        truth.append(cam.last_cMo)
+    writer.write(np.full((480, 640), 255, np.uint8))  # the target gone
+    writer.release()
+    rows = poses_from_frames(VideoSource(str(path)), TargetPoseEstimator(CAM, target))
+    assert [r[2] for r in rows] == ["ok"] * 5 + ["not-found"]
+    for r, cMo in zip(rows, truth):
+        dt, dr = pose_error(pose_to_matrix(r[3:]), cMo)
+        assert dt < 2e-3 and dr < 5e-3  # MJPG's compression included
+    out = write_pose_csv(tmp_path / "poses.csv", rows)
+    back = list(csv.reader(out.open()))
+    assert back[0] == ["index", "t", "status", "x", "y", "z", "a", "b", "g"]
+    assert back[-1][:3] == ["5", repr(rows[-1][1]), "not-found"] and back[-1][3:] == [""] * 6
