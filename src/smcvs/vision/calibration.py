@@ -226,8 +226,10 @@ def find_board(image, board: Board):
     if ids is None or len(ids) < 6:
         return None, f"{0 if ids is None else len(ids)} ChArUco corners found (6 needed)"
     obj = board.object_points[np.ravel(ids)]
+    # a 7x7 px window: the markers sit close to the ChArUco corners, and a larger window takes
+    # their edges in (11x11 biased fx, fy by -0.4 % on rendered boards at 0.5 m; 7x7: 0.04 %)
     crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 100, 1e-4)
-    corners = cv2.cornerSubPix(grey, np.ascontiguousarray(corners, np.float32), (5, 5), (-1, -1),
+    corners = cv2.cornerSubPix(grey, np.ascontiguousarray(corners, np.float32), (3, 3), (-1, -1),
                                crit)
     return (obj, corners.reshape(-1, 2).astype(float)), None
 
