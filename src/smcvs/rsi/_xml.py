@@ -14,10 +14,12 @@ from __future__ import annotations
 
 from xml.parsers import expat
 
+from ..errors import SmcvsError
+
 __all__ = ["Node", "XmlRejected", "parse_xml"]
 
 
-class XmlRejected(ValueError):
+class XmlRejected(SmcvsError, ValueError):
     """The document is not acceptable. ``kind`` is a short machine-readable reason."""
 
     def __init__(self, kind: str, detail: str):

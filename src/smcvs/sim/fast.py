@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import SmcvsError
 from .._validate import choice, positive
 from ..control.inverses import singular_message
 from . import _fast_kernels as K
@@ -59,7 +60,7 @@ _PINV = {"lu": 0, "jacobi": 1, "lapack": 2}
 _ORDER = {"vel": K.VEL, "acc": K.ACC, "jerk": K.JERK}
 
 
-class Unsupported(ValueError):
+class Unsupported(SmcvsError, ValueError):
     """The run uses something the fast path does not implement (the reason is the message)."""
 
 
