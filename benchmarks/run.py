@@ -50,7 +50,7 @@ from smcvs.control.laws import CONTROLLERS  # noqa: E402
 from smcvs.scenarios.paper import build_run, get_scenario, scenario_from_dict  # noqa: E402
 from smcvs.sim import _fast_kernels as K  # noqa: E402
 from smcvs.sim import fast  # noqa: E402
-from smcvs.sim.errors import ModelErrors  # noqa: E402
+from smcvs.sim.model_errors import ModelErrors  # noqa: E402
 
 SCENARIOS = ("positioning", "tracking")
 SMCS = [c for c in CONTROLLERS if c.startswith("smc")]

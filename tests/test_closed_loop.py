@@ -8,7 +8,7 @@ from smcvs.scenarios.paper import build_run, get_scenario, scenario_from_dict
 from smcvs.sim import fast
 from smcvs.sim.closed_loop import (FIXED_STEP_STATUSES, STATUSES, STOP_REASONS, ClosedLoop,
                                    Recorder, Stop)
-from smcvs.sim.errors import LowLevelError, ModelErrors
+from smcvs.sim.model_errors import LowLevelError, ModelErrors
 from smcvs.sim.integrators import SampledLoop, OdePlant, simulate_controller
 from smcvs.sim.loop import FixedStepLoop, KinematicActuation, simulate
 from smcvs.sim.multirate import MULTIRATE_STATUSES

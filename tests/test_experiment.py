@@ -12,7 +12,7 @@ from smcvs.errors import ParameterError
 from smcvs.scenarios.experiment import (EXPERIMENTS, build_experiment, experiment_from_dict,
                                         get_experiment)
 from smcvs.sim.camera_tasks import ScreenCircleTarget
-from smcvs.sim.errors import ModelErrors
+from smcvs.sim.model_errors import ModelErrors
 from smcvs.sim.multirate import Timing, simulate_multirate
 from smcvs.spatial import thetau
 from smcvs.study.experiment import reproduce_experiments, run_experiment

@@ -47,7 +47,7 @@ from smcvs.control.laws import CONTROLLERS
 from smcvs.robot import KukaKR6R900
 from smcvs.scenarios.paper import build_run, get_scenario, scenario_from_dict
 from smcvs.sim import fast
-from smcvs.sim.errors import ERROR_NAMES, ModelErrors
+from smcvs.sim.model_errors import ERROR_NAMES, ModelErrors
 from smcvs.sim.loop import simulate
 from smcvs.study.metrics import summarize
 
@@ -454,7 +454,7 @@ def test_non_finite_commands_and_states_stop_both_paths_alike():
     # the state is non-finite at the next sample
     base = scenario_from_dict(get_scenario("positioning"), {"duration": 0.01})
     u1 = np.abs(_reference(base, "smc-vel-pinv")[0].command[0])  # u+ = 1
-    from smcvs.sim.errors import P_JOINT
+    from smcvs.sim.model_errors import P_JOINT
     grow = P_JOINT * np.sign(_reference(base, "smc-vel-pinv")[0].command[0]) > 0
     # joints where u + c_e p |u| = (1 + c_e) u: the largest command is 1e308 (finite), and
     # c_e makes (1 + c_e) u overflow on a growing joint

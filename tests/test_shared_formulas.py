@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from smcvs import spatial
-from smcvs.sim import errors, targets
+from smcvs.sim import model_errors as errors, targets
 
 K = pytest.importorskip("smcvs.sim._fast_kernels")
 from numba import njit  # noqa: E402

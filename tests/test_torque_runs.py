@@ -19,7 +19,7 @@ from smcvs.robot.dynamics import RobotDynamics
 from smcvs.scenarios.paper import get_scenario, make_oracle, scenario_from_dict
 from smcvs.sim.dynamic_loop import DynamicsBelief, simulate_dynamic
 from smcvs.sim.dynamic_plant import DynamicPlant
-from smcvs.sim.errors import ModelErrors
+from smcvs.sim.model_errors import ModelErrors
 from smcvs.sim.loop import STATUSES
 from smcvs.study.runner import run
 from smcvs.study.torque import (TORQUE_CONTROLLERS, build_torque_run, run_torque,

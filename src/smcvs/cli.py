@@ -38,7 +38,7 @@ def _read_toml(option: str, path_text: str) -> dict:
 
 def _parse_errors(texts) -> dict:
     """``--error NAME=VALUE`` options as ``{name: magnitude}``; a repeated name is refused."""
-    from .sim.errors import parse_error
+    from .sim.model_errors import parse_error
     out: dict = {}
     for text in texts:
         if not text.isascii():
@@ -62,7 +62,7 @@ def _run(args) -> int:
     from ._validate import check_recorded_size
     from .scenarios.experiment import EXPERIMENTS
     from .scenarios.paper import get_scenario, scenario_from_dict
-    from .sim.errors import ModelErrors
+    from .sim.model_errors import ModelErrors
     from .study.runner import BYTES_PER_SERVER_TICK, BYTES_PER_STEP, RUN_KIND, run
 
     overrides = {}

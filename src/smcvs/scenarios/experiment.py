@@ -79,7 +79,7 @@ from ..control.laws import CONTROLLERS, make_controller
 from ..errors import ParameterError
 from ..robot import KukaKR6R900
 from ..sim.camera_tasks import EyeInHandIBVS, EyeInHandPBVS, EyeToHandPBVS, ScreenCircleTarget
-from ..sim.errors import ModelErrors
+from ..sim.model_errors import ModelErrors
 from ..sim.multirate import Timing, Vision
 from ..sim.targets import StaticTarget
 from ..spatial import inv, pose_to_matrix, thetau_to_rotation, transform
@@ -521,7 +521,7 @@ class ExperimentSetup:
         Thread periods, processing delay and axis lag (s).
     vision : smcvs.sim.multirate.Vision
         Camera, markers and image model of the vision thread.
-    errors : smcvs.sim.errors.ModelErrors, optional
+    errors : smcvs.sim.model_errors.ModelErrors, optional
         Modelling errors of Sec. 10.3 applied to the controller's model; default none.
     parameters : dict, optional
         A JSON-ready record of the run's inputs (scenario, controller, u^+, target-motion
@@ -576,7 +576,7 @@ def build_experiment(sc: ExperimentScenario, controller: str, robot=None,
         ``"smc-acc-pinv"`` and its continuous equivalent ``"continuous-vel"`` (Sec. 11.1 i).
     robot : smcvs.robot.KukaKR6R900, optional
         The true robot; default a new KR6 R900 with the DH table of Table I.
-    errors : smcvs.sim.errors.ModelErrors, optional
+    errors : smcvs.sim.model_errors.ModelErrors, optional
         Modelling errors of Sec. 10.3 for the controller's model; default none. The
         target-motion error (eq. 61) is not modelled here.
 

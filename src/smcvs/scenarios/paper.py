@@ -18,7 +18,7 @@ from .._validate import as_vector, choice, positive
 from ..control.laws import CONTROLLERS, controller_order, make_controller
 from ..errors import ParameterError
 from ..robot import KukaKR6R900
-from ..sim.errors import ModelBelief, ModelErrors
+from ..sim.model_errors import ModelBelief, ModelErrors
 from ..sim.loop import IdealBelief
 from ..sim.oracle import TaskOracle
 from ..sim.plant import KinematicPlant
@@ -276,10 +276,10 @@ class RunSetup:
         The initial joint configuration actually used (rad): ``scenario.q0``, refined by
         :func:`smcvs.scenarios.paper.refine_q0` when ``scenario.refine_q0``.
     belief : object, optional
-        What the controller believes of the task: a ``smcvs.sim.errors.ModelBelief`` when
+        What the controller believes of the task: a ``smcvs.sim.model_errors.ModelBelief`` when
         model errors are active, an ``smcvs.sim.loop.IdealBelief`` otherwise; ``None`` (the
         default) lets the loop use the truth.
-    errors : smcvs.sim.errors.ModelErrors, optional
+    errors : smcvs.sim.model_errors.ModelErrors, optional
         The modelling errors of Sec. 10.3 applied to this run; default none.
     parameters : dict, optional
         A JSON-ready record of the run's inputs (scenario, controller, u^+, target-motion
@@ -387,7 +387,7 @@ def build_run(scenario: Scenario, controller: str, robot=None, errors: ModelErro
         ``"smc-acc-pinv"`` (eq. 34) or ``"continuous-vel"`` (eq. 43).
     robot : smcvs.robot.KukaKR6R900, optional
         The true robot; default a new KR6 R900 with the DH table of Table I.
-    errors : smcvs.sim.errors.ModelErrors, optional
+    errors : smcvs.sim.model_errors.ModelErrors, optional
         The modelling errors of Sec. 10.3 (eqs. 59-64 and the Jacobian error); default none.
     target_motion : {'given', 'estimate'}, optional
         Source of the continuous laws' target-motion term de/dt: ``'given'`` (the default)

@@ -6,8 +6,8 @@ same order of floating-point operations. The scalar formulas that both paths eva
 element are not rewritten here: the kernels compile the reference's own functions
 (:func:`smcvs.spatial.sinc`, :func:`~smcvs.spatial.rate_step` and
 :func:`~smcvs.spatial.rate_points` of ``J_s' q'``,
-:func:`smcvs.sim.targets.ellipsoidal_compact_pose`, :func:`smcvs.sim.errors.signed_error` and
-:func:`~smcvs.sim.errors.executed_command`) with Numba.
+:func:`smcvs.sim.targets.ellipsoidal_compact_pose`, :func:`smcvs.sim.model_errors.signed_error` and
+:func:`~smcvs.sim.model_errors.executed_command`) with Numba.
 
 ============================  =================================================================
 kernel                        reference
@@ -20,7 +20,7 @@ kernel                        reference
 :func:`task_jacobian`         ``J_s = L_s cVe eJe`` (eq. 3, ``PBVSTask.jacobian``)
 :func:`desired_pose`          ``TaskOracle.desired_pose`` with the targets of Sec. 9.1 / 10.1 v
 :func:`oracle_eval`           :meth:`smcvs.sim.oracle.TaskOracle.evaluate` (eqs. 2, 4)
-:func:`belief_eval`           :class:`smcvs.sim.errors.ModelBelief` (eqs. 61-64, Sec. 11.3)
+:func:`belief_eval`           :class:`smcvs.sim.model_errors.ModelBelief` (eqs. 61-64, Sec. 11.3)
 :func:`control`               :mod:`smcvs.control.laws` (eqs. 27-28, 33-34, 39-40, 43-47)
 :func:`step`, :func:`run_one` :func:`smcvs.sim.loop.simulate`, plant of eqs. 7-9 (forward Euler)
 ============================  =================================================================
@@ -53,7 +53,7 @@ from numba import njit
 
 from .. import spatial
 from . import _fast_blas, _fast_layout, _fast_linalg
-from . import errors as _errors
+from . import model_errors as _errors
 from . import targets as _targets
 from ._fast_blas import dot6, fma, gemv6, gemv6_t, mm3, mm4, mm4h, mm6, square  # noqa: F401
 from ._fast_layout import *  # noqa: F403 (the slot constants, frozen into the kernels)

@@ -9,8 +9,8 @@ multi-rate loop (:mod:`smcvs.sim.multirate`) instead *measures* the feature from
 * ``feature(cMo, uv, camera)`` -- the feature built from a pose estimate and the dot pixels;
 * ``error(feature)`` -- ``e = s - s_ref`` (eq. 23);
 * ``model(errors)`` -- the controller's ``J_s(q_reading, feature)`` (eq. 3) from its own
-  kinematic model with the modelling errors of :mod:`smcvs.sim.errors` applied as in
-  :class:`~smcvs.sim.errors.ModelBelief` (joint reading eq. 64, DH lengths eq. 63, camera
+  kinematic model with the modelling errors of :mod:`smcvs.sim.model_errors` applied as in
+  :class:`~smcvs.sim.model_errors.ModelBelief` (joint reading eq. 64, DH lengths eq. 63, camera
   mounting eq. 62, then the signed Jacobian error of Sec. 11.3);
 * ``poses(q, t)`` -- ``cMo`` and the frame whose path is recorded (the camera for eye-in-hand,
   the marker frame for eye-to-hand) in one forward-kinematics pass, and ``desired_pose(t)``,

@@ -4,7 +4,7 @@ At every sample ``t_k = k Ts`` the oracle evaluates the true task at the plant's
 (``q``, ``q'`` and ``q''(t_k^-)``, the acceleration at the end of the previous period, which is
 what differentiating a measured ``q'`` gives), the controller's belief turns it into a
 :class:`~smcvs.control.laws.Measurement` (:class:`~smcvs.sim.loop.IdealBelief` or
-:class:`~smcvs.sim.errors.ModelBelief` of Sec. 10.3), a :class:`DynamicsBelief` supplies what
+:class:`~smcvs.sim.model_errors.ModelBelief` of Sec. 10.3), a :class:`DynamicsBelief` supplies what
 the controller believes of the dynamics (``M_hat``, ``n_hat``), the torque law computes ``tau``
 (eq. 53 directly, eq. 57 integrated, or a kinematic law through a computed-torque inner loop)
 and :class:`~smcvs.sim.dynamic_plant.DynamicPlant` holds it over the period and integrates the
@@ -27,7 +27,7 @@ from .._validate import choice, finite, positive
 from ..errors import ParameterError
 from ..robot.dynamics import RobotDynamics
 from .dynamic_plant import DynamicPlant
-from .errors import P_JOINT
+from .model_errors import P_JOINT
 from .loop import FixedStepLoop, SimResult
 
 __all__ = ["DynamicsBelief", "TorqueActuation", "simulate_dynamic", "MASS_PATTERNS",

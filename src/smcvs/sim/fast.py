@@ -14,8 +14,8 @@ What the fast path covers: the eight controllers of :data:`smcvs.control.laws.CO
 (``SlidingModeVS`` with ``pinv`` or ``transpose``, ``ContinuousVS`` with ``pinv``, target motion
 ``given`` or ``estimate``), 6-joint revolute :class:`~smcvs.robot.dh.DHRobot` arms, the PBVS task
 with :class:`~smcvs.sim.targets.StaticTarget` or :class:`~smcvs.sim.targets.EllipsoidalTarget`,
-:class:`~smcvs.sim.loop.IdealBelief` or :class:`~smcvs.sim.errors.ModelBelief` (every error of
-Sec. 10.3) and the plant's low-level hook of :meth:`~smcvs.sim.errors.ModelErrors.lowlevel`.
+:class:`~smcvs.sim.loop.IdealBelief` or :class:`~smcvs.sim.model_errors.ModelBelief` (every error of
+Sec. 10.3) and the plant's low-level hook of :meth:`~smcvs.sim.model_errors.ModelErrors.lowlevel`.
 Anything else (another inverse, an adaptive ``u+``, a user controller, target or belief) raises
 :class:`Unsupported`; :func:`supported` says why, and callers fall back to the reference loop.
 
@@ -165,7 +165,7 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
     from ..control.laws import ContinuousVS, SlidingModeVS
     from ..robot.dh import DHRobot
     from ..vision.pbvs import PBVSTask
-    from .errors import P_JOINT, LowLevelError, ModelBelief, ModelErrors
+    from .model_errors import P_JOINT, LowLevelError, ModelBelief, ModelErrors
     from .oracle import TaskOracle
     from .plant import KinematicPlant
     from .targets import EllipsoidalTarget, StaticTarget

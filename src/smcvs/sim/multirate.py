@@ -22,7 +22,7 @@ Three periodic activities on one clock, as the three threads of Sec. 11.1 ii:
   :class:`~smcvs.control.derivatives.DerivativeEstimator`); the filter and derivatives are updated once per
   new vision sample, with the vision period as their step (equal to Ts in the paper). ``J_s``
   comes from the controller's own model (``task.model``, modelling errors applied as in
-  :class:`~smcvs.sim.errors.ModelBelief`) at the current joint reading and the latest feature.
+  :class:`~smcvs.sim.model_errors.ModelBelief`) at the current joint reading and the latest feature.
   Before the first vision sample arrives the command is zero (the arm stays at rest).
 
 The continuous laws get their target-motion term from eq. 44 / 47 (``target_motion='estimate'``
@@ -68,7 +68,7 @@ from ..vision.camera import CameraParameters
 from ..vision.markers import DetectionError, DotTracker, MarkerTarget, dot_centroids, render_image
 from ..vision.pose import REJECT_REASONS, PoseEstimationError, estimate_pose, pose_error
 from .closed_loop import STATUSES, ClosedLoop, Recorder, Stop
-from .errors import ModelErrors
+from .model_errors import ModelErrors
 from .loop import SimResult
 
 __all__ = ["Timing", "Vision", "VisionPipeline", "MultirateLoop", "simulate_multirate",

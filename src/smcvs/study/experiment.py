@@ -33,7 +33,7 @@ from .._io import write_text
 from ..errors import ParameterError
 from ..robot import KukaKR6R900
 from ..scenarios.experiment import build_experiment, experiment_from_dict, get_experiment
-from ..sim.errors import ModelErrors
+from ..sim.model_errors import ModelErrors
 from ..sim.multirate import simulate_multirate
 from .metrics import summarize
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..scenarios.paper import get_scenario, scenario_from_dict
-from ..sim.errors import ModelErrors
+from ..sim.model_errors import ModelErrors
 from .reproduce import COMPARISON, _claim
 from .runner import load_signals, run
 

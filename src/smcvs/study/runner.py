@@ -107,7 +107,7 @@ def run(scenario: Scenario, controller: str, out=None, progress=None, robot=None
 def _registry():
     from ..control.laws import CONTROLLERS
     from ..scenarios.paper import SCENARIOS
-    from ..sim.errors import ERROR_NAMES, ModelErrors
+    from ..sim.model_errors import ERROR_NAMES, ModelErrors
     from .spec import Registry
 
     def check(p):  # what run_one would refuse, before any run of the sweep starts
@@ -149,7 +149,7 @@ def run_one(params: dict) -> dict:
     from ..control.laws import CONTROLLERS
     from ..errors import SimulationError
     from ..scenarios.paper import get_scenario, scenario_from_dict
-    from ..sim.errors import ModelErrors
+    from ..sim.model_errors import ModelErrors
 
     controller = params["controller"]
     over = {k: params[k] for k in ("ts", "duration") if params.get(k) is not None}

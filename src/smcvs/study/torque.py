@@ -49,7 +49,7 @@ from ..scenarios.paper import Scenario, get_scenario, initial_state, make_oracle
     scenario_from_dict
 from ..sim.dynamic_loop import DynamicsBelief, simulate_dynamic
 from ..sim.dynamic_plant import DynamicPlant
-from ..sim.errors import ModelBelief, ModelErrors
+from ..sim.model_errors import ModelBelief, ModelErrors
 from ..sim.loop import IdealBelief
 from .adaptive import ADAPTIVE_PARAMS, needed_gain
 from .metrics import summarize

@@ -6,7 +6,7 @@ import pytest
 import smcvs
 from smcvs.errors import ParameterError
 from smcvs.scenarios import build_run, get_scenario, scenario_from_dict
-from smcvs.sim.errors import ERROR_NAMES, ModelErrors, P_JOINT, parse_error
+from smcvs.sim.model_errors import ERROR_NAMES, ModelErrors, P_JOINT, parse_error
 from smcvs.sim.loop import simulate
 from smcvs.spatial import matrix_to_pose, pose_to_matrix
 
