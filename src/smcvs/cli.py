@@ -12,7 +12,7 @@ import tomllib
 from pathlib import Path
 
 from ._validate import MAX_RUN_BYTES
-from .control.laws import CONTROLLERS
+from .control import registry
 from .errors import ParameterError, SmcvsError
 
 #: Optional subcommand modules, each with ``register(subparsers)``.
@@ -95,10 +95,10 @@ def _run(args) -> int:
                   file=sys.stderr, flush=True)
 
     from .plots.figures import run_figure
-    from .study.torque import TORQUE_CONTROLLERS
+    law = registry.get(args.controller)
     txn = folder_transaction(out, RUN_KIND, name="out")
     with txn as stage:
-        if args.controller in TORQUE_CONTROLLERS:  # Sec. 7.4 on the dynamic plant
+        if law.plant == "torque":  # Sec. 7.4 on the dynamic plant
             from .study.torque import run_torque
             opts = {} if args.adaptive is None else {"adaptive": args.adaptive}
             summary, result = run_torque(scenario, args.controller, errors=errors,
@@ -113,10 +113,8 @@ def _run(args) -> int:
                                   errors=errors, max_memory=args.max_memory)
         if sys.stderr.isatty():
             print(file=sys.stderr)
-        jerk = "jerk" in args.controller or args.controller in ("continuous-acc",
-                                                                 "smc-torque-rate-pinv")
         run_figure(result.arrays(), f"{args.scenario}: {args.controller}", stage / "run.png",
-                   "jerk" if jerk else "acc")
+                   "jerk" if law.level == "jerk" else "acc")
     _notes(txn)
     return _report(summary, out)
 
@@ -184,17 +182,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="smcvs", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
     from .control.adaptive import ADAPTIVE_GAINS
-    from .study.torque import TORQUE_CONTROLLERS
     r = sub.add_parser("run", help="one closed-loop simulation",
                        description="Simulate one controller on one scenario. Kinematic laws "
-                       "(Secs. 4-5): " + ", ".join(CONTROLLERS) + ". Torque laws on the dynamic "
-                       "model (Sec. 7.4): " + "; ".join(f"{k} ({v[2]})" for k, v in
-                                                      TORQUE_CONTROLLERS.items()))
+                       "(Secs. 4-5): " + ", ".join(registry.names(plant="kinematic")) + ". Torque "
+                       "laws on the dynamic model (Sec. 7.4): " + "; ".join(
+                           f"{k} ({v[2]})" for k, v in registry.torque_table().items()))
     r.add_argument("scenario", choices=sorted(SCENARIOS) + sorted(EXPERIMENTS),
                    help="positioning, tracking (Secs. 9-10), or the Sec. 11 digital twin and the "
                    "IBVS / eye-to-hand runs: " + ", ".join(sorted(EXPERIMENTS)))
     r.add_argument("--controller", required=True, metavar="NAME",
-                   help="one of: " + ", ".join(list(CONTROLLERS) + list(TORQUE_CONTROLLERS)))
+                   help="one of: " + ", ".join(registry.names()))
     r.add_argument("--adaptive", metavar="LAW", choices=sorted(ADAPTIVE_GAINS),
                    help="adaptive switching gain for an SMC: " + ", ".join(sorted(ADAPTIVE_GAINS)))
     r.add_argument("--mass-error", type=float, default=0.0, metavar="M",
@@ -246,13 +243,6 @@ def _size_arg(text: str) -> float:
         raise argparse.ArgumentTypeError(exc.reason) from None
 
 
-def _run_controllers() -> dict:
-    from .study.torque import TORQUE_CONTROLLERS
-    names = dict.fromkeys(CONTROLLERS)
-    names.update(dict.fromkeys(TORQUE_CONTROLLERS))
-    return names
-
-
 def main(argv=None) -> int:
     """Run the ``smcvs`` command and return its exit status.
 
@@ -272,9 +262,9 @@ def main(argv=None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command == "run" and args.controller not in _run_controllers():
+    if args.command == "run" and args.controller not in registry.REGISTRY:
         print(f"smcvs: error: invalid --controller={args.controller!r}: must be one of "
-              f"{', '.join(_run_controllers())}", file=sys.stderr)
+              f"{', '.join(registry.names())}", file=sys.stderr)
         return 2
     try:
         return int(args.func(args) or 0)

@@ -34,6 +34,7 @@ import numpy as np
 from .._validate import as_matrix, as_vector, choice, positive
 from ..errors import ParameterError
 from .inverses import make_inverse
+from .registry import kinematic_table
 from .surfaces import SlidingSurface
 from .theorem import sign
 
@@ -280,17 +281,8 @@ class ContinuousVS:
         return -Jinv @ (m.e / K2 + (K1 / K2) * m.e_dot + m.Jdot_qdot + dde_dt)
 
 
-#: Controller names (DESIGN.md sec. 3) -> (family, order, inverse).
-CONTROLLERS = {
-    "smc-vel-pinv": ("smc", "vel", "pinv"),
-    "smc-vel-transpose": ("smc", "vel", "transpose"),
-    "smc-acc-pinv": ("smc", "acc", "pinv"),
-    "smc-acc-transpose": ("smc", "acc", "transpose"),
-    "smc-jerk-pinv": ("smc", "jerk", "pinv"),
-    "smc-jerk-transpose": ("smc", "jerk", "transpose"),
-    "continuous-vel": ("continuous", "vel", "pinv"),
-    "continuous-acc": ("continuous", "acc", "pinv"),
-}
+#: Controller names -> (family, order, inverse), read from :data:`smcvs.control.registry.REGISTRY`.
+CONTROLLERS = kinematic_table()
 
 
 def controller_order(name: str) -> str:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validate import as_vector, choice, positive
+from ..control import registry as controller_registry
 from ..control.laws import CONTROLLERS, controller_order, make_controller
 from ..errors import ParameterError
 from ..robot import KukaKR6R900
@@ -364,10 +365,7 @@ def initial_state(oracle: TaskOracle, order: str, scenario: Scenario, q0):
 
 def surface_order(controller: str) -> str:
     """Order of the sliding surface the controller's initial state must satisfy."""
-    family, order, _ = CONTROLLERS[controller]
-    if family == "continuous":  # continuous-vel ~ smc-acc, continuous-acc ~ smc-jerk
-        return "acc" if order == "vel" else "jerk"
-    return order
+    return controller_registry.get(controller).level  # continuous-vel ~ acc, continuous-acc ~ jerk
 
 
 def build_run(scenario: Scenario, controller: str, robot=None, errors: ModelErrors | None = None,

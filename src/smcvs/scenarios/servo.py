@@ -38,6 +38,7 @@ import numpy as np
 from .._validate import choice, positive
 from ..control.derivatives import DerivativeEstimator
 from ..control.laws import ContinuousVS, Measurement, make_controller
+from ..control.registry import names as controller_names
 from ..errors import ParameterError
 from ..spatial import inv, pose_to_matrix
 from ..vision.pbvs import FeaturePBVS, PBVSTask
@@ -47,8 +48,7 @@ __all__ = ["PBVSServoController", "SimulatedCamera", "build_rsi_setup", "SERVO_C
            "SERVO_TS"]
 
 #: Controllers that command accelerations or jerks (the runner integrates accelerations).
-SERVO_CONTROLLERS = ("smc-acc-pinv", "smc-acc-transpose", "smc-jerk-pinv", "smc-jerk-transpose",
-                     "continuous-acc")
+SERVO_CONTROLLERS = controller_names(plant="kinematic", orders=("acc", "jerk"))
 
 #: Default control (and vision) period of ``smcvs servo`` per scenario (s); see the module notes.
 SERVO_TS = {"positioning": 0.02, "tracking": 0.02, "experiment-positioning": 0.1,

@@ -118,6 +118,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping
 
+from ..control.registry import names as controller_names
 from ..errors import ParameterError
 
 __all__ = ["Registry", "DEFAULT_REGISTRY", "DEFAULT_RUN_FUNCTION", "MAX_RUNS", "Run", "Spec",
@@ -206,8 +207,7 @@ class Registry:
 #: The names of DESIGN.md (controllers, Sec. 3) and of the paper's Sec. 10.3 errors.
 DEFAULT_REGISTRY = Registry(
     scenarios={"positioning", "tracking"},
-    controllers={"smc-vel-pinv", "smc-vel-transpose", "smc-acc-pinv", "smc-acc-transpose",
-                 "smc-jerk-pinv", "smc-jerk-transpose", "continuous-vel", "continuous-acc"},
+    controllers=controller_names(plant="kinematic"),
     errors={"low-level", "low-level-gain", "target-motion", "camera-translation",
             "camera-rotation", "dh", "joint", "jacobian"},
     gains={"u_plus", "Ka", "Kj1", "Kj2"},

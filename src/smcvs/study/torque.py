@@ -41,6 +41,7 @@ import numpy as np
 from .._validate import choice, nonnegative
 from ..control.adaptive import AdaptiveGain, attach, make_adaptive_gain
 from ..control.laws import make_controller
+from ..control.registry import torque_table
 from ..control.torque import ComputedTorqueVS, SmcTorque, SmcTorqueRate
 from ..errors import ParameterError
 from ..robot import KukaKR6R900
@@ -61,15 +62,7 @@ __all__ = ["TORQUE_CONTROLLERS", "TORQUE_GAINS", "PLANT_FRICTION", "TorqueSetup"
            "QUICK_DURATION"]
 
 #: name -> (kind, kinematic law for the computed-torque variants, description)
-TORQUE_CONTROLLERS = {
-    "smc-torque-pinv": ("eq53", None, "eq. 53: tau = -Ka^-1 M J_s^+ sign(e + Ka e') u+"),
-    "smc-torque-rate-pinv": ("eq57", None,
-                             "eq. 57: tau' = -Kj2^-1 M J_s^+ sign(e + Kj1 e' + Kj2 e'') u+, integrated"),
-    "smc-acc-pinv-computed-torque": ("ct", "smc-acc-pinv",
-                                     "eq. 34 through tau = M_hat q''_c + n_hat(q, q')"),
-    "smc-jerk-pinv-computed-torque": ("ct", "smc-jerk-pinv",
-                                      "eq. 40 integrated to q''_c, through tau = M_hat q''_c + n_hat"),
-}
+TORQUE_CONTROLLERS = torque_table()
 #: Switching gains of the torque laws (see the module notes).
 TORQUE_GAINS = {"smc-torque-pinv": 15.0, "smc-torque-rate-pinv": 15.0}
 #: What the true plant's friction contains.
