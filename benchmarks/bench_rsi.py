@@ -68,7 +68,7 @@ def main(argv=None) -> int:
     cycles = int(args.duration * 1000 / args.cycle_ms)
     with tempfile.TemporaryDirectory() as tmp:
         emu_json = Path(tmp) / "emulator.json"
-        cmd = [sys.executable, "-m", "smcvs.cli_rsi", "rsi-emulator", "--rsi-config", str(cfg_path),
+        cmd = [sys.executable, "-m", "smcvs.cli.servo", "rsi-emulator", "--rsi-config", str(cfg_path),
                "--host", "127.0.0.1", "--port", str(runner.address[1]), "--cycle-ms", str(args.cycle_ms),
                "--max-cycles", str(cycles + 1000), "--timeout", "1000000", "--log-level", "ERROR",
                "--stats-json", str(emu_json)] + (["--realtime"] if args.realtime else [])

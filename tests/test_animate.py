@@ -65,7 +65,7 @@ def test_nothing_is_resimulated(tracking_run, tmp_path, monkeypatch):
 
 
 def test_animation_modules_do_not_import_the_simulator():
-    code = ("import sys, smcvs.plots.animation, smcvs.cli_animate; "
+    code = ("import sys, smcvs.plots.animation, smcvs.cli.animate; "
             "print([m for m in sys.modules if m.startswith('smcvs.sim')])")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "[]"

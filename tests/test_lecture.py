@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from smcvs.cli_lecture import register
+from smcvs.cli.lecture import register
 from smcvs.errors import ParameterError, SimulationError
 from smcvs.control.inverse_dynamics import RobustInverseDynamics, robust_inverse_dynamics
 from smcvs.control.switching import sliding_gain_bound

@@ -248,20 +248,20 @@ def test_a_robot_that_never_comes_ends_the_wait_even_with_junk():
 
 def run_cli(*args, timeout=30):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.run([sys.executable, "-m", "smcvs.cli_rsi", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "smcvs.cli.servo", *args], capture_output=True,
                           text=True, timeout=timeout, env=env)
 
 
 def test_cli_servo_and_emulator_end_to_end_with_ctrl_c(tmp_path):
     port = str(free_udp_port())
     cfg = str(default_config_path())
-    servo = subprocess.Popen([sys.executable, "-m", "smcvs.cli_rsi", "servo", "--rsi-config", cfg,
+    servo = subprocess.Popen([sys.executable, "-m", "smcvs.cli.servo", "servo", "--rsi-config", cfg,
                               "--controller", "test-joint-pd", "--goal-deg", "5", "-85", "85", "5", "85", "5",
                               "--port", port, "--duration", "20", "--wait", "20",
                               "--stats-json", str(tmp_path / "servo.json"), "--log-level", "WARNING"],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(1.0)
-    emu = subprocess.Popen([sys.executable, "-m", "smcvs.cli_rsi", "rsi-emulator", "--rsi-config", cfg,
+    emu = subprocess.Popen([sys.executable, "-m", "smcvs.cli.servo", "rsi-emulator", "--rsi-config", cfg,
                             "--port", port, "--max-cycles", "5000", "--log-level", "WARNING",
                             "--stats-json", str(tmp_path / "emu.json")],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

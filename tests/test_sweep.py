@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from smcvs.cli_sweep import main
+from smcvs.cli.sweep import main
 from smcvs.errors import ParameterError
 from smcvs.study.spec import (DEFAULT_REGISTRY, load_spec, parse_spec, register_run_function,
                               run_id)
@@ -195,7 +195,7 @@ def test_interrupted_then_resumed_equals_uninterrupted(sig, spec_path, reference
     out = tmp_path / "out"
     env = {**os.environ, "SWEEP_TOY_SLEEP": "0.1",
            "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.Popen([sys.executable, "-m", "smcvs.cli_sweep", str(spec_path), "--out",
+    proc = subprocess.Popen([sys.executable, "-m", "smcvs.cli.sweep", str(spec_path), "--out",
                              str(out), "--workers", "2", "--no-progress",
                              "--trust-run-function"], env=env,
                             stderr=subprocess.PIPE, text=True)
@@ -259,7 +259,7 @@ def test_cli_rejects_a_bad_spec_with_exit_2_naming_the_key(tmp_path, capsys):
 def test_cli_register_adds_the_sweep_subcommand():
     import argparse
 
-    from smcvs.cli_sweep import handle, register
+    from smcvs.cli.sweep import handle, register
 
     parser = argparse.ArgumentParser(prog="smcvs")
     register(parser.add_subparsers(dest="command"))

@@ -2,7 +2,7 @@
 
 ``register(subparsers)`` adds both subcommands; each sets ``func`` to a handler that returns
 the exit status (0 success, 1 the run failed, 2 bad input). The module also runs standalone:
-``python -m smcvs.cli_rsi servo ...``.
+``python -m smcvs.cli.servo servo ...``.
 
 Controllers for ``servo``: ``test-joint-pd`` and ``test-joint-sweep`` (built-in stand-ins for
 tests and benchmarks); every other name is looked up through
@@ -23,7 +23,7 @@ import sys
 
 import numpy as np
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 __all__ = ["register", "main", "TEST_CONTROLLERS"]
 
@@ -135,7 +135,7 @@ def _fail(exc: ParameterError) -> int:
 
 def _write_json(path: str | None, data: dict) -> None:
     if path:  # atomically: a killed run never leaves a half-written report
-        from ._io import write_json
+        from .._io import write_json
         write_json(path, json.loads(json.dumps(data, default=float)))
 
 
@@ -169,8 +169,8 @@ def build_setup(scenario: str, controller: str, goal_deg=None, ts: float | None 
     smcvs.errors.ParameterError
         For an unknown or inconsistent name, a missing goal, or a non-positive period.
     """
-    from .rsi.runner import ServoSetup
-    from .rsi.testing import JointPDTestController, SweepTestController
+    from ..rsi.runner import ServoSetup
+    from ..rsi.testing import JointPDTestController, SweepTestController
 
     if ts is not None:
         ts = _positive("ts", ts)
@@ -187,7 +187,7 @@ def build_setup(scenario: str, controller: str, goal_deg=None, ts: float | None 
                               **periods)
         return ServoSetup(SweepTestController(), name="test-joint-sweep", **periods)
     try:
-        from .scenarios.servo import build_rsi_setup
+        from ..scenarios.servo import build_rsi_setup
     except ImportError:
         raise ParameterError("controller", controller,
                              "needs smcvs.scenarios.build_rsi_setup, which is not available yet; "
@@ -200,9 +200,9 @@ def build_setup(scenario: str, controller: str, goal_deg=None, ts: float | None 
 
 def servo_command(args) -> int:
     """Handler of ``smcvs servo``."""
-    from .rsi.config import load_config
-    from .rsi.runner import RunnerOptions, ServoRunner
-    from .rsi.safety import SafetyLimits
+    from ..rsi.config import load_config
+    from ..rsi.runner import RunnerOptions, ServoRunner
+    from ..rsi.safety import SafetyLimits
 
     _logging(args.log_level)
     try:
@@ -244,8 +244,8 @@ def servo_command(args) -> int:
 
 def emulator_command(args) -> int:
     """Handler of ``smcvs rsi-emulator``."""
-    from .rsi.config import load_config
-    from .rsi.emulator import RsiEmulator
+    from ..rsi.config import load_config
+    from ..rsi.emulator import RsiEmulator
 
     _logging(args.log_level)
     try:
@@ -277,12 +277,12 @@ def emulator_command(args) -> int:
 
 
 def _positive(name: str, value) -> float:
-    from ._validate import positive
+    from .._validate import positive
     return positive(name, value)
 
 
 def main(argv=None) -> int:
-    """Standalone entry point: ``python -m smcvs.cli_rsi {servo,rsi-emulator} ...``.
+    """Standalone entry point: ``python -m smcvs.cli.servo {servo,rsi-emulator} ...``.
 
     Parameters
     ----------

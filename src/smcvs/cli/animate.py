@@ -6,7 +6,7 @@ KR6 R900 as a stick model of its DH frames, the camera frame and frustum, the ta
 markers, the camera's path so far, and an inset of the image plane with the marker paths
 (:mod:`smcvs.plots.animation`). Defaults: 120 frames (6 s at 20 fps), 640x480 pixels.
 
-The main ``cli.py`` calls :func:`register`; its ``main`` maps a
+:mod:`smcvs.cli` calls :func:`register`; its ``main`` maps a
 :class:`~smcvs.errors.ParameterError` (a bad option, a run that cannot be drawn, MP4 without
 ffmpeg) to exit status 2.
 """
@@ -32,7 +32,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     argparse.ArgumentParser
         The new subparser; its ``func`` default is :func:`run`.
     """
-    from .plots.animation import DEFAULT_DURATION, DEFAULT_FPS, DEFAULT_SIZE
+    from ..plots.animation import DEFAULT_DURATION, DEFAULT_FPS, DEFAULT_SIZE
 
     size = "x".join(str(v) for v in DEFAULT_SIZE)
     p = subparsers.add_parser(
@@ -73,7 +73,7 @@ def run(args) -> int:
         0 on success, 1 when the file cannot be written (a bad option raises
         :class:`~smcvs.errors.ParameterError`: exit status 2).
     """
-    from .plots.animation import animate
+    from ..plots.animation import animate
 
     tty = sys.stderr.isatty()
 

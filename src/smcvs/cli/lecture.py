@@ -5,7 +5,7 @@ figures (``*.png``), its parameters and key numbers (``<name>.json``) and its ar
 (``<name>.npz``). ``smcvs lecture --list`` prints the example names. Parameters are changed
 with ``--set KEY=VALUE`` (repeatable; tuples as comma-separated numbers), ``--tf`` and ``--dt``.
 
-The main ``cli.py`` calls :func:`register`; ``python -m smcvs.cli_lecture ...`` runs the
+:mod:`smcvs.cli` calls :func:`register`; ``python -m smcvs.cli.lecture ...`` runs the
 subcommand alone.
 """
 
@@ -17,7 +17,7 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from .errors import ParameterError, SmcvsError
+from ..errors import ParameterError, SmcvsError
 
 __all__ = ["register", "run", "main"]
 
@@ -87,8 +87,8 @@ def run(args) -> int:
         ``--out``, invalid value), 1 a failure while running or saving. Errors are printed
         on standard error rather than raised.
     """
-    from .study import lecture as L
-    from .study.lecture_result import json_default
+    from ..study import lecture as L
+    from ..study.lecture_result import json_default
 
     if args.list:
         width = max(len(n) for n in L.EXAMPLES)
@@ -119,7 +119,7 @@ def run(args) -> int:
             own = {k: val for k, val in overrides.items()
                    if k in {f.name for f in fields(cls)}}
             params[name] = cls.from_overrides(own)
-        from ._io import check_out_dir
+        from .._io import check_out_dir
         check_out_dir(args.out, "--out")  # an existing file or an unwritable path: now
     except ParameterError as exc:
         print(f"smcvs lecture: error: {exc}", file=sys.stderr)
@@ -131,7 +131,7 @@ def run(args) -> int:
             result = L.EXAMPLES[name].run(params[name])
             paths = result.save(out)
             if not args.no_figures:
-                from .plots.lecture import save_figures
+                from ..plots.lecture import save_figures
                 paths += save_figures(result, out)
             print(f"{name}: " + ", ".join(str(pth) for pth in paths))
             print(json.dumps(_headline(result), default=json_default))
@@ -169,7 +169,7 @@ def _headline(result) -> dict:
 
 
 def main(argv=None) -> int:
-    """Run ``lecture`` as a standalone command (``python -m smcvs.cli_lecture``).
+    """Run ``lecture`` as a standalone command (``python -m smcvs.cli.lecture``).
 
     Parameters
     ----------

@@ -15,7 +15,7 @@ code to run: give ``--run-function MODULE:FUNC`` or ``--trust-run-function`` to 
 ``results.csv`` and the figures are written as a whole with ``DIR/manifest.json``
 (:mod:`smcvs._io`): figures of an earlier sweep that this one does not draw are removed.
 
-The main ``cli.py`` calls :func:`register`; until then ``python -m smcvs.cli_sweep ...`` works
+:mod:`smcvs.cli` calls :func:`register`; ``python -m smcvs.cli.sweep ...`` works
 the same.
 """
 
@@ -25,7 +25,7 @@ import argparse
 import signal
 import sys
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 __all__ = ["register", "main"]
 
@@ -107,9 +107,9 @@ def handle(args: argparse.Namespace) -> int:
         (scheduler unreachable, run function broken), 2 a bad spec or option, 130 interrupted
         by Ctrl-C or SIGTERM. Errors are printed on standard error rather than raised.
     """
-    from . import _io
-    from .study.spec import MAX_RUNS, load_spec
-    from .study.sweep import SWEEP_FILES, SWEEP_KIND, TABLE_NAME, check_run_function, run_spec
+    from .. import _io
+    from ..study.spec import MAX_RUNS, load_spec
+    from ..study.sweep import SWEEP_FILES, SWEEP_KIND, TABLE_NAME, check_run_function, run_spec
 
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
@@ -127,7 +127,7 @@ def handle(args: argparse.Namespace) -> int:
                 raise ParameterError("--metric", metric, "must be a metric name (letters, "
                                      "digits, '_', '.', '-')")
         if args.scheduler is not None:
-            from .study.backends import check_scheduler
+            from ..study.backends import check_scheduler
             check_scheduler(args.scheduler)
         spec = load_spec(args.spec, run_function=args.run_function,
                          trust_run_function=args.trust_run_function, max_runs=max_runs)
@@ -167,7 +167,7 @@ def handle(args: argparse.Namespace) -> int:
 def _figures(table, metrics) -> list:
     import matplotlib.pyplot as plt
 
-    from .plots.sweep import numeric_metrics, read_table, robustness_map
+    from ..plots.sweep import numeric_metrics, read_table, robustness_map
 
     rows = read_table(table)
     paths = []
@@ -191,7 +191,7 @@ def _terminate(signum, frame):
 
 
 def main(argv=None) -> int:
-    """Stand-alone entry point: ``python -m smcvs.cli_sweep SPEC.toml --out DIR``.
+    """Stand-alone entry point: ``python -m smcvs.cli.sweep SPEC.toml --out DIR``.
 
     Parameters
     ----------

@@ -1,0 +1,71 @@
+"""The ``smcvs reproduce`` subcommand: the paper's simulations (Secs. 9-10), the robustness
+study, the digital twin, the torque and adaptive studies, and the claims table."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..errors import ParameterError
+from ._common import print_notes
+
+__all__ = ["register", "command"]
+
+
+def register(subparsers):
+    """Add the ``reproduce`` subcommand to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``smcvs`` parser's subcommands.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    rp = subparsers.add_parser("reproduce", help="reproduce the paper's simulations (Secs. 9-10)")
+    rp.add_argument("--quick", action="store_true", help="shortened runs (for CI)")
+    rp.add_argument("--out", default="results/reproduce", help="output directory (checked "
+                    "first; replaced as a whole when the reproduction ends)")
+    rp.add_argument("--workers", type=int, default=None, help="parallel processes")
+    rp.add_argument("--parts", default=None, metavar="A,B",
+                    help="comma-separated subset of: simulation (Secs. 9-10.2), robustness "
+                    "(10.3), experiment (11), torque (7.4), adaptive (7.3); default all")
+    rp.set_defaults(func=command)
+    return rp
+
+
+def command(args) -> int:
+    """``smcvs reproduce``: the paper's simulations into ``--out``, then the claims table.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``smcvs reproduce``.
+
+    Returns
+    -------
+    int
+        The exit status (0; bad input raises ParameterError).
+    """
+    from .._io import folder_transaction
+    from ..study.reproduce import PARTS, reproduce
+    parts = PARTS if args.parts is None else tuple(x.strip() for x in args.parts.split(","))
+    for p in parts:
+        if p not in PARTS:
+            raise ParameterError("--parts", p, f"must be among {', '.join(PARTS)}")
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError("--workers", args.workers, "must be >= 1")
+    out = Path(args.out)
+    txn = folder_transaction(out, "reproduction", name="out")
+    with txn as stage:  # the folder changes as a whole at the end, or not at all
+        def log(msg):
+            print(str(msg).replace(str(stage), str(out)), file=sys.stderr, flush=True)
+        res = reproduce(stage, quick=args.quick, workers=args.workers, parts=parts, log=log)
+    print_notes(txn)
+    bad = [r["id"] for r in res["claims"] if r["holds"] is False]
+    print(f"claims table: {out / 'claims.md'}"
+          + (f" (not reproduced: {', '.join(bad)})" if bad else ""))
+    return 0
