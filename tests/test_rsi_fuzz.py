@@ -16,7 +16,7 @@ from _rsi_support import HOME, rob_datagram
 from smcvs.rsi import (EmulatorCore, RsiCodec, RunnerOptions, ServoCore, default_config_path,
                        load_config)
 from smcvs.rsi.messages import MESSAGE_ERRORS, RsiMessageError
-from smcvs.rsi.runner import _Accel
+from smcvs.rsi.servo_core import _Accel
 
 CONFIG = load_config(default_config_path())
 PEER = ("127.0.0.1", 50000)

@@ -9,7 +9,7 @@ import pytest
 
 from _rsi_support import rob_datagram
 from smcvs.rsi import RsiCodec, RunnerOptions, SafetyLimits, ServoCore, default_config_path, load_config
-from smcvs.rsi.runner import _Accel
+from smcvs.rsi.servo_core import _Accel
 
 PEER = ("127.0.0.1", 50000)
 HOME_DEG = (0, -90, 90, 0, 90, 0)

@@ -169,7 +169,7 @@ def build_setup(scenario: str, controller: str, goal_deg=None, ts: float | None 
     smcvs.errors.ParameterError
         For an unknown or inconsistent name, a missing goal, or a non-positive period.
     """
-    from ..rsi.runner import ServoSetup
+    from ..rsi.setup import ServoSetup
     from ..rsi.testing import JointPDTestController, SweepTestController
 
     if ts is not None:
@@ -201,7 +201,7 @@ def build_setup(scenario: str, controller: str, goal_deg=None, ts: float | None 
 def servo_command(args) -> int:
     """Handler of ``smcvs servo``."""
     from ..rsi.config import load_config
-    from ..rsi.runner import RunnerOptions, ServoRunner
+    from ..rsi import RunnerOptions, ServoRunner
     from ..rsi.safety import SafetyLimits
 
     _logging(args.log_level)

@@ -2,7 +2,7 @@
 
 :class:`JointPDTestController` is a joint-space PD acceleration law toward a goal posture; it
 exercises the runner's threads, integration and safety without the visual-servoing stack.
-Use the paper's sliding-mode controllers (through :class:`~smcvs.rsi.runner.ServoSetup`) for
+Use the paper's sliding-mode controllers (through :class:`~smcvs.rsi.setup.ServoSetup`) for
 anything else.
 """
 

@@ -20,7 +20,7 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None, ove
 
     Returns
     -------
-    smcvs.rsi.runner.ServoSetup
+    smcvs.rsi.setup.ServoSetup
         The setup the RSI servo runner drives.
 
     Raises

@@ -256,7 +256,7 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
 
     Returns
     -------
-    smcvs.rsi.runner.ServoSetup
+    smcvs.rsi.setup.ServoSetup
         A :class:`PBVSServoController`, the simulated camera, the periods, the start posture
         q(0) (refined when the scenario asks for it) and a ``task_error(q)`` reporter.
 
@@ -266,7 +266,7 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
         If ``scenario`` or ``controller`` is not accepted, an override is invalid, or a
         period is not positive.
     """
-    from ..rsi.runner import ServoSetup
+    from ..rsi.setup import ServoSetup
     from .paper import scenario_from_dict
 
     choice("scenario", scenario, SERVO_TS)
@@ -300,7 +300,7 @@ def _experiment_setup(name: str, controller: str, ts: float, vision_period: floa
     """The setup of a Sec. 11.1 scenario: its task, gains, filter pole and q(0); exact camera.
     The scenario's own periods belong to its multi-rate twin: the servo's are ``ts`` and
     ``vision_period``."""
-    from ..rsi.runner import ServoSetup
+    from ..rsi.setup import ServoSetup
     from .experiment import build_task, experiment_from_dict, get_experiment
 
     overrides.pop("ts", None)
