@@ -4,7 +4,9 @@
     python3 dev.py reproduce [ARGS...]   # smcvs reproduce on the embedded defaults
     python3 dev.py smcvs ARGS...         # any smcvs command
     python3 dev.py test [PYTEST ARGS...] # the test suite (what CI runs), without the
-                                         # wall-clock tests (marker realtime) and slow ones
+                                         # wall-clock tests (marker realtime) and slow ones;
+                                         # SMCVS_PAPER_DIR defaults to ../shared/paper when
+                                         # it exists (the equation map's cross-check)
     python3 dev.py test --realtime       # only the wall-clock tests (run on an idle machine)
     python3 dev.py bench                 # the benchmarks
     python3 dev.py lock                  # re-resolve requirements/*.txt in a fresh venv
@@ -164,16 +166,20 @@ def main(argv):
     cmd, rest = argv[0], argv[1:]
     ensure_env(NEEDS[cmd])
     py = str(BIN / "python")
+    env = dict(os.environ)
     if cmd == "reproduce":
         args = [py, "-m", "smcvs.cli", "reproduce", *(rest or ["--out", "results/reproduce"])]
     elif cmd == "test":
         ensure_chromium()
         args = [py, "-m", "pytest", *pytest_args(rest)]
+        paper = ROOT.parent / "shared" / "paper"  # the paper's text, not in the repository
+        if "SMCVS_PAPER_DIR" not in env and paper.is_dir():
+            env["SMCVS_PAPER_DIR"] = str(paper)
     elif cmd == "bench":
         args = [py, str(ROOT / "benchmarks" / "run.py"), *rest]
     else:
         args = [py, "-m", "smcvs.cli", *rest]
-    return subprocess.run(args, cwd=ROOT).returncode
+    return subprocess.run(args, cwd=ROOT, env=env).returncode
 
 
 if __name__ == "__main__":

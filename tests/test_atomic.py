@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from smcvs import _io
+from smcvs import _atomic_files, _io
 from smcvs.errors import ParameterError
 from smcvs.study.runfiles import load_run, load_signals, load_summary, save_run
 
@@ -245,7 +245,7 @@ def test_out_is_checked_before_any_work(tmp_path):
 def no_fsync(monkeypatch):
     """A process that dies keeps what it wrote in the page cache: fsync (power cuts) does not
     change what these tests see, and costs them most of their time."""
-    monkeypatch.setattr(_io, "FSYNC", False)
+    monkeypatch.setattr(_atomic_files, "FSYNC", False)
 
 _STEPS = ("replace", "rename", "unlink", "rmdir")
 

@@ -2,9 +2,11 @@
 
 * The map (``docs/equations.toml``) lists exactly the numbered equations of Secs. 3-7 of the
   paper (the method), and beyond them every other numbered equation, each in its section. The
-  expected numbers are parsed from the paper's text (``../shared/paper/`` beside the clone);
-  the lists written here are only the fallback when that file is absent, and the cross-check
-  with the text is then skipped.
+  expected numbers are parsed from the paper's text, read from the folder named by the
+  environment variable ``SMCVS_PAPER_DIR`` (the text is not shipped with the repository;
+  ``python3 dev.py test`` sets it to ``../shared/paper`` when that folder exists). Unset, the
+  lists written here are the fallback and the cross-check with the text is skipped, saying so.
+  Nothing here, nor in the docs build, reads outside the repository otherwise.
 * Every dotted path of the map imports, and each implementing object's docstring (or that of
   its class or module) cites its equation ("eq. 33", "eqs. 33-35", "(33)", ...).
 * ``python -m sphinx -W --keep-going -b html docs OUT`` exits 0: warnings are errors.
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import os
 import re
 import subprocess
 import sys
@@ -26,7 +29,17 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 MAP = DOCS / "equations.toml"
-PAPER = ROOT.parent / "shared" / "paper" / "munoz-benavent-2018-smc-visual-servoing.txt"
+#: The paper's text file inside ``$SMCVS_PAPER_DIR``.
+PAPER_FILE = "munoz-benavent-2018-smc-visual-servoing.txt"
+PAPER_ENV = "SMCVS_PAPER_DIR"
+
+
+def _paper_path() -> Path | None:
+    folder = os.environ.get(PAPER_ENV)
+    return Path(folder) / PAPER_FILE if folder else None
+
+
+PAPER = _paper_path()
 SECTIONS = (3, 4, 5, 6, 7)
 #: Fallback only (the paper's text absent): eqs. 10-22 (Sec. 3), 23-41 (Sec. 4), 42-47 (Sec. 5),
 #: none in Sec. 6, 48-57 (Sec. 7).
@@ -57,9 +70,19 @@ def paper_equations(text: str) -> dict[int, int]:
     return found
 
 
+def _skip_reason() -> str | None:
+    """Why the paper's text cannot be read (``None`` when it can)."""
+    if PAPER is None:
+        return (f"{PAPER_ENV} is not set: the equation map is not cross-checked against the "
+                f"paper's text (set it to the folder holding {PAPER_FILE})")
+    if not PAPER.is_file():
+        return f"{PAPER_ENV}={os.environ[PAPER_ENV]} has no {PAPER_FILE}: not cross-checked"
+    return None
+
+
 def expected_numbers() -> tuple[int, ...]:
     """The equation numbers of Secs. 3-7."""
-    if not PAPER.exists():
+    if _skip_reason():
         return EXPECTED_FALLBACK
     found = paper_equations(PAPER.read_text(encoding="utf-8"))
     return tuple(sorted(n for n, sec in found.items() if sec in SECTIONS))
@@ -110,8 +133,8 @@ def resolve(path: str):
 
 
 def test_paper_parser_finds_every_equation():
-    if not PAPER.exists():
-        pytest.skip(f"paper text absent ({PAPER}); the map is checked against the fallback list")
+    if _skip_reason():
+        pytest.skip(_skip_reason() + "; the map is checked against the fallback list")
     found = paper_equations(PAPER.read_text(encoding="utf-8"))
     assert sorted(found) == list(range(1, 65))          # eqs. 1-64, each once
     assert [n for n, s in found.items() if s == 2] == list(range(1, 10))
@@ -135,9 +158,9 @@ def test_map_covers_exactly_the_equations_of_secs_3_to_7():
 
 def test_map_covers_every_equation_of_the_paper_in_its_section():
     entries = load_map()
-    if not PAPER.exists():
+    if _skip_reason():
         assert sorted(e["number"] for e in entries) == list(ALL_FALLBACK)
-        pytest.skip(f"paper text absent ({PAPER}): sections not cross-checked")
+        pytest.skip(_skip_reason() + " (sections)")
     found = paper_equations(PAPER.read_text(encoding="utf-8"))
     assert sorted(e["number"] for e in entries) == sorted(found)
     wrong = {e["number"]: (e["section"], found[e["number"]]) for e in entries

@@ -429,7 +429,7 @@ def test_full_runs_with_lapack_give_the_reference_summaries_exactly(full_referen
 # --- stops ------------------------------------------------------------------------------------
 
 def test_leaving_the_workspace_stops_both_paths_at_the_same_sample():
-    # the moving target goes out of reach after about 17 s (DESIGN.md sec. 4)
+    # the moving target goes out of reach after about 17 s (docs/conventions.md sec. 4)
     sc = scenario_from_dict(get_scenario("tracking"), {"duration": 25.0, "ts": 2e-3})
     ref, _ = _reference(sc, "smc-acc-pinv")
     assert ref.status == "left-workspace" and 17.0 < ref.t[-1] < 18.5

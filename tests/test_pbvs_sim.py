@@ -126,7 +126,7 @@ def test_run_stops_with_a_clear_status_on_non_finite_commands():
 
 
 def test_run_stops_when_the_target_leaves_the_workspace():
-    # DESIGN.md sec. 4: the moving target leaves the arm's workspace after about 17 s
+    # docs/conventions.md sec. 4: the moving target leaves the arm's workspace after about 17 s
     res, _ = _run("tracking", "smc-acc-pinv", duration=25.0, ts=2e-3)
     assert res.status == "left-workspace" and "out of reach" in res.message
     assert 16.0 < res.t[-1] < 20.0

@@ -16,7 +16,7 @@ def _pose_error(T, p):
 
 
 def test_fk_matches_the_papers_positioning_test_vector():
-    # Sec. 9.1 iii; q printed to 0.01 rad, so about 5 mm / 4 mrad (DESIGN.md sec. 4)
+    # Sec. 9.1 iii; q printed to 0.01 rad, so about 5 mm / 4 mrad (docs/conventions.md sec. 4)
     T = ROBOT.fkine([0, -0.82, 0.79, -0.35, -1.57, -2.09])
     dt, dr = _pose_error(T, [0.755, 0.027, 0.564, -2.7923, -0.0250, 2.1038])
     assert dt <= 6e-3 and dr <= 5e-3

@@ -1,7 +1,7 @@
 """Spatial maths: homogeneous transforms, the paper's compact pose, theta-u, twist transforms, and
 the rate ``J' q'`` of a Jacobian along a joint motion.
 
-Conventions (DESIGN.md section 3): ``aMb`` is the 4x4 pose of frame b in frame a; the compact
+Conventions (docs/conventions.md sec. 3): ``aMb`` is the 4x4 pose of frame b in frame a; the compact
 pose ``[x, y, z, a, b, g]`` is a translation plus ``R = Rx(a) @ Ry(b) @ Rz(g)`` (ViSP's
 ``vpRxyzVector``, SciPy's ``Rotation.from_euler("XYZ", [a, b, g])``); twists are ``[v; w]``.
 """

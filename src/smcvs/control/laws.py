@@ -317,7 +317,7 @@ _USED_GAINS = {("smc", "vel"): ("u_plus",), ("smc", "acc"): ("Ka", "u_plus"),
 
 def make_controller(name: str, Ka: float, Kj1: float, Kj2: float, u_plus: float,
                     target_motion: str = "given", inverse: str | None = None, **inverse_options):
-    """Build a named controller (DESIGN.md sec. 3) from the scenario's gains.
+    """Build a named controller (docs/conventions.md sec. 3) from the scenario's gains.
 
     Parameters
     ----------

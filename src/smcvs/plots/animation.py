@@ -12,7 +12,7 @@ an MP4 (ffmpeg). Nothing is simulated again; each frame is drawn from the stored
 * the target, the four markers of the run's marker model at
   ``F_M_O = F_M_C inv(C*_M_C) C*_M_O``: ``C*_M_C`` is the stored true PBVS error
   ``e = [c*t_c, thetau(c*R_c)]`` (eq. 58) and ``C*_M_O`` the run's parameter. The positioning
-  task has ``C*_M_O = I`` (its object is the desired camera pose, DESIGN.md sec. 4), which
+  task has ``C*_M_O = I`` (its object is the desired camera pose, docs/conventions.md sec. 4), which
   would put the markers in the camera's centre at the goal: its target is drawn
   :data:`AHEAD` = 0.5 m along the desired camera's optical axis instead (as in Sec. 10.1 iii),
   and the title says so;
@@ -468,7 +468,7 @@ def _figure(scene: RunScene, idx, width: int, height: int):
     ax.set_ylabel("y (m)", fontsize=fs, labelpad=-6)
     ax.set_zlabel("z (m)", fontsize=fs, labelpad=-6)
     ax.tick_params(labelsize=fs * 0.8, pad=-2)
-    base = scene.robot.base[:3, 3]  # the ceiling mount (DESIGN.md sec. 4)
+    base = scene.robot.base[:3, 3]  # the ceiling mount (docs/conventions.md sec. 4)
     plate = base + 0.15 * np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0], [-1, -1, 0]])
     ax.plot(*plate.T, color="0.6", lw=1)
     stick, = ax.plot([], [], [], "-o", color="0.25", lw=2.5, ms=3, label="KR6 R900 (DH)")

@@ -1,4 +1,4 @@
-"""The KUKA KR6 R900 sixx (Agilus) of the paper: Table I with the conventions of DESIGN.md sec. 4.
+"""The KUKA KR6 R900 sixx (Agilus) of the paper: Table I with the conventions of docs/conventions.md sec. 4.
 
 * Standard DH, Table I; joint offsets ``theta = q + [0, pi, -pi/2, 0, 0, 0]``.
 * Ceiling mounting: ``F_M_0 = Trans(0, 0, 1.415 m)`` with no rotation (F is z-up).
@@ -24,7 +24,7 @@ __all__ = ["KukaKR6R900", "DH_D", "DH_A", "DH_ALPHA", "DH_OFFSET", "BASE_HEIGHT"
 DH_D = np.array([-0.400, 0.0, 0.0, -0.420, 0.0, -0.080])
 DH_A = np.array([0.025, -0.455, -0.035, 0.0, 0.0, 0.0])
 DH_ALPHA = np.array([math.pi / 2, 0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, math.pi])
-#: Joint offsets (DESIGN.md sec. 4).
+#: Joint offsets (docs/conventions.md sec. 4).
 DH_OFFSET = np.array([0.0, math.pi, -math.pi / 2, 0.0, 0.0, 0.0])
 #: Height of the ceiling above the world frame F (m).
 BASE_HEIGHT = 1.415

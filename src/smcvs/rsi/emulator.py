@@ -52,7 +52,7 @@ def kuka_abc(T: np.ndarray) -> np.ndarray:
     """``[x, y, z, A, B, C]`` (m, rad) of a transform, with KUKA's R = Rz(A) Ry(B) Rx(C).
 
     This is the convention of the controller's ``RIst`` / ``RSol`` (A about z, B about y, C
-    about x), not the compact ``[x, y, z, a, b, g]`` of DESIGN.md (R = Rx Ry Rz).
+    about x), not the compact ``[x, y, z, a, b, g]`` of docs/conventions.md sec. 3 (R = Rx Ry Rz).
 
     Parameters
     ----------

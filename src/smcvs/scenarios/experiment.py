@@ -98,7 +98,7 @@ class ExperimentScenario:
     """Every condition of one multi-rate run (SI units, radians; poses in compact notation).
 
     Compact notation is ``[x, y, z, a, b, g]`` in m and rad with R = Rx(a) Ry(b) Rz(g)
-    (DESIGN.md sec. 3). The defaults are the conditions of Sec. 11.1; the fields are validated
+    (docs/conventions.md sec. 3). The defaults are the conditions of Sec. 11.1; the fields are validated
     on construction and the 6-vectors stored as tuples of floats.
 
     Parameters
@@ -508,7 +508,7 @@ class ExperimentSetup:
     scenario : ExperimentScenario
         The conditions of the run.
     controller_name : str
-        The controller's name (DESIGN.md sec. 3), e.g. ``"smc-acc-pinv"``.
+        The controller's name (docs/conventions.md sec. 3), e.g. ``"smc-acc-pinv"``.
     controller : object
         The visual-servoing law built by ``smcvs.control.laws.make_controller`` from the
         scenario's gains.

@@ -402,11 +402,11 @@ class UnderwaterParams(LectureParams):
 
     True parameters ``m = m0 + m1 sin t``, ``b = b0 + b1 sin t``, ``c = c0 + c1 sin t``; guesses
     ``m_hat, b_hat, c_hat``; surface s = y~' + lam y~ (n = 2), gain ``k``, reaching rate ``eta``,
-    boundary layer ``Phi``; y_d = sin t. Values from DESIGN.md sec. 5 (the lecture's code).
+    boundary layer ``Phi``; y_d = sin t. Values from docs/conventions.md sec. 5 (the lecture's code).
 
     ``u_hat_form`` selects the nominal control: ``"consistent"`` (default) is the lecture's
     formula u^ = h^-1 (-f^ + y_d'' + lam y~'), i.e. a term -lam (y' - y_d'); ``"lecture-code"``
-    is the lecture's code, which uses +lam (y' - y_d') (DESIGN.md sec. 5).
+    is the lecture's code, which uses +lam (y' - y_d') (docs/conventions.md sec. 5).
 
     Parameters
     ----------
@@ -564,7 +564,7 @@ def underwater_controller(p: UnderwaterParams, Phi: float | None = None) -> Call
     Form"). With ``p.u_hat_form == "consistent"`` (default) the lambda term is
     ``-lam (y' - y_d')``, consistent with the lecture's definition of y~; the lecture's code
     writes ``+lam (y' - y_d')`` (``u_hat_form="lecture-code"``). Both converge because k = 15
-    dominates (DESIGN.md sec. 5). The code's ``-k m_hat sign(y - y_d + ...)`` equals
+    dominates (docs/conventions.md sec. 5). The code's ``-k m_hat sign(y - y_d + ...)`` equals
     ``(k/h^) sign(s)`` here.
 
     Parameters

@@ -3,7 +3,7 @@
 A :class:`Scenario` holds every condition of a task; a user overrides any field from a TOML
 file or from flags (:func:`scenario_from_dict`). :func:`build_run` turns a scenario and a
 controller name into the controller, the true task (oracle), and the plant with its initial
-conditions on the sliding surface (DESIGN.md sec. 4, Sec. 9.1 vii).
+conditions on the sliding surface (docs/conventions.md sec. 4, Sec. 9.1 vii).
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ class Scenario:
         10.1 iv: 3 and 2). Default 3.
     refine_q0 : bool, optional
         Refine ``q0`` by Newton steps (:func:`smcvs.scenarios.paper.refine_q0`) so that
-        e(0) = 0 exactly, as the tracking task needs (DESIGN.md sec. 4); the printed q(0) is
+        e(0) = 0 exactly, as the tracking task needs (docs/conventions.md sec. 4); the printed q(0) is
         rounded to 0.01 rad. Default False.
     section : str, optional
         The paper section the conditions come from (``"9.1"``, ``"10.1"``), for reports.
@@ -149,7 +149,7 @@ class Scenario:
         Parameters
         ----------
         controller : str
-            A controller name of ``smcvs.control.laws.CONTROLLERS`` (DESIGN.md sec. 3), e.g.
+            A controller name of ``smcvs.control.laws.CONTROLLERS`` (docs/conventions.md sec. 3), e.g.
             ``"smc-acc-pinv"``.
 
         Returns
@@ -179,7 +179,7 @@ def _check_joint_limits(name: str, q) -> None:
 
 
 #: Sec. 9.1: the desired camera pose of item v is the object pose with C*_M_O = I
-#: (DESIGN.md sec. 4: the pose printed in item iv is a copy error and is not needed).
+#: (docs/conventions.md sec. 4: the pose printed in item iv is a copy error and is not needed).
 POSITIONING = Scenario(
     name="positioning", section="9.1", ts=1e-3, duration=30.0,
     q0=(0.0, -0.82, 0.79, -0.35, -1.57, -2.09),
@@ -187,7 +187,7 @@ POSITIONING = Scenario(
     Ka=5.0, Kj2=5.0, Kj1=3.0 * math.sqrt(5.0), u_plus_pinv=1.0, u_plus_transpose=3.0)
 
 #: Sec. 10.1: the moving object of item v, C*_M_O = [0, 0, 0.5, 0, 0, 0]; 15 s because the
-#: target leaves the workspace after about 17 s (DESIGN.md sec. 4).
+#: target leaves the workspace after about 17 s (docs/conventions.md sec. 4).
 TRACKING = Scenario(
     name="tracking", section="10.1", ts=1e-3, duration=15.0,
     q0=(0.0, 0.17, -1.22, 0.0, -0.52, -1.57),
@@ -263,7 +263,7 @@ class RunSetup:
     scenario : Scenario
         The conditions of the task.
     controller_name : str
-        The controller's name (DESIGN.md sec. 3), e.g. ``"smc-jerk-pinv"``.
+        The controller's name (docs/conventions.md sec. 3), e.g. ``"smc-jerk-pinv"``.
     controller : object
         The visual-servoing law built by ``smcvs.control.laws.make_controller`` from the
         scenario's gains (``SlidingModeVS`` or ``ContinuousVS``).
@@ -310,7 +310,7 @@ def make_oracle(scenario: Scenario, robot=None) -> TaskOracle:
 
 
 def refine_q0(oracle: TaskOracle, q0, iters: int = 20, tol: float = 1e-13) -> np.ndarray:
-    """Newton steps ``q <- q - J_s^+ e`` on ``e(q, 0) = 0`` (DESIGN.md sec. 4).
+    """Newton steps ``q <- q - J_s^+ e`` on ``e(q, 0) = 0`` (docs/conventions.md sec. 4).
 
     The paper prints q(0) rounded to 0.01 rad, so the tracking task's e(0) is not exactly
     zero at the printed value; a few steps fix that with a change below 1e-3 rad.
@@ -343,7 +343,7 @@ def refine_q0(oracle: TaskOracle, q0, iters: int = 20, tol: float = 1e-13) -> np
 
 
 def initial_state(oracle: TaskOracle, order: str, scenario: Scenario, q0):
-    """Initial ``(q', q'')`` on the sliding surface (Sec. 9.1 vii as settled in DESIGN.md).
+    """Initial ``(q', q'')`` on the sliding surface (Sec. 9.1 vii as settled in docs/conventions.md sec. 4).
 
     Acceleration order: ``q'(0) = J_s^+ (e'(0) - de/dt)`` with ``e'(0) = -e(0)/Ka``.
     Jerk order: ``e'(0) = 0`` and ``e''(0) = -e(0)/Kj2``, i.e. ``q'(0) = -J_s^+ de/dt`` and
@@ -381,7 +381,7 @@ def build_run(scenario: Scenario, controller: str, robot=None, errors: ModelErro
     scenario : Scenario
         The task conditions (Secs. 9.1, 10.1).
     controller : str
-        A controller name of ``smcvs.control.laws.CONTROLLERS`` (DESIGN.md sec. 3), e.g.
+        A controller name of ``smcvs.control.laws.CONTROLLERS`` (docs/conventions.md sec. 3), e.g.
         ``"smc-acc-pinv"`` (eq. 34) or ``"continuous-vel"`` (eq. 43).
     robot : smcvs.robot.KukaKR6R900, optional
         The true robot; default a new KR6 R900 with the DH table of Table I.

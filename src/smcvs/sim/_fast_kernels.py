@@ -44,9 +44,8 @@ contracts). ``x ** 2`` on a NumPy scalar is libm's ``pow`` (not always correctly
 
 from __future__ import annotations
 
-import hashlib
 import math
-from pathlib import Path
+import sys
 
 import numpy as np
 from numba import njit
@@ -55,6 +54,7 @@ from .. import spatial
 from . import _fast_blas, _fast_layout, _fast_linalg
 from . import model_errors as _errors
 from . import targets as _targets
+from ._fast_cache import flush_stale_cache
 from ._fast_blas import dot6, fma, gemv6, gemv6_t, mm3, mm4, mm4h, mm6, square  # noqa: F401
 from ._fast_layout import *  # noqa: F403 (the slot constants, frozen into the kernels)
 from ._fast_linalg import inverse, singular_configuration
@@ -669,37 +669,5 @@ SHARED_FORMULAS = (spatial.sinc, spatial.rate_step, spatial.rate_points,
 _MODULES = (_fast_layout, _fast_blas, _fast_linalg)
 
 
-def _shared_digest() -> str:
-    """SHA-256 of the kernels' sources: the code (bytecode and constants) of
-    :data:`SHARED_FORMULAS` and the text of the kernel modules."""
-    h = hashlib.sha256()
-    for f in SHARED_FORMULAS:
-        h.update(f.__code__.co_code)
-        h.update(repr(f.__code__.co_consts).encode())
-    for mod in _MODULES + (globals(),):
-        path = mod["__file__"] if isinstance(mod, dict) else mod.__file__
-        h.update(Path(path).read_bytes())
-    return h.hexdigest()
-
-
-def _flush_stale_cache() -> None:
-    """Numba keys a cached kernel on its own source file only: a change to a shared formula or
-    to another kernel module would leave the kernels compiled with the old code. Keep the
-    digest of all of them beside the cache and empty the kernels' cache indexes when it
-    changes (they then compile once again)."""
-    dispatchers = [f for mod in (vars(m) for m in _MODULES) for f in mod.values()]
-    dispatchers += list(globals().values())
-    dispatchers = [f for f in dispatchers if hasattr(f, "_cache") and hasattr(f, "py_func")]
-    try:
-        stamp = Path(run_one._cache.cache_path) / "_fast_kernels.sources.sha256"
-        digest = _shared_digest()
-        if stamp.exists() and stamp.read_text() == digest:
-            return
-        for f in dispatchers:
-            f._cache.flush()
-        stamp.write_text(digest)
-    except (AttributeError, OSError):  # no cache (or not writable): nothing stale to keep
-        pass
-
-
-_flush_stale_cache()
+# Numba keys a cached kernel on its own source file only: see smcvs.sim._fast_cache.
+flush_stale_cache(sys.modules[__name__])

@@ -1,6 +1,6 @@
 """Modelling errors of Sec. 10.3 (eqs. 59-64) and Sec. 11.3, as named composable objects.
 
-Each error corrupts only what the controller believes (DESIGN.md sec. 4); the true plant and
+Each error corrupts only what the controller believes (docs/conventions.md sec. 4); the true plant and
 the measured task error ``e`` (and its derivatives) stay exact. Sign patterns are the printed
 ones, ``p = [-1, 1, -1, -1, -1, 1]``:
 
@@ -8,7 +8,7 @@ ones, ``p = [-1, 1, -1, -1, -1, 1]``:
 name (CLI)                    effect on the controller's model
 ============================  ============================================================
 ``low-level`` c_e             executed command ``u + c_e p o |u|`` (eqs. 59, 60 and the velocity
-                              analogue; DESIGN.md: eqs. 59/60 are the acceleration and jerk cases)
+                              analogue; docs/conventions.md sec. 4: eqs. 59/60 are the acceleration and jerk cases)
 ``low-level-gain`` c_e        the alternative reading ``u + c_e p o u`` (a per-joint gain error)
 ``target-motion`` t_e         ``de/dt + t_e p o |de/dt|`` (eq. 61), and the same on ``de'/dt``
 ``camera-translation`` m_de   controller's ``cMe`` = ``cMe + [m_de [1, -1, 1], 0]`` (eq. 62,

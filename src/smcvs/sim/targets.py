@@ -103,7 +103,7 @@ class EllipsoidalTarget:
         -------
         ndarray, shape (4, 4)
             Pose of the object frame O in the base/world frame F, with
-            ``R = Rx(a) Ry(b) Rz(g)`` (DESIGN.md sec. 3).
+            ``R = Rx(a) Ry(b) Rz(g)`` (docs/conventions.md sec. 3).
         """
         return pose_to_matrix(list(ellipsoidal_compact_pose(t)))
 

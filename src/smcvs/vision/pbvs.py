@@ -1,7 +1,7 @@
 """Position-based visual servoing: the feature ``s = [c*t_c, thetau]`` (eq. 58) and its task.
 
 The feature is taken from ``C*_M_C``, the current camera pose in the desired camera frame
-(DESIGN.md sec. 4). For a camera twist ``[v; w]`` expressed in the current camera frame C,
+(docs/conventions.md sec. 4). For a camera twist ``[v; w]`` expressed in the current camera frame C,
 
     s' = L_s [v; w],   L_s = [[c*R_c, 0], [0, L_thetau]],
     L_thetau = I + (theta/2) [u]x + (1 - sinc(theta) / sinc^2(theta/2)) [u]x^2,
@@ -23,7 +23,7 @@ def interaction_thetau(tu) -> np.ndarray:
     """``L_thetau`` such that ``d(thetau)/dt = L_thetau w`` for ``R = c*R_c``, ``w`` in C.
 
     ``L_thetau = I + (theta/2) [u]x + (1 - sinc(theta) / sinc^2(theta/2)) [u]x^2`` (plus sign,
-    DESIGN.md sec. 4), the rotation block of the interaction matrix of the PBVS feature of
+    docs/conventions.md sec. 4), the rotation block of the interaction matrix of the PBVS feature of
     eq. 58.
 
     Parameters
