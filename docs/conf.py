@@ -2,7 +2,9 @@
 
 Build: ``.venv/bin/python -m sphinx -b html docs docs/_build/html`` (CI adds ``-W --keep-going``:
 warnings are errors). No network is needed to build or to view the site: the equations are
-plain text (no MathJax), the theme is Sphinx's default alabaster.
+typeset by MathJax 3 from ``docs/_static/mathjax/tex-svg-full.js`` (the npm registry's
+``mathjax`` package, vendored: one self-contained file), the theme is Sphinx's default
+alabaster.
 """
 
 import sys
@@ -22,6 +24,7 @@ version = release
 
 extensions = [
     "sphinx.ext.autodoc",
+    "sphinx.ext.mathjax",
     "numpydoc",
     "myst_parser",
     "smcvs_docs",
@@ -33,8 +36,10 @@ root_doc = "index"
 exclude_patterns = ["_build", "_ext", "Thumbs.db", ".DS_Store"]
 templates_path = []
 
-# MyST: plain Markdown plus HTML comments; no dollar math (it would need MathJax at view time).
-myst_enable_extensions = []
+# MyST: Markdown with $...$ / $$...$$ math and amsmath environments, typeset by the vendored
+# MathJax (offline: a relative path into _static, never a CDN).
+myst_enable_extensions = ["dollarmath", "amsmath"]
+mathjax_path = "mathjax/tex-svg-full.js"
 myst_heading_anchors = 3
 
 # autodoc: members in source order, signatures without the type hints (numpydoc documents the

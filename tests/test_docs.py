@@ -217,6 +217,40 @@ def test_docs_build_without_warnings(docs_build):
     assert "RSI_MOVECORR" in (html / "kuka.html").read_text(encoding="utf-8")  # README included
 
 
+def test_docs_typeset_the_equations_offline(docs_build):
+    """The equation map and the tutorials carry math for MathJax, which is loaded from the
+    build's own _static folder (the vendored file), never from the network."""
+    proc, _, html = docs_build
+    assert proc.returncode == 0
+    assert (html / "_static" / "mathjax" / "tex-svg-full.js").stat().st_size > 1_000_000
+    for page in ("equations.html", "tutorials/positioning-tracking.html", "tutorials/torque.html"):
+        text = (html / page).read_text(encoding="utf-8")
+        scripts = re.findall(r'<script[^>]*src="([^"]+)"', text)
+        assert any(s.endswith("_static/mathjax/tex-svg-full.js") for s in scripts), scripts
+        assert not [s for s in scripts if "//" in s], f"{page} loads a script from the network"
+        assert text.count('class="math') >= (64 if page == "equations.html" else 2), page
+
+
+def test_every_statement_has_a_latex_form():
+    """Each entry's LaTeX (its ``latex`` field or the converted statement) is plain ASCII TeX
+    with balanced braces: no Unicode symbol is left unconverted."""
+    sys.path.insert(0, str(DOCS / "_ext"))
+    try:
+        from eqlatex import to_latex
+    finally:
+        sys.path.remove(str(DOCS / "_ext"))
+    for e in load_map():
+        tex = e.get("latex") or to_latex(e["statement"])
+        assert tex.isascii(), (e["number"], tex)
+        depth = 0
+        for ch in re.sub(r"\\[{}]", "", tex):
+            depth += {"{": 1, "}": -1}.get(ch, 0)
+            assert depth >= 0, (e["number"], tex)
+        assert depth == 0, (e["number"], tex)
+    assert to_latex("q̈_c = −K_a⁻¹ J_s⁺ sign(e + K_a ė) u⁺") == (
+        r"\ddot{q}_{c} = -K_{a}^{-1} J_{s}^{+} \operatorname{sign}(e + K_{a} \dot{e}) u^{+}")
+
+
 @pytest.mark.realtime
 def test_docs_build_takes_under_90_s(docs_build):
     """Wall-clock: the build's time against 90 s (a loaded machine may miss it)."""
@@ -232,7 +266,8 @@ def _python_blocks():
         text = page.read_text(encoding="utf-8")
         for k, m in enumerate(re.finditer(r"(?ms)^```python\n(.*?)^```", text)):
             yield pytest.param(m.group(1), id=f"{page.relative_to(DOCS)}#{k}")
-    # the README's first example (the second needs a camera and a KUKA)
+    # the README's example (docs/kuka.md's servo example needs a camera and a KUKA: it is a
+    # code-block directive, not a ```python fence)
     readme = (DOCS.parent / "README.md").read_text(encoding="utf-8")
     first = re.search(r"(?ms)^```python\n(.*?)^```", readme).group(1)
     yield pytest.param(first, id="README.md#0")

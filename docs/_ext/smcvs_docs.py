@@ -9,7 +9,9 @@
 ``.. smcvs-equation-map::``
     The equation map, generated from ``docs/equations.toml``: one row an equation, with the
     implementing objects as cross-references or the reason it is not implemented, and the
-    counts (all equations, and those of the method's sections, ``method_sections``).
+    counts (all equations, and those of the method's sections, ``method_sections``). The
+    statements are typeset (``:math:``, MathJax): an entry's ``latex`` field, or its plain-text
+    ``statement`` converted by :func:`eqlatex.to_latex`.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from docutils.parsers.rst import directives
 from docutils.statemachine import StringList
 from sphinx.util.docutils import SphinxDirective
 from sphinx.util.nodes import nested_parse_with_titles
+
+from eqlatex import to_latex
 
 EQUATIONS = Path(__file__).resolve().parents[1] / "equations.toml"
 
@@ -92,7 +96,7 @@ class EquationMap(SphinxDirective):
         ]
         for e in eqs:
             lines += [f"   * - {e['number']}", f"     - {e['section']}",
-                      f"     - ``{e['statement']}``"]
+                      f"     - :math:`{e.get('latex') or to_latex(e['statement'])}`"]
             if e["status"] == "implemented":
                 cell = ", ".join(f":py:obj:`{p}`" for p in e["objects"])
                 cell += f" — {_cell(e['how'])}" if e.get("how") else ""
