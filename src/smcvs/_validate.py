@@ -236,3 +236,41 @@ def parse_size(name: str, text) -> float:
     if not value > 0 or math.isnan(value):
         raise ParameterError(name, text, "must be a size > 0 (or inf)")
     return value
+
+
+def replace_fields(cls, base, overrides, what: str):
+    """``cls(**(base.to_dict() | overrides))``, refusing a key that is not a field of ``cls``.
+
+    Parameters
+    ----------
+    cls : type
+        A dataclass (a scenario type) whose instances have ``to_dict()``.
+    base : cls
+        The instance to start from.
+    overrides : mapping
+        ``{field name: value}`` replacing fields of ``base``.
+    what : str
+        What a field is called in the error message (``"a scenario parameter"``).
+
+    Returns
+    -------
+    cls
+        The new instance (its own ``__post_init__`` validates the values).
+
+    Raises
+    ------
+    ParameterError
+        Naming an unknown key, or ``config`` when a value has the wrong type.
+    """
+    import dataclasses
+    names = {f.name for f in dataclasses.fields(cls)}
+    for key in overrides:
+        if key not in names:
+            raise ParameterError(key, overrides[key], f"is not {what} "
+                                 f"(known: {', '.join(sorted(names))})")
+    values = base.to_dict()
+    values.update(overrides)
+    try:
+        return cls(**values)
+    except TypeError as exc:  # e.g. a string where a number is expected
+        raise ParameterError("config", overrides, str(exc)) from None

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..errors import ParameterError
 
-__all__ = ["read_toml", "parse_errors", "print_notes", "size_arg"]
+__all__ = ["read_toml", "parse_errors", "print_notes", "size_arg", "standalone"]
 
 
 def read_toml(option: str, path_text: str) -> dict:
@@ -114,3 +114,24 @@ def size_arg(text: str) -> float:
         return parse_size("--max-memory", text)
     except ParameterError as exc:
         raise argparse.ArgumentTypeError(exc.reason) from None
+
+
+def standalone(register, argv) -> int:
+    """Run a subcommand module on its own (``python -m smcvs.cli.lecture ...``).
+
+    Parameters
+    ----------
+    register : callable
+        The module's ``register(subparsers)``.
+    argv : list of str
+        The arguments, starting with the subcommand's name.
+
+    Returns
+    -------
+    int
+        The exit status of the subcommand's handler.
+    """
+    parser = argparse.ArgumentParser(prog="smcvs")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.func(args)

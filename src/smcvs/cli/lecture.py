@@ -182,11 +182,8 @@ def main(argv=None) -> int:
     int
         The exit status of :func:`run`.
     """
-    parser = argparse.ArgumentParser(prog="smcvs")
-    sub = parser.add_subparsers(dest="command", required=True)
-    register(sub)
-    args = parser.parse_args(argv)
-    return args.func(args)
+    from ._common import standalone
+    return standalone(register, argv)
 
 
 if __name__ == "__main__":

@@ -16,7 +16,6 @@ reason is printed), 2 on bad input.
 
 from __future__ import annotations
 
-import argparse
 import json
 import logging
 import sys
@@ -295,11 +294,8 @@ def main(argv=None) -> int:
     int
         The exit status of the subcommand's handler: 0 success, 1 the run failed, 2 bad input.
     """
-    parser = argparse.ArgumentParser(prog="smcvs")
-    sub = parser.add_subparsers(dest="command", required=True)
-    register(sub)
-    args = parser.parse_args(argv)
-    return args.func(args)
+    from ._common import standalone
+    return standalone(register, argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -204,11 +204,8 @@ def main(argv=None) -> int:
     int
         The exit status of ``handle``.
     """
-    parser = argparse.ArgumentParser(prog="smcvs")
-    sub = parser.add_subparsers(dest="command", required=True)
-    register(sub)
-    args = parser.parse_args(["sweep", *(sys.argv[1:] if argv is None else argv)])
-    return args.func(args)
+    from ._common import standalone
+    return standalone(register, ["sweep", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

@@ -74,7 +74,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import as_vector, choice, nonnegative, positive
+from .._validate import as_vector, choice, nonnegative, positive, replace_fields
 from ..control.laws import CONTROLLERS, make_controller
 from ..errors import ParameterError
 from ..robot import KukaKR6R900
@@ -451,18 +451,8 @@ def experiment_from_dict(base: ExperimentScenario, overrides: dict | None) -> Ex
         If a key is not a field of :class:`ExperimentScenario` or a value is invalid
         (including a value of the wrong type).
     """
-    overrides = dict(overrides or {})
-    names = {f.name for f in dataclasses.fields(ExperimentScenario)}
-    for key in overrides:
-        if key not in names:
-            raise ParameterError(key, overrides[key], "is not an experiment parameter "
-                                 f"(known: {', '.join(sorted(names))})")
-    values = base.to_dict()
-    values.update(overrides)
-    try:
-        return ExperimentScenario(**values)
-    except TypeError as exc:
-        raise ParameterError("config", overrides, str(exc)) from None
+    return replace_fields(ExperimentScenario, base, dict(overrides or {}),
+                          "an experiment parameter")
 
 
 def object_pose(sc: ExperimentScenario, fMc0) -> np.ndarray:

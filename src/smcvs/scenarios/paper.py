@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import as_vector, choice, positive
+from .._validate import as_vector, choice, positive, replace_fields
 from ..control import registry as controller_registry
 from ..control.laws import CONTROLLERS, controller_order, make_controller
 from ..errors import ParameterError
@@ -241,17 +241,7 @@ def scenario_from_dict(base: Scenario, overrides: dict) -> Scenario:
         If a key is not a field of :class:`Scenario` or a value is invalid (including a
         value of the wrong type).
     """
-    fields = {f.name for f in dataclasses.fields(Scenario)}
-    for key in overrides:
-        if key not in fields:
-            raise ParameterError(key, overrides[key], f"is not a scenario parameter "
-                                 f"(known: {', '.join(sorted(fields))})")
-    values = base.to_dict()
-    values.update(overrides)
-    try:
-        return Scenario(**values)
-    except TypeError as exc:  # e.g. a string where a number is expected
-        raise ParameterError("config", overrides, str(exc)) from None
+    return replace_fields(Scenario, base, overrides, "a scenario parameter")
 
 
 @dataclass
