@@ -225,7 +225,7 @@ def test_docs_typeset_the_equations_offline(docs_build):
     assert (html / "_static" / "mathjax" / "tex-svg-full.js").stat().st_size > 1_000_000
     for page in ("equations.html", "tutorials/positioning-tracking.html", "tutorials/torque.html"):
         text = (html / page).read_text(encoding="utf-8")
-        scripts = re.findall(r'<script[^>]*src="([^"]+)"', text)
+        scripts = [s.split("?")[0] for s in re.findall(r'<script[^>]*src="([^"]+)"', text)]
         assert any(s.endswith("_static/mathjax/tex-svg-full.js") for s in scripts), scripts
         assert not [s for s in scripts if "//" in s], f"{page} loads a script from the network"
         assert text.count('class="math') >= (64 if page == "equations.html" else 2), page
