@@ -34,6 +34,7 @@ import numpy as np
 from .._validate import as_matrix, as_vector, choice, positive
 from ..errors import ParameterError
 from .inverses import make_inverse
+from .registry import kinematic_table
 from .surfaces import SlidingSurface
 from .theorem import sign
 
@@ -280,17 +281,8 @@ class ContinuousVS:
         return -Jinv @ (m.e / K2 + (K1 / K2) * m.e_dot + m.Jdot_qdot + dde_dt)
 
 
-#: Controller names (DESIGN.md sec. 3) -> (family, order, inverse).
-CONTROLLERS = {
-    "smc-vel-pinv": ("smc", "vel", "pinv"),
-    "smc-vel-transpose": ("smc", "vel", "transpose"),
-    "smc-acc-pinv": ("smc", "acc", "pinv"),
-    "smc-acc-transpose": ("smc", "acc", "transpose"),
-    "smc-jerk-pinv": ("smc", "jerk", "pinv"),
-    "smc-jerk-transpose": ("smc", "jerk", "transpose"),
-    "continuous-vel": ("continuous", "vel", "pinv"),
-    "continuous-acc": ("continuous", "acc", "pinv"),
-}
+#: Controller names -> (family, order, inverse), read from :data:`smcvs.control.registry.REGISTRY`.
+CONTROLLERS = kinematic_table()
 
 
 def controller_order(name: str) -> str:
@@ -325,7 +317,7 @@ _USED_GAINS = {("smc", "vel"): ("u_plus",), ("smc", "acc"): ("Ka", "u_plus"),
 
 def make_controller(name: str, Ka: float, Kj1: float, Kj2: float, u_plus: float,
                     target_motion: str = "given", inverse: str | None = None, **inverse_options):
-    """Build a named controller (DESIGN.md sec. 3) from the scenario's gains.
+    """Build a named controller (docs/conventions.md sec. 3) from the scenario's gains.
 
     Parameters
     ----------

@@ -74,13 +74,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import as_vector, choice, nonnegative, positive
+from .._validate import as_vector, choice, nonnegative, positive, replace_fields
 from ..control.laws import CONTROLLERS, make_controller
 from ..errors import ParameterError
 from ..robot import KukaKR6R900
 from .paper import _check_joint_limits
 from ..sim.camera_tasks import EyeInHandIBVS, EyeInHandPBVS, EyeToHandPBVS, ScreenCircleTarget
-from ..sim.errors import ModelErrors
+from ..sim.model_errors import ModelErrors
 from ..sim.multirate import Timing, Vision
 from ..sim.targets import StaticTarget
 from ..spatial import inv, pose_to_matrix, thetau_to_rotation, transform
@@ -99,7 +99,7 @@ class ExperimentScenario:
     """Every condition of one multi-rate run (SI units, radians; poses in compact notation).
 
     Compact notation is ``[x, y, z, a, b, g]`` in m and rad with R = Rx(a) Ry(b) Rz(g)
-    (DESIGN.md sec. 3). The defaults are the conditions of Sec. 11.1; the fields are validated
+    (docs/conventions.md sec. 3). The defaults are the conditions of Sec. 11.1; the fields are validated
     on construction and the 6-vectors stored as tuples of floats.
 
     Parameters
@@ -453,18 +453,8 @@ def experiment_from_dict(base: ExperimentScenario, overrides: dict | None) -> Ex
         If a key is not a field of :class:`ExperimentScenario` or a value is invalid
         (including a value of the wrong type).
     """
-    overrides = dict(overrides or {})
-    names = {f.name for f in dataclasses.fields(ExperimentScenario)}
-    for key in overrides:
-        if key not in names:
-            raise ParameterError(key, overrides[key], "is not an experiment parameter "
-                                 f"(known: {', '.join(sorted(names))})")
-    values = base.to_dict()
-    values.update(overrides)
-    try:
-        return ExperimentScenario(**values)
-    except TypeError as exc:
-        raise ParameterError("config", overrides, str(exc)) from None
+    return replace_fields(ExperimentScenario, base, dict(overrides or {}),
+                          "an experiment parameter")
 
 
 def object_pose(sc: ExperimentScenario, fMc0) -> np.ndarray:
@@ -510,7 +500,7 @@ class ExperimentSetup:
     scenario : ExperimentScenario
         The conditions of the run.
     controller_name : str
-        The controller's name (DESIGN.md sec. 3), e.g. ``"smc-acc-pinv"``.
+        The controller's name (docs/conventions.md sec. 3), e.g. ``"smc-acc-pinv"``.
     controller : object
         The visual-servoing law built by ``smcvs.control.laws.make_controller`` from the
         scenario's gains.
@@ -523,7 +513,7 @@ class ExperimentSetup:
         Thread periods, processing delay and axis lag (s).
     vision : smcvs.sim.multirate.Vision
         Camera, markers and image model of the vision thread.
-    errors : smcvs.sim.errors.ModelErrors, optional
+    errors : smcvs.sim.model_errors.ModelErrors, optional
         Modelling errors of Sec. 10.3 applied to the controller's model; default none.
     parameters : dict, optional
         A JSON-ready record of the run's inputs (scenario, controller, u^+, target-motion
@@ -578,7 +568,7 @@ def build_experiment(sc: ExperimentScenario, controller: str, robot=None,
         ``"smc-acc-pinv"`` and its continuous equivalent ``"continuous-vel"`` (Sec. 11.1 i).
     robot : smcvs.robot.KukaKR6R900, optional
         The true robot; default a new KR6 R900 with the DH table of Table I.
-    errors : smcvs.sim.errors.ModelErrors, optional
+    errors : smcvs.sim.model_errors.ModelErrors, optional
         Modelling errors of Sec. 10.3 for the controller's model; default none. The
         target-motion error (eq. 61) is not modelled here.
 

@@ -38,6 +38,7 @@ import numpy as np
 from .._validate import choice, positive
 from ..control.derivatives import DerivativeEstimator
 from ..control.laws import ContinuousVS, Measurement, make_controller
+from ..control.registry import names as controller_names
 from ..errors import ParameterError
 from ..spatial import inv, pose_to_matrix
 from ..vision.pbvs import FeaturePBVS, PBVSTask
@@ -47,8 +48,7 @@ __all__ = ["PBVSServoController", "SimulatedCamera", "build_rsi_setup", "SERVO_C
            "SERVO_TS"]
 
 #: Controllers that command accelerations or jerks (the runner integrates accelerations).
-SERVO_CONTROLLERS = ("smc-acc-pinv", "smc-acc-transpose", "smc-jerk-pinv", "smc-jerk-transpose",
-                     "continuous-acc")
+SERVO_CONTROLLERS = controller_names(plant="kinematic", orders=("acc", "jerk"))
 
 #: Default control (and vision) period of ``smcvs servo`` per scenario (s); see the module notes.
 SERVO_TS = {"positioning": 0.02, "tracking": 0.02, "experiment-positioning": 0.1,
@@ -256,7 +256,7 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
 
     Returns
     -------
-    smcvs.rsi.runner.ServoSetup
+    smcvs.rsi.setup.ServoSetup
         A :class:`PBVSServoController`, the simulated camera, the periods, the start posture
         q(0) (refined when the scenario asks for it) and a ``task_error(q)`` reporter.
 
@@ -266,7 +266,7 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
         If ``scenario`` or ``controller`` is not accepted, an override is invalid, or a
         period is not positive.
     """
-    from ..rsi.runner import ServoSetup
+    from ..rsi.setup import ServoSetup
     from .paper import scenario_from_dict
 
     choice("scenario", scenario, SERVO_TS)
@@ -300,7 +300,7 @@ def _experiment_setup(name: str, controller: str, ts: float, vision_period: floa
     """The setup of a Sec. 11.1 scenario: its task, gains, filter pole and q(0); exact camera.
     The scenario's own periods belong to its multi-rate twin: the servo's are ``ts`` and
     ``vision_period``."""
-    from ..rsi.runner import ServoSetup
+    from ..rsi.setup import ServoSetup
     from .experiment import build_task, experiment_from_dict, get_experiment
 
     overrides.pop("ts", None)
