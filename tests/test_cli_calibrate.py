@@ -1,4 +1,4 @@
-"""``smcvs calibrate`` (smcvs.cli_calibrate, not yet wired into ``smcvs``): the camera command
+"""``smcvs calibrate`` (smcvs.cli.calibrate): the camera command
 on rendered images (with an image without the board), the hand-eye command on a pairs file,
 bad input."""
 
@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from smcvs.cli_calibrate import main
+from smcvs.cli.calibrate import main
 from smcvs.vision.calibration import board_texture, read_intrinsics
 from smcvs.vision.handeye import read_hand_eye, write_pairs
 from smcvs.vision.planar_render import render_planar

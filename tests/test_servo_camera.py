@@ -97,7 +97,7 @@ def test_runner_and_emulator_get_poses_from_the_virtual_camera():
 def test_cli_options_build_the_camera_setup_and_format_the_counts():
     import argparse
 
-    from smcvs.cli_servo_camera import add_camera_arguments, camera_setup, format_camera_stats
+    from smcvs.cli.servo_camera import add_camera_arguments, camera_setup, format_camera_stats
     p = argparse.ArgumentParser()
     p.add_argument("--scenario")
     p.add_argument("--controller")

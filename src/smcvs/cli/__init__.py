@@ -20,7 +20,7 @@ from ..errors import ParameterError, SmcvsError
 __all__ = ["main", "build_parser", "SUBCOMMANDS"]
 
 #: The subcommand modules, in the order ``smcvs --help`` lists them.
-SUBCOMMANDS = ("run", "reproduce", "report", "sweep", "lecture", "servo", "animate")
+SUBCOMMANDS = ("run", "reproduce", "report", "sweep", "lecture", "servo", "calibrate", "animate")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,7 +29,8 @@ def build_parser() -> argparse.ArgumentParser:
     Each module of :data:`SUBCOMMANDS` (``smcvs.cli.<name>``) adds its own subcommands with
     ``register(subparsers)``: ``run`` (one closed-loop simulation of a Sec. 9-10 scenario or a
     Sec. 11 experiment), ``reproduce`` (the paper's simulations, Secs. 9-10), ``report``,
-    ``sweep``, ``lecture``, ``servo`` and ``rsi-emulator``, ``animate``.
+    ``sweep``, ``lecture``, ``servo`` and ``rsi-emulator``, ``calibrate`` (camera, hand-eye),
+    ``animate``.
 
     Returns
     -------

@@ -87,6 +87,8 @@ def register(subparsers) -> None:
     p.add_argument("--realtime", action="store_true", help="try SCHED_FIFO thread priorities")
     p.add_argument("--stats-json", default=None, metavar="PATH", help="write the run report as JSON")
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
+    from .servo_camera import add_camera_arguments
+    add_camera_arguments(p)
     p.set_defaults(func=servo_command)
 
     e = subparsers.add_parser(
@@ -202,12 +204,15 @@ def servo_command(args) -> int:
     from ..rsi.config import load_config
     from ..rsi import RunnerOptions, ServoRunner
     from ..rsi.safety import SafetyLimits
+    from .servo_camera import camera_setup, format_camera_stats
 
     _logging(args.log_level)
     try:
         config = load_config(args.rsi_config)
-        setup = build_setup(args.scenario, args.controller, args.goal_deg, args.ts,
-                            args.vision_period)
+        setup = camera_setup(args, args.ts, args.vision_period, start=False)
+        if setup is None:  # the simulated camera of the scenario
+            setup = build_setup(args.scenario, args.controller, args.goal_deg, args.ts,
+                                args.vision_period)
         limits = SafetyLimits.kr6r900(margin_deg=args.margin_deg, max_step_deg=args.max_step_deg,
                                       qdd_max=args.qdd_max, brake_accel=args.brake_accel)
         options = RunnerOptions(cycle=_positive("cycle-ms", args.cycle_ms) / 1000.0,
@@ -228,9 +233,20 @@ def servo_command(args) -> int:
     print(f"smcvs servo: listening on {runner.address[0]}:{runner.address[1]} "
           f"({setup.name or args.controller}, Ts = {setup.control_period:g} s, vision "
           f"{setup.vision_period:g} s); waiting for the robot, Ctrl-C to stop", flush=True)
-    report = runner.run()
+    camera = getattr(setup.pose_source, "stats", None) and setup.pose_source
+    if camera:
+        camera.start()
+    try:
+        report = runner.run()
+    finally:
+        if camera:
+            camera.close()
     print(report.format(), flush=True)
-    _write_json(args.stats_json, {**report.to_dict(), "setup": {
+    extra = {}
+    if camera:
+        print(format_camera_stats(camera.stats()), flush=True)
+        extra = {"camera": camera.stats()}
+    _write_json(args.stats_json, {**report.to_dict(), **extra, "setup": {
         "name": setup.name, "scenario": args.scenario, "controller": args.controller,
         "control_period": setup.control_period, "vision_period": setup.vision_period,
         "controller_ts": getattr(setup.controller, "ts", None),

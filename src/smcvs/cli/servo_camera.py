@@ -1,6 +1,6 @@
-"""``smcvs servo --camera ...``: the command-line options of a camera pose source (not wired yet).
+"""``smcvs servo --camera ...``: the command-line options of a camera pose source.
 
-The lead wires these into the ``servo`` subcommand once the ``cli`` package lands:
+:mod:`smcvs.cli.servo` uses these:
 
 * :func:`add_camera_arguments` adds ``--camera SOURCE`` (``virtual``, a device index, a video
   file, a URL or a folder), ``--intrinsics FILE``, ``--hand-eye FILE``, ``--target FILE``,
@@ -49,7 +49,7 @@ def add_camera_arguments(parser) -> None:
                    metavar=("M", "RAD"), help="largest accepted pose change between frames")
 
 
-def camera_setup(args, ts=None, vision_period=None):
+def camera_setup(args, ts=None, vision_period=None, start=True):
     """The camera servo setup from parsed options, or None without ``--camera``.
 
     Parameters
@@ -58,6 +58,9 @@ def camera_setup(args, ts=None, vision_period=None):
         With ``scenario``, ``controller`` and the options of :func:`add_camera_arguments`.
     ts, vision_period : float, optional
         Control and vision periods (s), as for ``build_rsi_setup``.
+    start : bool, optional
+        Start the vision thread now (default True); ``smcvs servo`` starts it when the
+        runner starts.
 
     Returns
     -------
@@ -65,13 +68,14 @@ def camera_setup(args, ts=None, vision_period=None):
     """
     if getattr(args, "camera", None) is None:
         return None
-    from .scenarios.servo_camera import build_camera_setup
+    from ..scenarios.servo_camera import build_camera_setup
     return build_camera_setup(args.scenario, args.controller, args.camera,
                               intrinsics=args.intrinsics, hand_eye=args.hand_eye,
                               target=args.target, ts=ts, vision_period=vision_period,
                               rate=args.camera_rate, noise_sigma=args.camera_noise,
                               blur_sigma=args.camera_blur, latency=args.camera_latency,
-                              max_age=args.max_pose_age, max_jump=tuple(args.max_pose_jump))
+                              max_age=args.max_pose_age, max_jump=tuple(args.max_pose_jump),
+                              start=start)
 
 
 def format_camera_stats(stats: dict) -> str:

@@ -13,7 +13,7 @@ and ``--board``), runs every OpenCV method (or ``--method NAME``), prints each o
 and residuals, and writes the chosen method's (``--method``, default ``tsai``) with the
 comparison.
 
-The main ``cli`` calls :func:`register`; ``python -m smcvs.cli_calibrate calibrate ...`` runs
+:mod:`smcvs.cli` calls :func:`register`; ``python -m smcvs.cli.calibrate calibrate ...`` runs
 the subcommand alone. Exit status: 0 done, 2 bad input, 1 a calibration that failed.
 """
 
@@ -23,7 +23,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import ParameterError, SmcvsError
+from ..errors import ParameterError, SmcvsError
 
 __all__ = ["register", "run", "main"]
 
@@ -71,7 +71,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def _image_files(items) -> list[Path]:
-    from .vision.frames import IMAGE_SUFFIXES, _natural_key
+    from ..vision.frames import IMAGE_SUFFIXES, _natural_key
     files = []
     for item in items:
         path = Path(item)
@@ -91,7 +91,7 @@ def _image_files(items) -> list[Path]:
 def _camera(args) -> int:
     import cv2
 
-    from .vision.calibration import calibrate_camera, parse_board, write_intrinsics
+    from ..vision.calibration import calibrate_camera, parse_board, write_intrinsics
 
     board = parse_board(args.board)
     out = Path(args.out)
@@ -126,7 +126,7 @@ def _camera(args) -> int:
 
 
 def _hand_eye(args) -> int:
-    from .vision.handeye import METHODS, compare_methods, read_pairs, write_hand_eye
+    from ..vision.handeye import METHODS, compare_methods, read_pairs, write_hand_eye
 
     if args.method not in METHODS:
         raise ParameterError("--method", args.method, f"must be one of {', '.join(METHODS)}")
@@ -138,7 +138,7 @@ def _hand_eye(args) -> int:
     name = "cMe" if args.mode == "eye-in-hand" else "fMc (camera in base)"
     print(f"{len(pairs)} pair(s), {args.mode}: {name} [x y z (m), a b g (rad)] and residuals "
           "(spread of the board pose that must stay constant)")
-    from .spatial import matrix_to_pose
+    from ..spatial import matrix_to_pose
     for method, res in comparison.items():
         if isinstance(res, SmcvsError):
             print(f"  {method:10s} failed: {res}")
@@ -159,7 +159,7 @@ def _hand_eye(args) -> int:
 def _board_pose_reader(args):
     import cv2
 
-    from .vision.calibration import find_board, parse_board, read_intrinsics
+    from ..vision.calibration import find_board, parse_board, read_intrinsics
 
     if not (args.intrinsics and args.board):
         raise ParameterError("--intrinsics/--board", (args.intrinsics, args.board),
@@ -178,7 +178,7 @@ def _board_pose_reader(args):
                                       flags=cv2.SOLVEPNP_ITERATIVE)
         if not ok:
             raise ParameterError("image", str(path), "solvePnP found no board pose")
-        from .spatial import thetau_to_rotation, transform
+        from ..spatial import thetau_to_rotation, transform
         return transform(thetau_to_rotation(rvec.ravel()), tvec.ravel())
 
     return pose
@@ -209,7 +209,7 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
-    """Run ``calibrate`` as a standalone command (``python -m smcvs.cli_calibrate``).
+    """Run ``calibrate`` as a standalone command (``python -m smcvs.cli.calibrate``).
 
     Parameters
     ----------
@@ -221,11 +221,8 @@ def main(argv=None) -> int:
     int
         The exit status of :func:`run`.
     """
-    parser = argparse.ArgumentParser(prog="smcvs")
-    sub = parser.add_subparsers(dest="command", required=True)
-    register(sub)
-    args = parser.parse_args(argv)
-    return args.func(args)
+    from ._common import standalone
+    return standalone(register, argv)
 
 
 if __name__ == "__main__":
