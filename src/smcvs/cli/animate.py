@@ -32,7 +32,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     argparse.ArgumentParser
         The new subparser; its ``func`` default is :func:`run`.
     """
-    from ..plots.animation import DEFAULT_DURATION, DEFAULT_FPS, DEFAULT_SIZE
+    from ..plots.animation_defaults import DEFAULT_DURATION, DEFAULT_FPS, DEFAULT_SIZE
 
     size = "x".join(str(v) for v in DEFAULT_SIZE)
     p = subparsers.add_parser(

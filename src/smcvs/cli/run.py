@@ -27,7 +27,7 @@ def register(subparsers):
         The subcommand's parser.
     """
     from ..control.adaptive import ADAPTIVE_GAINS
-    from ..scenarios.experiment import EXPERIMENTS
+    from ..scenarios import EXPERIMENT_NAMES as EXPERIMENTS
     from ..scenarios.paper import SCENARIOS
     r = subparsers.add_parser(
         "run", help="one closed-loop simulation",

@@ -49,18 +49,11 @@ from ..robot import KukaKR6R900
 from ..spatial import inv, pose_to_matrix, thetau_to_rotation, transl
 from ..vision.camera import CameraParameters
 from ..vision.markers import MarkerTarget
+from .animation_defaults import DEFAULT_DURATION, DEFAULT_FPS, DEFAULT_SIZE, FORMATS
 
 __all__ = ["RunScene", "load_scene", "frame_indices", "frame_geometry", "animate",
            "DEFAULT_FPS", "DEFAULT_DURATION", "DEFAULT_SIZE", "FORMATS", "AHEAD"]
 
-#: Frames per second of the video (20: 5 GIF centiseconds per frame, exact).
-DEFAULT_FPS = 20.0
-#: Length of the video (s); with the default fps, 120 frames.
-DEFAULT_DURATION = 6.0
-#: Frame size ``(width, height)`` in pixels.
-DEFAULT_SIZE = (640, 480)
-#: Output formats.
-FORMATS = ("gif", "mp4")
 #: Upper bound of frames x width x height of a GIF (its frames are held in memory as
 #: one byte per pixel until the file is written): 400 MB, e.g. 1300 frames of 640x480.
 MAX_GIF_PIXELS = 4e8

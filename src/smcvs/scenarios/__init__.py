@@ -2,6 +2,11 @@
 
 from .paper import SCENARIOS, Scenario, build_run, get_scenario, scenario_from_dict
 
+#: Names of the Sec. 11 scenarios (:data:`smcvs.scenarios.experiment.EXPERIMENTS`, which
+#: imports the vision chain), for the command line's choices without that import.
+EXPERIMENT_NAMES = ("experiment-positioning", "experiment-tracking", "ibvs-positioning",
+                    "eye-to-hand-positioning")
+
 
 def build_rsi_setup(scenario: str, controller: str, ts: float | None = None, overrides=None,
                     vision_period: float | None = None):
@@ -35,5 +40,5 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None, ove
     return build(scenario, controller, ts, overrides, vision_period=vision_period)
 
 
-__all__ = ["SCENARIOS", "Scenario", "build_run", "get_scenario", "scenario_from_dict",
+__all__ = ["EXPERIMENT_NAMES", "SCENARIOS", "Scenario", "build_run", "get_scenario", "scenario_from_dict",
            "build_rsi_setup"]

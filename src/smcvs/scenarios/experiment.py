@@ -405,6 +405,10 @@ EYE_TO_HAND_POSITIONING = dataclasses.replace(
 
 EXPERIMENTS = {s.name: s for s in (EXPERIMENT_POSITIONING, EXPERIMENT_TRACKING,
                                    IBVS_POSITIONING, EYE_TO_HAND_POSITIONING)}
+from . import EXPERIMENT_NAMES as _NAMES  # noqa: E402 (the light list, kept equal)
+
+if tuple(EXPERIMENTS) != _NAMES:  # pragma: no cover (a maintenance error)
+    raise ImportError(f"smcvs.scenarios.EXPERIMENT_NAMES {_NAMES} != EXPERIMENTS {tuple(EXPERIMENTS)}")
 
 
 def get_experiment(name: str) -> ExperimentScenario:

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from .._validate import as_matrix, as_transform, finite, nonnegative, positive
 from ..errors import ParameterError, SmcvsError
@@ -551,6 +550,7 @@ class DotTracker:
             if dots.shape[0] < n:
                 raise DetectionError(f"found {dots.shape[0]} dot(s), expected {n}",
                                      found=dots.shape[0], expected=n)
+            from scipy.optimize import linear_sum_assignment  # 0.7 s of import: on use
             rows, cols = linear_sum_assignment(np.linalg.norm(guess[:, None] - dots[None], axis=2))
             uv = dots[cols[np.argsort(rows)]]
         self._uv = uv
