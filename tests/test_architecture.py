@@ -32,22 +32,21 @@ MAY_IMPORT = {
     "_io": {"errors", "_atomic_files", "_manifest", "smcvs"},  # smcvs: __version__
     "spatial": {"errors", "_validate"},
     "environment": {"errors", "_validate", "_io"},
+    "runfiles": {"errors", "_io"},                   # run folders: read by study and plots
     "robot": BASE,
     "vision": BASE,                                  # not control, sim, robot
     "control": BASE,                                 # never sim, plots, study, cli
     "sim": BASE | {"robot", "vision", "control"},    # never plots (sim never draws)
     "scenarios": BASE | {"robot", "vision", "control", "sim", "rsi"},  # rsi: servo set-ups
     "rsi": BASE | {"robot", "control", "sim"},       # sim: the emulator only
-    "study": BASE | {"robot", "vision", "control", "sim", "scenarios", "plots"},
-    "plots": BASE | {"robot", "vision", "study"},    # never sim: plots read stored results
+    "study": BASE | {"robot", "vision", "control", "sim", "scenarios", "plots", "runfiles"},
+    "plots": BASE | {"robot", "vision", "runfiles"},  # never sim, study: plots read stored runs
     "cli": {"*"},
     "__main__": {"cli"},
     "smcvs": BASE,                                   # the package: the rest is loaded lazily
 }
 #: Import circles between parts that are known and not yet removed, as sorted tuples.
-#: plots.animation reads a stored run with study.runfiles.load_run while study draws with
-#: plots: the fix is to move runfiles below both (out of study/, which is being rewritten).
-KNOWN_CYCLES = {("plots", "study")}
+KNOWN_CYCLES = set()
 #: Longest source file (lines).
 MAX_LINES = 700
 #: Files above MAX_LINES, known and not yet split (path relative to src/ -> reason).

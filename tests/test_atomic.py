@@ -23,7 +23,7 @@ import pytest
 
 from smcvs import _atomic_files, _io
 from smcvs.errors import ParameterError
-from smcvs.study.runfiles import load_run, load_signals, load_summary, save_run
+from smcvs.runfiles import load_run, load_signals, load_summary, save_run
 
 
 class Crash(BaseException):

@@ -122,7 +122,7 @@ def _trials(name, n, make_previous, cmd, new_files, load, duration, cwd, seed):
 
 def _load_run(folder):
     from smcvs.plots.animation import load_scene
-    from smcvs.study.runfiles import load_run
+    from smcvs.runfiles import load_run
     summary, sig = load_run(folder)
     assert summary["steps"] == len(sig["t"]) > 0  # the summary and the signals of one run
     load_scene(folder)  # smcvs animate's loader
@@ -212,7 +212,7 @@ def test_sigkill_of_smcvs_sweep_many(sweep_reference):
 def _loader(parts):
     def load(folder):
         from smcvs.study.report import _load
-        from smcvs.study.runfiles import load_run
+        from smcvs.runfiles import load_run
         rows, meta, figures, manifest, skipped = _load(folder)  # smcvs report's loader
         assert rows and figures and manifest is not None and not skipped
         assert meta["parts"] in (parts, list(PARTS))  # the new content or the old one

@@ -155,7 +155,7 @@ def load_scene(run_dir) -> RunScene:
     if not (path / "summary.json").is_file() or not (path / "signals.npz").is_file():
         raise ParameterError("run_dir", str(run_dir), "holds no stored run (summary.json and "
                              "signals.npz of smcvs run / reproduce)" + _hint(path))
-    from ..study.runfiles import load_run  # reads and checks files; simulates nothing
+    from ..runfiles import load_run  # reads and checks files; simulates nothing
 
     summary, sig = load_run(path)
     try:

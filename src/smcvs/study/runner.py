@@ -16,7 +16,7 @@ from ..robot import KukaKR6R900
 from ..scenarios.paper import Scenario, build_run
 from ..sim.loop import simulate
 from .metrics import summarize
-from .runfiles import (RUN_KIND, load_run, load_signals, load_summary, parse_signals,
+from ..runfiles import (RUN_KIND, load_run, load_signals, load_summary, parse_signals,
                        parse_summary, save_run)
 
 __all__ = ["run", "save_run", "load_signals", "load_summary", "load_run", "parse_signals",
