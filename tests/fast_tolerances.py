@@ -22,7 +22,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import test_fast as T  # noqa: E402
-from smcvs.control.laws import CONTROLLERS  # noqa: E402
+from smcvs.control.laws import PAPER_CONTROLLERS as CONTROLLERS  # noqa: E402
 from smcvs.robot import KukaKR6R900  # noqa: E402
 from smcvs.scenarios.paper import get_scenario  # noqa: E402
 from smcvs.study.metrics import summarize  # noqa: E402

@@ -43,7 +43,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from smcvs.control.laws import CONTROLLERS
+from smcvs.control.laws import PAPER_CONTROLLERS as CONTROLLERS
 from smcvs.robot import KukaKR6R900
 from smcvs.scenarios.paper import build_run, get_scenario, scenario_from_dict
 from smcvs.sim import fast

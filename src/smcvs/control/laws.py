@@ -23,6 +23,10 @@ Continuous equivalents (the unknown low-level inaccuracies ``d_c`` are taken as 
 
 The target-motion terms come from a supplied estimate (``target_motion='given'``) or from
 eqs. 44 and 47 with the measured derivatives (``target_motion='estimate'``).
+
+Beyond the paper, :data:`CONTROLLERS` also names the higher-order sliding-mode laws of
+:mod:`smcvs.control.hosm` (``sta-vel-*``, ``sta-acc-*``, ``qc2-acc-*``);
+:data:`PAPER_CONTROLLERS` is the paper's eight.
 """
 
 from __future__ import annotations
@@ -33,12 +37,13 @@ import numpy as np
 
 from .._validate import as_matrix, as_vector, choice, positive
 from ..errors import ParameterError
+from .hosm import HOSM_CONTROLLERS, make_hosm_controller
 from .inverses import make_inverse
 from .surfaces import SlidingSurface
 from .theorem import sign
 
-__all__ = ["Measurement", "SlidingModeVS", "ContinuousVS", "CONTROLLERS", "make_controller",
-           "controller_order"]
+__all__ = ["Measurement", "SlidingModeVS", "ContinuousVS", "CONTROLLERS", "PAPER_CONTROLLERS",
+           "make_controller", "controller_order"]
 
 
 @dataclass
@@ -280,8 +285,8 @@ class ContinuousVS:
         return -Jinv @ (m.e / K2 + (K1 / K2) * m.e_dot + m.Jdot_qdot + dde_dt)
 
 
-#: Controller names (DESIGN.md sec. 3) -> (family, order, inverse).
-CONTROLLERS = {
+#: The paper's controller names (DESIGN.md sec. 3) -> (family, order, inverse).
+PAPER_CONTROLLERS = {
     "smc-vel-pinv": ("smc", "vel", "pinv"),
     "smc-vel-transpose": ("smc", "vel", "transpose"),
     "smc-acc-pinv": ("smc", "acc", "pinv"),
@@ -291,6 +296,9 @@ CONTROLLERS = {
     "continuous-vel": ("continuous", "vel", "pinv"),
     "continuous-acc": ("continuous", "acc", "pinv"),
 }
+#: Every controller name -> (family, order of the command, inverse): the paper's and the
+#: higher-order sliding-mode laws of :mod:`smcvs.control.hosm` (families 'sta', 'qc2').
+CONTROLLERS = {**PAPER_CONTROLLERS, **HOSM_CONTROLLERS}
 
 
 def controller_order(name: str) -> str:
@@ -324,7 +332,8 @@ _USED_GAINS = {("smc", "vel"): ("u_plus",), ("smc", "acc"): ("Ka", "u_plus"),
 
 
 def make_controller(name: str, Ka: float, Kj1: float, Kj2: float, u_plus: float,
-                    target_motion: str = "given", inverse: str | None = None, **inverse_options):
+                    target_motion: str = "given", inverse: str | None = None,
+                    ts: float | None = None, hosm: dict | None = None, **inverse_options):
     """Build a named controller (DESIGN.md sec. 3) from the scenario's gains.
 
     Parameters
@@ -346,13 +355,19 @@ def make_controller(name: str, Ka: float, Kj1: float, Kj2: float, u_plus: float,
         ignored by the SMC. Default ``'given'``.
     inverse : str, optional
         Override the name's inverse (e.g. ``'dls'`` for an SMC).
+    ts : float, optional
+        Control period (s): required by the higher-order laws (``sta-*``, ``qc2-*``: their
+        state advances once per call), unused by the paper's.
+    hosm : dict, optional
+        Gain options of :func:`smcvs.control.hosm.make_hosm_controller` (``L``, ``rule``,
+        ``alpha``, ``beta``) for the higher-order laws.
     **inverse_options
         Options of the inverse (``rcond``, ``damping``, ``eps``, ``tol``; see
         :func:`smcvs.control.inverses.make_inverse`).
 
     Returns
     -------
-    SlidingModeVS or ContinuousVS
+    SlidingModeVS, ContinuousVS, SuperTwistingVS or QuasiContinuous2VS
         The controller, with ``order`` as given by :func:`controller_order`.
 
     Raises
@@ -362,6 +377,12 @@ def make_controller(name: str, Ka: float, Kj1: float, Kj2: float, u_plus: float,
         not use is neither ``None`` nor a finite number > 0.
     """
     family, order, inv = CONTROLLERS[choice("controller", name, CONTROLLERS)]
+    if name in HOSM_CONTROLLERS:
+        if ts is None:
+            raise ParameterError("ts", None, f"is required by {name} (its state advances "
+                                 "once per control period)")
+        return make_hosm_controller(name, Ka, u_plus, ts, inverse=inverse, **(hosm or {}),
+                                    **inverse_options)
     used = _USED_GAINS[(family, order)]
     for key, value in (("Ka", Ka), ("Kj1", Kj1), ("Kj2", Kj2), ("u_plus", u_plus)):
         if key in used:

@@ -607,7 +607,7 @@ def build_experiment(sc: ExperimentScenario, controller: str, robot=None,
                              "the feed-forward is implemented for continuous-vel only")
     ctrl = make_controller(controller, sc.Ka, sc.Kj1, sc.Kj2, sc.u_plus,
                            target_motion="given" if sc.target_motion == "feedforward"
-                           else "estimate")
+                           else "estimate", ts=sc.ts)
     target = getattr(task, "target", None)
     q0 = np.array(sc.q0)
     qd0 = np.zeros_like(q0)

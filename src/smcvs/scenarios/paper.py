@@ -412,7 +412,8 @@ def build_run(scenario: Scenario, controller: str, robot=None, errors: ModelErro
     if scenario.refine_q0:
         q0 = refine_q0(oracle, q0)
     ctrl = make_controller(controller, scenario.Ka, scenario.Kj1, scenario.Kj2,
-                           scenario.u_plus(controller), target_motion=target_motion)
+                           scenario.u_plus(controller), target_motion=target_motion,
+                           ts=scenario.ts)
     order = controller_order(controller)
     qd0, qdd0 = initial_state(oracle, surface_order(controller), scenario, q0)
     if order == "vel":

@@ -1,0 +1,323 @@
+"""Higher-order sliding-mode visual-servoing laws on the paper's sliding variables (beyond the paper).
+
+The paper's laws (eqs. 12, 21; 27-28, 33-34) apply ``sign(phi)`` to the command itself: the
+command switches at the sampling rate with amplitude ``u+`` (the chattering of eq. 41). Two
+families of higher-order sliding modes give a continuous (or almost everywhere continuous)
+command with the same structure ``u = -(1/c) J_s^# w`` (``#`` = ``+`` or ``T``, ``c`` the
+scalar of ``L_g phi = c J_s``: 1 for ``phi_v = e``, ``Ka`` for ``phi_a = e + Ka e'``, eqs. 25,
+31), component-wise on ``phi``:
+
+* **Super-twisting** (Levant 1993, Int. J. Control 58(6):1247-1263), on ``phi_v`` with a joint
+  velocity command (``sta-vel-*``) or on ``phi_a`` with a joint acceleration command
+  (``sta-acc-*``)::
+
+      w = k1 |phi|^(1/2) sign(phi) - v,     v' = -k2 sign(phi)                          (H1)
+
+  With the pseudoinverse, ``phi' = p - w`` where ``p = L_f phi`` (eq. 22: ``de/dt`` for
+  ``phi_v``; ``e' + Ka (J_s' q' + de'/dt)`` for ``phi_a``). If ``|p'| <= L`` component-wise,
+  ``phi = phi' = 0`` is reached in finite time (second-order sliding) under Levant's
+  sufficient condition ``k2 > L``, ``k1^2 >= 4 L (k2 + L) / (k2 - L)`` (Levant 1993; 1998,
+  Automatica 34(3):379-384, with the control gain exactly 1). ``sta_gains`` gives that choice
+  (``rule='sufficient'``, ``k2 = 2 L``) or Levant's recommended ``k1 = 1.5 sqrt(L)``,
+  ``k2 = 1.1 L`` (``rule='recommended'``, Levant 1998; not covered by the sufficient
+  condition, the usual practice). The command is continuous: ``v`` is an integral, and
+  ``|phi|^(1/2) sign(phi)`` is continuous. Sampled at ``Ts`` (``v`` by forward Euler), the
+  accuracy is ``|phi| = O(Ts^2)``, ``|phi'| = O(Ts)`` (Levant 1993) instead of the ``O(Ts)``
+  band of eq. 41. With the transpose ``phi' = p - J_s J_s^T w``: a positive-definite coupling,
+  the scalar conditions are then heuristics (as eq. 13's ``eig_min`` for the sign law).
+
+* **Quasi-continuous second-order SMC** (Levant 2005, IEEE Trans. Autom. Control
+  50(11):1812-1816), on ``phi_v = e`` with a joint acceleration command (``qc2-acc-*``:
+  ``e`` has relative degree 2 with respect to ``q''``, ``e'' = J_s q'' + J_s' q' + de'/dt``,
+  eq. 4)::
+
+      w = alpha (e' + beta |e|^(1/2) sign(e)) / (|e'| + beta |e|^(1/2)),   q''_c = -J_s^# w   (H2)
+
+  continuous everywhere except at ``e = e' = 0``; ``|w| <= alpha``. ``e = e' = 0`` is reached
+  in finite time for ``alpha`` large enough given ``beta`` (Levant 2005, Theorem 1; no closed
+  form): on the ideal curve ``e' = -beta |e|^(1/2) sign(e)``, ``e'' = beta^2 / 2``, so
+  ``alpha > C + beta^2 / 2`` with ``|J_s' q' + de'/dt| <= C`` is necessary; our default
+  ``beta = sqrt(alpha)`` leaves ``alpha / 2`` for the perturbation.
+
+The laws keep state (``v`` of H1; none for H2) and need the sampling time ``ts`` of their
+calls; ``reset()`` clears it. Names and gains: :data:`HOSM_CONTROLLERS`,
+:func:`make_hosm_controller`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._validate import as_matrix, choice, positive
+from ..errors import ParameterError
+from .inverses import make_inverse
+from .surfaces import SlidingSurface
+
+__all__ = ["SuperTwistingVS", "QuasiContinuous2VS", "sta_gains", "HOSM_CONTROLLERS",
+           "make_hosm_controller"]
+
+#: Controller names -> (family, order of the command, inverse); the order is the command's
+#: (vel: q', acc: q''), as in :data:`smcvs.control.laws.CONTROLLERS`.
+HOSM_CONTROLLERS = {
+    "sta-vel-pinv": ("sta", "vel", "pinv"),
+    "sta-vel-transpose": ("sta", "vel", "transpose"),
+    "sta-acc-pinv": ("sta", "acc", "pinv"),
+    "sta-acc-transpose": ("sta", "acc", "transpose"),
+    "qc2-acc-pinv": ("qc2", "acc", "pinv"),
+    "qc2-acc-transpose": ("qc2", "acc", "transpose"),
+}
+
+
+def sta_gains(L: float, rule: str = "sufficient") -> tuple[float, float]:
+    """Super-twisting gains ``(k1, k2)`` of eq. H1 for a perturbation with ``|p'| <= L``.
+
+    Parameters
+    ----------
+    L : float
+        Bound (> 0) of the derivative of the perturbation ``p = L_f phi``, (units of phi)/s^2.
+    rule : {'sufficient', 'recommended'}
+        ``'sufficient'`` (default): ``k2 = 2 L``, ``k1 = sqrt(4 L (k2 + L) / (k2 - L))
+        = sqrt(12 L)``, Levant's sufficient condition with equality; ``'recommended'``:
+        ``k1 = 1.5 sqrt(L)``, ``k2 = 1.1 L`` (Levant 1998).
+
+    Returns
+    -------
+    tuple of float
+        ``(k1, k2)``.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When ``L`` is not a finite number > 0 or ``rule`` is unknown.
+    """
+    L = positive("L", L)
+    choice("rule", rule, ("sufficient", "recommended"))
+    if rule == "recommended":
+        return 1.5 * math.sqrt(L), 1.1 * L
+    k2 = 2.0 * L
+    return math.sqrt(4.0 * L * (k2 + L) / (k2 - L)), k2
+
+
+class _HOSMBase:
+    """Shared parts: the inverse, the ``1/c`` factor, the measurement checks."""
+
+    needs_second_order = False
+
+    def __init__(self, surface: SlidingSurface, ts: float, inverse: str, **inverse_options):
+        self.surface = surface
+        self.ts = positive("ts", ts)
+        self.inverse = inverse
+        self.inverse_option = make_inverse(inverse, **inverse_options)
+        self.u_plus_schedule = None  # no adaptive gain: kept for the loops' checks
+
+    def phi(self, m) -> np.ndarray:
+        """The sliding variable ``phi_v`` or ``phi_a`` at this measurement (eqs. 23, 29).
+
+        Parameters
+        ----------
+        m : smcvs.control.laws.Measurement
+            This step's measurement (``e_dot`` for ``phi_a``).
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            The constraint vector.
+        """
+        return self.surface.phi(m.e, m.e_dot, m.e_ddot)
+
+    def _apply(self, m, w) -> np.ndarray:
+        J = as_matrix("J", m.J, (m.e.shape[0], None))
+        return -(1.0 / self.surface.lg_scale) * (self.inverse_option(J) @ w)
+
+
+class SuperTwistingVS(_HOSMBase):
+    """Super-twisting law (eq. H1) on ``phi_v`` (velocity command) or ``phi_a`` (acceleration).
+
+    ``u = -(1/c) J_s^# (k1 |phi|^(1/2) sign(phi) - v)``, ``v_{k+1} = v_k - Ts k2 sign(phi_k)``
+    (``c = 1`` or ``Ka``, eqs. 25, 31; the structure of eqs. 21/28/34 with ``sign(phi) u+``
+    replaced by the super-twisting term).
+
+    Parameters
+    ----------
+    surface : SlidingSurface
+        ``SlidingSurface.velocity()`` or ``SlidingSurface.acceleration(Ka)``.
+    k1, k2 : float
+        Gains (> 0) of eq. H1 (:func:`sta_gains`).
+    ts : float
+        Time (s, > 0) between successive calls of :meth:`command` (the control period).
+    inverse : str
+        ``'pinv'``, ``'transpose'`` or a regularised option of
+        :func:`smcvs.control.inverses.make_inverse`.
+    **inverse_options
+        Options of that inverse.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When a gain or ``ts`` is not a finite number > 0, or the surface is the jerk one.
+    """
+
+    def __init__(self, surface: SlidingSurface, k1: float, k2: float, ts: float,
+                 inverse: str = "pinv", **inverse_options):
+        if surface.order not in ("vel", "acc"):
+            raise ParameterError("surface", surface.order, "super-twisting is built on phi_v "
+                                 "(velocity command) or phi_a (acceleration command)")
+        super().__init__(surface, ts, inverse, **inverse_options)
+        self.k1, self.k2 = positive("k1", k1), positive("k2", k2)
+        self.order = surface.order
+        self.v = None
+
+    def reset(self):
+        """Clear the integral term ``v`` (the next command starts from ``v = 0``)."""
+        self.v = None
+
+    def command(self, m) -> np.ndarray:
+        """Commanded joint velocity (``phi_v``) or acceleration (``phi_a``); advances ``v``.
+
+        Parameters
+        ----------
+        m : smcvs.control.laws.Measurement
+            This step's measurement: ``e``, ``J`` (and ``e_dot`` for ``phi_a``).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The command (rad/s or rad/s^2).
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            When a needed field is missing or ``J`` has the wrong shape.
+        smcvs.errors.SingularityError
+            With ``inverse='pinv'`` when ``J`` loses rank.
+        """
+        phi = self.phi(m)
+        if self.v is None or self.v.shape != phi.shape:
+            self.v = np.zeros_like(phi)
+        s = np.sign(phi)
+        w = self.k1 * np.sqrt(np.abs(phi)) * s - self.v
+        u = self._apply(m, w)
+        self.v = self.v - self.ts * self.k2 * s
+        return u
+
+
+class QuasiContinuous2VS(_HOSMBase):
+    """Quasi-continuous second-order law (eq. H2) on ``phi_v = e`` with an acceleration command.
+
+    ``q''_c = -J_s^# alpha (e' + beta |e|^(1/2) sign e) / (|e'| + beta |e|^(1/2))``,
+    component-wise (``0`` where ``e = e' = 0``).
+
+    Parameters
+    ----------
+    alpha : float
+        Magnitude bound (> 0) of ``w`` (units of e / s^2).
+    beta : float
+        Coefficient (> 0) of the ideal curve ``e' = -beta |e|^(1/2) sign e``, (units of e)^(1/2)/s.
+    ts : float
+        Control period (s, > 0); the law keeps no state, it is stored for the record.
+    inverse : str
+        Inverse option, as :class:`SuperTwistingVS`.
+    **inverse_options
+        Options of that inverse.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When ``alpha``, ``beta`` or ``ts`` is not a finite number > 0.
+    """
+
+    def __init__(self, alpha: float, beta: float, ts: float, inverse: str = "pinv",
+                 **inverse_options):
+        super().__init__(SlidingSurface.velocity(), ts, inverse, **inverse_options)
+        self.alpha, self.beta = positive("alpha", alpha), positive("beta", beta)
+        self.order = "acc"
+
+    def reset(self):
+        """Nothing to clear (the law is static)."""
+
+    def command(self, m) -> np.ndarray:
+        """Commanded joint acceleration (eq. H2).
+
+        Parameters
+        ----------
+        m : smcvs.control.laws.Measurement
+            This step's measurement: ``e``, ``e_dot`` and ``J``.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Joint accelerations (rad/s^2).
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            When ``e_dot`` is missing or ``J`` has the wrong shape.
+        smcvs.errors.SingularityError
+            With ``inverse='pinv'`` when ``J`` loses rank.
+        """
+        m.require("e_dot")
+        e, ed = m.e, m.e_dot
+        r = self.beta * np.sqrt(np.abs(e))
+        num = ed + r * np.sign(e)
+        den = np.abs(ed) + r
+        w = self.alpha * np.divide(num, den, out=np.zeros_like(num), where=den > 0)
+        return self._apply(m, w)
+
+
+def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
+                         inverse: str | None = None, L: float | None = None,
+                         rule: str = "sufficient", alpha: float | None = None,
+                         beta: float | None = None, **inverse_options):
+    """Build a named law of :data:`HOSM_CONTROLLERS` from a scenario's gains.
+
+    Defaults (stated, not tuned per run): super-twisting ``L = u+`` -- the paper's ``u+``
+    bounds ``||L_f phi||_1`` (eq. 22) and, on its tasks, also the perturbation's derivative:
+    on the Sec. 10 tracking task ``max |p'|`` is 0.14 (``phi_v``) and 0.18 (``phi_a``) against
+    ``u+ = 0.5``; on the Sec. 9 positioning task 0 and 0.08 against ``u+ = 1`` (measured along
+    the paper's runs) -- and ``(k1, k2) = sta_gains(L, rule)``. Quasi-continuous: the
+    command authority of the paper's acceleration law, ``alpha = u+ / Ka`` (eq. 34:
+    ``|q''| = u+/Ka`` per unit of ``J_s^+``), and ``beta = sqrt(alpha)``.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`HOSM_CONTROLLERS`.
+    Ka : float
+        ``Ka`` (s, > 0) of ``phi_a`` (eq. 29): used by ``sta-acc-*`` and by the default
+        ``alpha`` of ``qc2-acc-*``; may be None for ``sta-vel-*``.
+    u_plus : float
+        The scenario's switching gain ``u+`` (> 0), the scale of the defaults.
+    ts : float
+        Control period (s, > 0).
+    inverse : str, optional
+        Override the name's inverse.
+    L : float, optional
+        Super-twisting: bound of ``|p'|`` (default ``u_plus``).
+    rule : {'sufficient', 'recommended'}
+        Super-twisting gain rule of :func:`sta_gains`.
+    alpha, beta : float, optional
+        Quasi-continuous gains (defaults above).
+    **inverse_options
+        Options of the inverse.
+
+    Returns
+    -------
+    SuperTwistingVS or QuasiContinuous2VS
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        Unknown name, or a gain that is not a finite number > 0.
+    """
+    family, order, inv = HOSM_CONTROLLERS[choice("controller", name, HOSM_CONTROLLERS)]
+    inv = inverse or inv
+    u_plus = positive("u_plus", u_plus)
+    if family == "sta":
+        k1, k2 = sta_gains(u_plus if L is None else L, rule)
+        surface = SlidingSurface.velocity() if order == "vel" else SlidingSurface.acceleration(Ka)
+        return SuperTwistingVS(surface, k1, k2, ts, inv, **inverse_options)
+    a = (u_plus / positive("Ka", Ka)) if alpha is None else positive("alpha", alpha)
+    b = math.sqrt(a) if beta is None else positive("beta", beta)
+    return QuasiContinuous2VS(a, b, ts, inv, **inverse_options)
