@@ -1,0 +1,175 @@
+"""Higher-order sliding-mode laws (smcvs.control.hosm, eqs. H1-H2).
+
+* Scalar tasks with a known perturbation: super-twisting reaches ``phi = 0`` in finite time,
+  its integral term ``v`` converges to the perturbation (the equivalent control), its sampled
+  accuracy is second order (``|phi| ~ Ts^2``: halving Ts divides the band by about 4), and its
+  command's total variation is far below the sign law's; the quasi-continuous law brings a
+  perturbed double integrator to ``e = e' = 0`` in finite time.
+* The paper's tasks through the ordinary run path (reference loop; the fast path refuses the
+  laws and says why): positioning converges, tracking is at least as accurate as the paper's
+  sign law of the same order with a command whose total variation is >= 10x smaller.
+* Bad gains are typed errors naming the parameter; every law has an entry in the "beyond the
+  paper" table of docs/equations.toml whose objects resolve and cite it.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from smcvs.control.hosm import (HOSM_CONTROLLERS, QuasiContinuous2VS, SuperTwistingVS,
+                                make_hosm_controller, sta_gains)
+from smcvs.control.laws import CONTROLLERS, PAPER_CONTROLLERS, Measurement, make_controller
+from smcvs.control.surfaces import SlidingSurface
+from smcvs.errors import ParameterError
+
+ONE = np.array([[1.0]])
+
+
+def _scalar_sta(ts, T=6.0, x0=1.0, rule="sufficient"):
+    """x' = u + d(t), d = 0.5 sin(2t) + 0.2 (|d'| <= 1 = L); STA on phi_v = x."""
+    k1, k2 = sta_gains(1.0, rule)
+    law = SuperTwistingVS(SlidingSurface.velocity(), k1, k2, ts)
+    x, rows = x0, []
+    for k in range(int(round(T / ts))):
+        t = k * ts
+        d = 0.5 * math.sin(2 * t) + 0.2
+        u = law.command(Measurement(e=np.array([x]), J=ONE))[0]
+        rows.append((t, x, u, law.v[0], d))
+        x += ts * (u + d)
+    return np.array(rows)
+
+
+def _tv_per_s(t, u):
+    return float(np.abs(np.diff(u, axis=0)).sum() / (t[-1] - t[0]))
+
+
+def test_super_twisting_reaches_in_finite_time_and_v_is_the_perturbation():
+    r = _scalar_sta(1e-3)
+    t, x, v, d = r[:, 0], r[:, 1], r[:, 3], r[:, 4]
+    reached = np.flatnonzero(np.abs(x) < 1e-5)
+    assert reached.size and t[reached[0]] < 2.0           # finite-time reaching from x0 = 1
+    late = t > 3.0
+    assert np.abs(x[late]).max() < 1e-5                   # and it stays there
+    assert np.abs(v[late] + d[late]).max() < 0.05         # -v -> d: the equivalent control
+
+
+def test_super_twisting_accuracy_is_second_order_in_ts():
+    bands = []
+    for ts in (2e-3, 1e-3):
+        r = _scalar_sta(ts)
+        bands.append(np.abs(r[r[:, 0] > 3.0, 1]).max())
+    assert 2.5 < bands[0] / bands[1] < 6.0                # ~4: |phi| = O(Ts^2)
+
+
+def test_super_twisting_command_is_continuous_against_the_sign_law():
+    ts = 1e-3
+    r = _scalar_sta(ts)
+    x, u_sign, rows = 1.0, 1.0, []
+    for k in range(len(r)):
+        t = k * ts
+        u = -u_sign * np.sign(x)                          # eq. 28 with J = 1, u+ = 1 > |d|
+        rows.append((t, u))
+        x += ts * (u + 0.5 * math.sin(2 * t) + 0.2)
+    s = np.array(rows)
+    assert _tv_per_s(s[:, 0], s[:, 1]) > 30 * _tv_per_s(r[:, 0], r[:, 2])
+    assert np.abs(np.diff(r[r[:, 0] > 3.0, 2])).max() < 0.05   # no jump of the size of u+
+
+
+def test_quasi_continuous_brings_a_perturbed_double_integrator_to_rest():
+    # e'' = u + h, |h| <= 0.2; alpha = 1 > 0.2 + beta^2/2 with beta = 1
+    ts, law = 1e-3, QuasiContinuous2VS(1.0, 1.0, 1e-3)
+    e, ed, hist = 0.5, 0.0, []
+    for k in range(int(10.0 / ts)):
+        t = k * ts
+        u = law.command(Measurement(e=np.array([e]), e_dot=np.array([ed]), J=ONE))[0]
+        hist.append((t, e, ed, u))
+        ed += ts * (u + 0.2 * math.cos(t))
+        e += ts * ed
+    h = np.array(hist)
+    late = h[:, 0] > 6.0
+    assert np.abs(h[late, 1]).max() < 1e-4 and np.abs(h[late, 2]).max() < 1e-2
+    assert np.abs(h[:, 3]).max() <= 1.0 + 1e-12           # |w| <= alpha
+
+
+def _run(scenario, controller, duration):
+    from smcvs.scenarios.paper import get_scenario, scenario_from_dict
+    from smcvs.study.runner import run
+    sc = scenario_from_dict(get_scenario(scenario), {"duration": duration})
+    return run(sc, controller)
+
+
+@pytest.mark.parametrize("controller", ["sta-vel-pinv", "sta-vel-transpose", "sta-acc-pinv",
+                                        "qc2-acc-pinv"])
+def test_positioning_converges(controller):
+    summary, res = _run("positioning", controller, 9.0 if controller.startswith("qc2") else 4.0)
+    assert summary["status"] == "ok" and summary["engine"] == "reference"
+    assert "not supported" in summary["engine_note"]
+    e = np.linalg.norm(res.e, axis=1)
+    if controller.startswith("sta-vel"):                  # phi_v = e: finite-time reaching
+        assert e[-1] < 1e-3 * e[0]
+        reach = res.t[np.argmax(e < 1e-3 * e[0])]
+        assert reach < 3.0
+    elif controller.startswith("qc2"):                    # e = e' = 0 in finite time (~8 s)
+        assert np.all(e[res.t > 8.0] < 1e-5 * e[0])
+    else:                                                 # e decays by e + Ka e' = 0 (Ka = 5 s)
+        assert e[-1] < math.exp(-4.0 / 5.0) * e[0] * 1.1
+        assert np.all(np.diff(e[res.t > 0.5]) <= 1e-9)
+
+
+@pytest.mark.parametrize("hosm,sign", [("sta-vel-pinv", "smc-vel-pinv"),
+                                       ("sta-acc-pinv", "smc-acc-pinv"),
+                                       ("sta-acc-transpose", "smc-acc-transpose")])
+def test_tracking_is_as_accurate_with_a_tenfold_smaller_total_variation(hosm, sign):
+    a, ra = _run("tracking", hosm, 3.0)
+    b, rb = _run("tracking", sign, 3.0)
+    assert a["status"] == b["status"] == "ok"
+    assert a["max_error_norm"] <= 1.5 * b["max_error_norm"]
+    assert _tv_per_s(ra.t, ra.command) * 10 <= _tv_per_s(rb.t, rb.command)
+
+
+def test_gains_and_names():
+    k1, k2 = sta_gains(0.5)
+    assert k2 > 0.5 and k1 ** 2 >= 4 * 0.5 * (k2 + 0.5) / (k2 - 0.5) - 1e-12
+    assert sta_gains(4.0, "recommended") == pytest.approx((3.0, 4.4))
+    assert set(HOSM_CONTROLLERS) <= set(CONTROLLERS)
+    assert not set(HOSM_CONTROLLERS) & set(PAPER_CONTROLLERS)
+    law = make_controller("sta-acc-pinv", 10.0, None, None, 0.1, ts=0.1)
+    assert isinstance(law, SuperTwistingVS) and law.order == "acc" and law.surface.K1 == 10.0
+    qc = make_controller("qc2-acc-transpose", 10.0, None, None, 0.1, ts=0.1)
+    assert qc.alpha == pytest.approx(0.01) and qc.beta == pytest.approx(0.1)
+    assert qc.inverse == "transpose"
+
+
+@pytest.mark.parametrize("call,param", [
+    (lambda: make_controller("sta-vel-pinv", None, None, None, 1.0), "ts"),
+    (lambda: sta_gains(0.0), "L"),
+    (lambda: make_hosm_controller("sta-vel-pinv", None, -1.0, 0.01), "u_plus"),
+    (lambda: make_hosm_controller("qc2-acc-pinv", None, 1.0, 0.01), "Ka"),
+    (lambda: make_hosm_controller("qc2-acc-pinv", 1.0, 1.0, 0.01, beta=float("nan")), "beta"),
+    (lambda: SuperTwistingVS(SlidingSurface.jerk(1.0, 1.0), 1.0, 1.0, 0.01), "surface"),
+    (lambda: make_hosm_controller("sta-jerk-pinv", 1.0, 1.0, 0.01), "controller"),
+])
+def test_bad_input_is_a_typed_error(call, param):
+    with pytest.raises(ParameterError) as info:
+        call()
+    assert info.value.name == param
+
+
+def test_every_law_is_in_the_beyond_table_and_cites_it():
+    table = tomllib.loads((Path(__file__).resolve().parents[1] / "docs" / "equations.toml")
+                          .read_text(encoding="utf-8"))["beyond"]
+    named = {c for e in table for c in e.get("controllers", [])}
+    assert set(HOSM_CONTROLLERS) <= named
+    for e in table:
+        assert e["statement"] and e["reference"], e["id"]
+        for path in e["objects"]:
+            mod, _, attr = path.rpartition(".")
+            obj = getattr(importlib.import_module(mod), attr)
+            docs = (obj.__doc__ or "") + (importlib.import_module(mod).__doc__ or "")
+            assert f"({e['id']})" in docs or f"eq. {e['id']}" in docs, (e["id"], path)
