@@ -198,3 +198,49 @@ def test_time_must_increase_and_lengths_stay():
         ModelBasedDerivative(0.01).update([0.0], 0.0)
     assert info.value.name == "J"
     assert set(ESTIMATORS) == {"backward-euler", "levant", "kalman", "model"}
+
+
+# --- the derivative option of the multi-rate twin (Sec. 11) ------------------------------------
+
+def _twin(derivative, noise=0.25, duration=6.0, seed=0, controller="smc-acc-pinv", **extra):
+    from smcvs.study.experiment import run_experiment
+    over = {"duration": duration, "vision": "exact", "centroid_noise": noise, "seed": seed,
+            "derivative": derivative, **extra}
+    return run_experiment("experiment-positioning", controller, overrides=over)
+
+
+def test_twin_default_derivative_is_the_papers_backward_euler():
+    from smcvs.study.experiment import run_experiment
+    a, ra = run_experiment("experiment-positioning", "smc-acc-pinv",
+                           overrides={"duration": 2.0, "vision": "exact"})
+    b, rb = _twin("backward-euler", noise=0.0, duration=2.0)
+    assert np.array_equal(ra.e_dot, rb.e_dot) and np.array_equal(ra.command, rb.command)
+
+
+def test_twin_estimators_against_the_true_derivative_under_centroid_noise():
+    # e' of the true error by central differences of the recorded e_true (static target):
+    # the model-based J_s q' is far closer to it than the paper's filtered backward Euler
+    errs = {}
+    for name in ("backward-euler", "model", "kalman", "levant"):
+        s, r = _twin(name)
+        assert s["status"] == "ok"
+        et, t = r.extra["e_true"], r.t
+        true_rate = np.gradient(et, t, axis=0)
+        sel = t > 1.0
+        errs[name] = float(np.sqrt(np.mean((r.e_dot[sel] - true_rate[sel]) ** 2)))
+    assert errs["model"] < 0.2 * errs["backward-euler"], errs
+    assert errs["kalman"] < errs["backward-euler"], errs
+
+
+def test_twin_refuses_bad_derivative_options():
+    from smcvs.scenarios.experiment import experiment_from_dict, get_experiment
+    base = get_experiment("experiment-positioning")
+    with pytest.raises(ParameterError) as info:
+        experiment_from_dict(base, {"derivative": "levant", "derivative_options": {"L": -1}})
+    assert info.value.name == "L"
+    with pytest.raises(ParameterError) as info:
+        experiment_from_dict(base, {"derivative": "spline"})
+    assert info.value.name == "derivative"
+    with pytest.raises(ParameterError) as info:
+        experiment_from_dict(base, {"centroid_noise": -0.1})
+    assert info.value.name == "centroid_noise"

@@ -12,6 +12,7 @@ import tomllib
 from pathlib import Path
 
 from ._validate import MAX_RUN_BYTES
+from .control.estimators import ESTIMATORS
 from .control.laws import CONTROLLERS
 from .errors import ParameterError, SmcvsError
 
@@ -72,6 +73,12 @@ def _run(args) -> int:
         overrides["ts"] = args.ts
     if args.duration is not None:
         overrides["duration"] = args.duration
+    if args.derivative is not None:
+        if args.scenario not in EXPERIMENTS:
+            raise ParameterError("--derivative", args.derivative, "applies to the multi-rate "
+                                 "scenarios (" + ", ".join(sorted(EXPERIMENTS)) + "), where e' "
+                                 f"is estimated; {args.scenario} measures e' exactly")
+        overrides["derivative"] = args.derivative
     errors = ModelErrors.from_mapping(_parse_errors(args.error))
     out = Path(args.out)
     # everything is checked before the output folder is touched and before anything runs
@@ -197,6 +204,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="one of: " + ", ".join(list(CONTROLLERS) + list(TORQUE_CONTROLLERS)))
     r.add_argument("--adaptive", metavar="LAW", choices=sorted(ADAPTIVE_GAINS),
                    help="adaptive switching gain for an SMC: " + ", ".join(sorted(ADAPTIVE_GAINS)))
+    r.add_argument("--derivative", choices=ESTIMATORS, default=None,
+                   help="multi-rate scenarios: estimator of e' (default backward-euler, the "
+                   "paper's; levant, kalman, model: beyond the paper); options via --config "
+                   "derivative_options")
     r.add_argument("--mass-error", type=float, default=0.0, metavar="M",
                    help="torque laws: the controller's inertia is (1+M) times the true one")
     r.add_argument("--ts", type=float, help="sampling time (s)")

@@ -75,6 +75,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validate import as_vector, choice, nonnegative, positive
+from ..control.estimators import ESTIMATORS, make_estimator
 from ..control.laws import CONTROLLERS, make_controller
 from ..errors import ParameterError
 from ..robot import KukaKR6R900
@@ -90,6 +91,11 @@ __all__ = ["ExperimentScenario", "EXPERIMENTS", "get_experiment", "experiment_fr
            "build_experiment", "ExperimentSetup", "object_pose", "TASKS"]
 
 TASKS = ("pbvs-eye-in-hand", "ibvs-eye-in-hand", "pbvs-eye-to-hand")
+#: Default options of the estimators beyond the paper (pose error in m and rad, sampled at the
+#: vision period): Levant's first-order differentiator with ``L`` = 0.05 (bound of ``|e''|``;
+#: the twin's ``|e''|`` stays below 0.01 outside the target's 0.1 s ramps) and a Kalman filter
+#: with white jerk 1e-5 and a measurement noise of 2 mm / 2 mrad.
+DERIVATIVE_DEFAULTS = {"levant": {"order": 1, "L": 0.05}, "kalman": {"q": 1e-5, "r": 2e-3}}
 _ZERO6 = (0.0,) * 6
 
 
@@ -216,6 +222,17 @@ class ExperimentScenario:
     start_on_surface : bool, optional
         Start with ``q'(0) = J_s^+ (-e(0)/Ka)`` (Sec. 9.1 vii, from the true model) instead of
         at rest. Default False.
+    centroid_noise : float, optional
+        Standard deviation (px, >= 0) of i.i.d. Gaussian noise on each measured dot centroid
+        (beyond the paper, :class:`smcvs.sim.multirate.Vision`); default 0.
+    derivative : str, optional
+        Estimator of ``e'`` (``e''``): ``'backward-euler'`` after the IIR filter (Sec. 7.1,
+        11.1 vii; the default) or ``'levant'``, ``'kalman'``, ``'model'``
+        (:mod:`smcvs.control.estimators`, beyond the paper).
+    derivative_options : dict, optional
+        Options of that estimator (:func:`smcvs.control.estimators.make_estimator`); the
+        defaults of :data:`DERIVATIVE_DEFAULTS` fill the missing ones, and 'model' tracks the
+        target motion (eq. 44) when the target moves.
 
     Raises
     ------
@@ -264,6 +281,9 @@ class ExperimentScenario:
     seed: int = 0
     target_motion: str = "estimate"
     start_on_surface: bool = False
+    centroid_noise: float = 0.0
+    derivative: str = "backward-euler"
+    derivative_options: dict | None = None
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
@@ -276,7 +296,7 @@ class ExperimentScenario:
         for key in ("duration", "image_scale", "marker_side", "dot_radius", "circle_radius",
                     "circle_speed", "circle_accel", "Ka", "Kj1", "Kj2", "u_plus"):
             object.__setattr__(self, key, positive(key, getattr(self, key)))
-        for key in ("noise_sigma", "blur_sigma"):
+        for key in ("noise_sigma", "blur_sigma", "centroid_noise"):
             object.__setattr__(self, key, nonnegative(key, getattr(self, key)))
         pole = nonnegative("filter_pole", self.filter_pole)
         if pole >= 1.0:
@@ -305,6 +325,26 @@ class ExperimentScenario:
         if self.duration < self.ts:
             raise ParameterError("duration", self.duration, f"must be >= ts = {self.ts}")
         self.markers()  # dot radius vs side
+        choice("derivative", self.derivative, ESTIMATORS)
+        if self.derivative_options is not None and not isinstance(self.derivative_options, dict):
+            raise ParameterError("derivative_options", self.derivative_options,
+                                 "must be a table of estimator options")
+        make_estimator(self.derivative, self.vision_period, self.filter_pole,
+                       **self.derivative_kwargs())  # refuses bad options now
+
+    def derivative_kwargs(self) -> dict:
+        """The estimator options: ``derivative_options`` over :data:`DERIVATIVE_DEFAULTS`.
+
+        Returns
+        -------
+        dict
+            Keyword options of :func:`smcvs.control.estimators.make_estimator`.
+        """
+        out = dict(DERIVATIVE_DEFAULTS.get(self.derivative, {}))
+        if self.derivative == "model":
+            out["moving"] = self.target == "circle"
+        out.update(self.derivative_options or {})
+        return out
 
     def to_dict(self) -> dict:
         """The fields as a plain dict, as :func:`experiment_from_dict` and the results use.
@@ -369,7 +409,7 @@ class ExperimentScenario:
             ``blur_sigma`` and ``seed``.
         """
         return Vision(self.camera_parameters(), self.markers(), self.vision, self.noise_sigma,
-                      self.blur_sigma, int(self.seed))
+                      self.blur_sigma, int(self.seed), self.centroid_noise)
 
 
 _EXP_Q0 = (2.67, -1.80, 2.14, 0.79, -1.44, -0.97)

@@ -20,7 +20,10 @@ Three periodic activities on one clock, as the three threads of Sec. 11.1 ii:
   controller gets ``e`` low-passed by the first-order IIR filter of Sec. 11.1 vii (pole 0.4)
   and ``e'`` (``e''``) by backward Euler of the filtered signal (Sec. 7.1,
   :class:`~smcvs.control.derivatives.DerivativeEstimator`); the filter and derivatives are updated once per
-  new vision sample, with the vision period as their step (equal to Ts in the paper). ``J_s``
+  new vision sample, with the vision period as their step (equal to Ts in the paper);
+  ``derivative=`` selects another estimator of :mod:`smcvs.control.estimators` instead
+  (Levant's differentiator, a Kalman filter, or the model-based ``J_s q'`` from the joints at
+  the capture instant, beyond the paper). ``J_s``
   comes from the controller's own model (``task.model``, modelling errors applied as in
   :class:`~smcvs.sim.errors.ModelBelief`) at the current joint reading and the latest feature.
   Before the first vision sample arrives the command is zero (the arm stays at rest).
@@ -61,6 +64,7 @@ import numpy as np
 
 from .._validate import as_vector, choice, nonnegative, positive
 from ..control.derivatives import DerivativeEstimator
+from ..control.estimators import make_estimator
 from ..control.laws import Measurement
 from ..errors import ParameterError, SingularityError
 from ..spatial import jacobian_rate, thetau
@@ -172,6 +176,12 @@ class Vision:
         default 1.
     seed : int, optional
         Seed of the image noise (runs are deterministic); default 0.
+    centroid_noise : float, optional
+        Standard deviation (px, >= 0) of i.i.d. Gaussian noise added to each dot's measured
+        pixel coordinates (beyond the paper: a direct model of centroid noise). In
+        ``'exact'`` mode with ``centroid_noise > 0`` the pose is then estimated from the noisy
+        exact projections (IPPE + LM, no centroid-bias correction) instead of taken as the
+        true one. Default 0.
 
     Raises
     ------
@@ -186,10 +196,12 @@ class Vision:
     noise_sigma: float = 5.0
     blur_sigma: float = 1.0
     seed: int = 0
+    centroid_noise: float = 0.0
 
     def __post_init__(self):
         choice("vision", self.mode, ("image", "exact"))
         nonnegative("noise_sigma", self.noise_sigma)
+        nonnegative("centroid_noise", self.centroid_noise)
         nonnegative("blur_sigma", self.blur_sigma)
         if not isinstance(self.camera, CameraParameters):
             raise ParameterError("camera", self.camera, "must be a CameraParameters")
@@ -259,13 +271,20 @@ class VisionPipeline:
             if np.any(out):
                 raise DetectionError(f"dot(s) {list(np.flatnonzero(out))} (0-based) outside the "
                                      "image", found=int(4 - out.sum()), expected=4)
-            return uv, cMo_true
+            if v.centroid_noise == 0.0:
+                return uv, cMo_true
+            uv = uv + v.centroid_noise * self.rng.standard_normal(uv.shape)
+            self._cMo = estimate_pose(uv, cam, mk, guess=cMo_true if self._cMo is None
+                                      else self._cMo, centroid_correction=False)
+            return uv, self._cMo
         img = render_image(cam, cMo_true, mk, blur_sigma=v.blur_sigma,
                            noise_sigma=v.noise_sigma, rng=self.rng)
         if self._cMo is None:
             uv = self.tracker.initialize(img, guess=dot_centroids(cam, cMo_true, mk))
         else:
             uv = self.tracker.track(img)
+        if v.centroid_noise > 0.0:
+            uv = uv + v.centroid_noise * self.rng.standard_normal(uv.shape)
         self._cMo = estimate_pose(uv, cam, mk, guess=self._cMo)
         return uv, self._cMo
 
@@ -287,6 +306,7 @@ class _Sample:
     e: np.ndarray
     q: np.ndarray
     cMo: np.ndarray
+    qd: np.ndarray | None = None
 
 
 def _integrate(order, u, q_c, qd_c, qdd_c, dt):
@@ -333,6 +353,11 @@ class MultirateLoop(ClosedLoop):
         Initial joint velocities.
     record_server : bool
         Also record every server tick.
+    derivative : str, optional
+        Estimator of ``e'`` and ``e''``: ``'backward-euler'`` (the paper's, default) or a
+        name of :data:`smcvs.control.estimators.ESTIMATORS`.
+    derivative_options : dict, optional
+        Options of :func:`smcvs.control.estimators.make_estimator` (``L``, ``q``, ...).
 
     Raises
     ------
@@ -343,7 +368,8 @@ class MultirateLoop(ClosedLoop):
     def __init__(self, controller, task, q0, duration: float, timing: Timing | None = None,
                  vision: Vision | None = None, errors: ModelErrors | None = None,
                  filter_pole: float | None = 0.4, progress=None, speed_factor: float = 2.0,
-                 min_sigma_ratio: float = 1e-6, qd0=None, record_server: bool = False):
+                 min_sigma_ratio: float = 1e-6, qd0=None, record_server: bool = False,
+                 derivative: str = "backward-euler", derivative_options: dict | None = None):
         timing = timing or Timing()
         if not isinstance(timing, Timing):
             raise ParameterError("timing", timing, "must be a Timing")
@@ -375,7 +401,12 @@ class MultirateLoop(ClosedLoop):
         self.qdd = np.zeros(n)
         self.q_c, self.qd_c, self.qdd_c = q.copy(), self.qd.copy(), np.zeros(n)
         self.u = np.zeros(n)
-        self.est_e = DerivativeEstimator(timing.vision, filter_pole)
+        self.derivative = derivative
+        if derivative == "backward-euler" and not derivative_options:
+            self.est_e = DerivativeEstimator(timing.vision, filter_pole)  # the paper's path
+        else:
+            self.est_e = make_estimator(derivative, timing.vision, filter_pole,
+                                        **(derivative_options or {}))
         self.est_q = DerivativeEstimator(timing.vision, filter_pole)
         self.pending: deque = deque()
         self.latest = None
@@ -417,7 +448,14 @@ class MultirateLoop(ClosedLoop):
                 return stop
         while self.pending and self.pending[0][0] <= i:
             self.latest = latest = self.pending.popleft()[1]
-            ef, ed, edd = self.est_e.update(latest.e)
+            if self.derivative == "backward-euler":
+                ef, ed, edd = self.est_e.update(latest.e)
+            elif self.derivative == "model":  # J_s q' at the capture instant (eq. 2)
+                ef, ed, edd = self.est_e.update(latest.e, latest.t,
+                                                J=self.jacobian(latest.q, latest.feature),
+                                                q_dot=latest.qd)
+            else:
+                ef, ed, edd = self.est_e.update(latest.e, latest.t)
             _, qdf, qddf = self.est_q.update(latest.q)
             self.filt = (ef, ed, edd, qdf, qddf)
         # --- control thread
@@ -444,8 +482,9 @@ class MultirateLoop(ClosedLoop):
             return Stop("tracking-lost", f"vision at t = {t:.3f} s: {exc}")
         self._in_a_row = 0
         self._e_meas = task.error(feat)
-        self.pending.append((i + self.nd, _Sample(t, feat, self._e_meas, self.q.copy(), cMo_est)))
-        if vision.mode == "image":
+        self.pending.append((i + self.nd, _Sample(t, feat, self._e_meas, self.q.copy(), cMo_est,
+                                                  self.qd.copy())))
+        if vision.mode == "image" or vision.centroid_noise > 0.0:
             self.vision_rec.append(t=t, uv=uv,
                                    uv_true=_project(vision.camera, vision.markers.points, cMo_true),
                                    pose_error=pose_error(cMo_est, cMo_true))
@@ -479,7 +518,8 @@ class MultirateLoop(ClosedLoop):
         lowlevel = self.lowlevel
         self.u = np.asarray(u_new if lowlevel is None else lowlevel(u_new), dtype=float)
         fm, vision = self._f_moving, self.vision
-        exact_now = vision.mode == "exact" and is_v and self.nd == 0
+        exact_now = (vision.mode == "exact" and vision.centroid_noise == 0.0 and is_v
+                     and self.nd == 0)
         self.control_rec.append(
             t=t, q=q.copy(), qd=self.qd.copy(), qdd=self.qdd.copy(),
             camera=np.concatenate((fm[:3, 3], thetau(fm[:3, :3]))),
@@ -543,7 +583,9 @@ def simulate_multirate(controller, task, q0, duration: float, timing: Timing | N
                        vision: Vision | None = None, errors: ModelErrors | None = None,
                        filter_pole: float | None = 0.4, progress=None,
                        speed_factor: float = 2.0, min_sigma_ratio: float = 1e-6,
-                       qd0=None, record_server: bool = False) -> SimResult:
+                       qd0=None, record_server: bool = False,
+                       derivative: str = "backward-euler",
+                       derivative_options: dict | None = None) -> SimResult:
     """Run the multi-rate closed loop for ``duration`` seconds from rest at ``q0``.
 
     Parameters
@@ -575,6 +617,12 @@ def simulate_multirate(controller, task, q0, duration: float, timing: Timing | N
     record_server : bool
         Also record, at every server tick, ``server_t``, the held command ``server_u`` and the
         commanded and true joint positions ``server_q_c``, ``server_q`` (for timing checks).
+    derivative : str, optional
+        Estimator of ``e'`` (``e''``): ``'backward-euler'`` (Sec. 7.1, the default, the
+        paper's numbers), ``'levant'``, ``'kalman'`` or ``'model'``
+        (:mod:`smcvs.control.estimators`).
+    derivative_options : dict, optional
+        Options of :func:`smcvs.control.estimators.make_estimator`.
 
     Returns
     -------
@@ -590,4 +638,5 @@ def simulate_multirate(controller, task, q0, duration: float, timing: Timing | N
         active error, or a feed-forward of the target motion is asked of a second-order law.
     """
     return MultirateLoop(controller, task, q0, duration, timing, vision, errors, filter_pole,
-                         progress, speed_factor, min_sigma_ratio, qd0, record_server).run()
+                         progress, speed_factor, min_sigma_ratio, qd0, record_server,
+                         derivative, derivative_options).run()

@@ -188,7 +188,8 @@ def run_experiment(name: str, controller: str, errors=None, overrides: dict | No
     setup = build_experiment(sc, controller, robot=robot, errors=_errors(errors))
     result = simulate_multirate(setup.controller, setup.task, setup.q0, sc.duration,
                                 setup.timing, setup.vision, setup.errors, sc.filter_pole,
-                                progress=progress, qd0=setup.qd0)
+                                progress=progress, qd0=setup.qd0, derivative=sc.derivative,
+                                derivative_options=sc.derivative_kwargs())
     summary = summarize_experiment(result, setup, robot)
     if out is not None:
         def draw(folder):  # into the run folder's staging area: committed with the run
