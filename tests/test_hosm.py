@@ -161,6 +161,14 @@ def test_bad_input_is_a_typed_error(call, param):
     assert info.value.name == param
 
 
+def test_an_adaptive_gain_is_refused_not_ignored():
+    from smcvs.control.adaptive import attach
+    law = make_controller("sta-acc-pinv", 10.0, None, None, 0.1, ts=0.1)
+    with pytest.raises(ParameterError) as info:
+        attach(law, lambda phi: 1.0)
+    assert info.value.name == "law"
+
+
 def test_every_law_is_in_the_beyond_table_and_cites_it():
     table = tomllib.loads((Path(__file__).resolve().parents[1] / "docs" / "equations.toml")
                           .read_text(encoding="utf-8"))["beyond"]

@@ -110,7 +110,8 @@ class _HOSMBase:
         self.ts = positive("ts", ts)
         self.inverse = inverse
         self.inverse_option = make_inverse(inverse, **inverse_options)
-        self.u_plus_schedule = None  # no adaptive gain: kept for the loops' checks
+        # no ``u_plus_schedule`` hook: an adaptive switching gain cannot be attached
+        # (smcvs.control.adaptive.attach refuses the law instead of ignoring the gain)
 
     def phi(self, m) -> np.ndarray:
         """The sliding variable ``phi_v`` or ``phi_a`` at this measurement (eqs. 23, 29).
