@@ -244,3 +244,23 @@ def test_twin_refuses_bad_derivative_options():
     with pytest.raises(ParameterError) as info:
         experiment_from_dict(base, {"centroid_noise": -0.1})
     assert info.value.name == "centroid_noise"
+
+
+def test_servo_controller_takes_the_derivative_option():
+    # smcvs servo's controller (the RSI path): 'model' gives e' = J_s q' from the joints given
+    from smcvs.control.estimators import ModelBasedDerivative
+    from smcvs.scenarios.servo import build_rsi_setup
+    setup = build_rsi_setup("experiment-positioning", "smc-acc-pinv",
+                            overrides={"derivative": "model"})
+    ctrl = setup.controller
+    assert isinstance(ctrl.estimator, ModelBasedDerivative)
+    q = np.array(setup.q_start)
+    qd = np.array([0.01, -0.02, 0.01, 0.0, 0.02, -0.01])
+    ctrl.reset(q, 0.0)
+    ctrl.step(q, qd, 0.0, setup.pose_source.measure(q, 0.0))
+    from smcvs.vision.pbvs import FeaturePBVS
+    from smcvs.spatial import inv
+    feat = FeaturePBVS(ctrl.csMo @ inv(setup.pose_source.measure(q, 0.0)))
+    assert np.allclose(ctrl._derivs[1], ctrl.task.jacobian(q, feature=feat) @ qd)
+    paper = build_rsi_setup("experiment-positioning", "smc-acc-pinv").controller
+    assert paper.estimator is None                      # the paper's backward Euler

@@ -37,6 +37,7 @@ import numpy as np
 
 from .._validate import choice, positive
 from ..control.derivatives import DerivativeEstimator
+from ..control.estimators import make_estimator
 from ..control.laws import ContinuousVS, Measurement, make_controller
 from ..errors import ParameterError
 from ..spatial import inv, pose_to_matrix
@@ -114,18 +115,30 @@ class PBVSServoController:
         ``dt`` apart the pole used is ``pole ** (dt / ts)``, the same time constant).
     pole : float, optional
         Pole of the first-order IIR filter on the feature error (Sec. 11.1 vii). Default 0.4.
+    derivative : str, optional
+        ``'backward-euler'`` (the paper's, default) or an estimator of
+        :mod:`smcvs.control.estimators` (``'levant'``, ``'kalman'``: the sample times are
+        their steps; ``'model'``: ``J_s q'`` with the joints of the step), beyond the paper.
+    derivative_options : dict, optional
+        Options of :func:`smcvs.control.estimators.make_estimator`.
 
     Raises
     ------
     smcvs.errors.ParameterError
-        If ``ts`` is not positive or ``pole`` is not in [0, 1).
+        If ``ts`` is not positive, ``pole`` is not in [0, 1), or the estimator or one of its
+        options is invalid.
     """
 
-    def __init__(self, controller, task: PBVSTask, csMo, ts: float, pole: float = 0.4):
+    def __init__(self, controller, task: PBVSTask, csMo, ts: float, pole: float = 0.4,
+                 derivative: str = "backward-euler", derivative_options: dict | None = None):
         self.controller, self.task, self.csMo = controller, task, np.asarray(csMo)
         self.ts = positive("ts", ts)
         self.pole = float(pole)
         self.deriv = DerivativeEstimator(self.ts, pole)
+        self.derivative = derivative
+        self.estimator = (None if derivative == "backward-euler" and not derivative_options
+                          else make_estimator(derivative, self.ts, pole,
+                                              **(derivative_options or {})))
         self._jdot = isinstance(controller, ContinuousVS) and controller.order == "acc"
         self.reset(None, 0.0)
 
@@ -143,6 +156,8 @@ class PBVSServoController:
             The start time (s); not used.
         """
         self.deriv.reset()
+        if self.estimator is not None:
+            self.estimator.reset()
         self.qdd = np.zeros(self.task.robot.n)
         self.qd_prev = None
         self.t_prev = None
@@ -150,9 +165,14 @@ class PBVSServoController:
         self._t_sample = None
         self._derivs = None
 
-    def _derivatives(self, e, t_sample):
+    def _derivatives(self, e, t_sample, J=None, qd=None):
         """``(e, e', e'')`` of the filtered error, updated once per new sample."""
         if self._derivs is not None and t_sample <= self._t_sample:
+            return self._derivs
+        if self.estimator is not None:  # beyond the paper: its own time steps
+            kw = {"J": J, "q_dot": qd} if self.derivative == "model" else {}
+            self._t_sample = t_sample
+            self._derivs = self.estimator.update(e, t_sample, **kw)
             return self._derivs
         if self._t_sample is not None:
             dt = t_sample - self._t_sample
@@ -206,9 +226,9 @@ class PBVSServoController:
             self.qdd = self.qdd + dt * self.u_prev
         qdd_meas = self.qdd if self.qd_prev is None else (qd - self.qd_prev) / dt
         feat = FeaturePBVS(self.csMo @ inv(np.asarray(cMo, dtype=float)))
-        e, e_dot, e_ddot = self._derivatives(feat.error(), float(t if t_measurement is None
-                                                                   else t_measurement))
         J = self.task.jacobian(q, feature=feat)
+        e, e_dot, e_ddot = self._derivatives(feat.error(), float(t if t_measurement is None
+                                                                   else t_measurement), J, qd)
         jdq = (self.task.jdot_qdot(q, qd, inv(feat.csMc) @ self.task.camera_pose(q))
                if self._jdot else None)
         m = Measurement(e=e, J=J, e_dot=e_dot, e_ddot=e_ddot, q_dot=qd, q_ddot=qdd_meas,
@@ -310,7 +330,9 @@ def _experiment_setup(name: str, controller: str, ts: float, vision_period: floa
         raise ParameterError("task", sc.task, "smcvs servo runs the eye-in-hand PBVS task")
     task = build_task(sc)
     law = make_controller(controller, sc.Ka, sc.Kj1, sc.Kj2, sc.u_plus, target_motion="estimate")
-    ctrl = PBVSServoController(law, task.pbvs, task.csMo, ts, pole=sc.filter_pole)
+    ctrl = PBVSServoController(law, task.pbvs, task.csMo, ts, pole=sc.filter_pole,
+                               derivative=sc.derivative,
+                               derivative_options=sc.derivative_kwargs())
     camera = SimulatedCamera(task.pbvs, task.target)
     return ServoSetup(ctrl, pose_source=camera, control_period=ts, vision_period=vision_period,
                       q_start=np.array(sc.q0), name=f"{name}/{controller}",
