@@ -61,3 +61,14 @@ def test_quick_study_writes_its_json(tmp_path):
     saved = json.loads((tmp_path / "beyond.json").read_text())
     assert saved["holds_somewhere"] == res["holds_somewhere"]
     assert {"sec10", "twin", "must_hold"} <= set(saved)
+
+
+def test_robustness_rows_apply_the_x3_rule():
+    from smcvs.study.beyond import robustness_rows
+    res = [{"law": "a", "case": "ideal", "status": "ok", "max_error_norm": 1e-3},
+           {"law": "a", "case": "dh", "status": "ok", "max_error_norm": 2.9e-3},
+           {"law": "a", "case": "joint", "status": "ok", "max_error_norm": 3.1e-3},
+           {"law": "a", "case": "camera", "status": "left-workspace", "max_error_norm": 1e-3}]
+    rows = {r["case"]: r for r in robustness_rows(res)}
+    assert rows["dh"]["holds"] and not rows["joint"]["holds"] and not rows["camera"]["holds"]
+    assert rows["joint"]["ratio"] == pytest.approx(3.1)

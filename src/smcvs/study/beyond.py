@@ -25,6 +25,11 @@ the metrics of one run (:func:`run_metrics`):
 * ``reaching_time``: the first time after which the true ``||e||`` stays below
   ``1.2 x`` its steady-window maximum (s).
 
+and, on the Sec. 10 task, the robustness of every higher-order law (:func:`robustness_rows`):
+its max ``||e||`` under each modelling error of Sec. 10.3 alone at the paper's magnitudes
+(:data:`smcvs.study.robustness.CASES`) against its error-free run, the issue-16 must-hold
+"within x3".
+
 An ensemble is summarised per metric as ``[median, min, max]`` over the seeds. The issue-16
 must-hold "a higher-order law reduces the command's total variation at least tenfold against
 the paper's sign law of the same order at equal or better accuracy (max e_T within 1.5x)" is
@@ -45,7 +50,7 @@ import numpy as np
 
 from .._io import write_json
 
-__all__ = ["beyond_study", "run_metrics", "must_hold_rows", "NOISE_PX", "TWIN_LAWS",
+__all__ = ["beyond_study", "run_metrics", "must_hold_rows", "robustness_rows", "NOISE_PX", "TWIN_LAWS",
            "SEC10_PAIRS", "ESTIMATOR_NAMES", "STEADY_FROM"]
 
 #: Centroid noise levels of the twin (px).
@@ -184,8 +189,45 @@ def must_hold_rows(sec10: dict, twin: dict) -> list[dict]:
     return rows
 
 
+def _robust_job(job) -> dict:
+    from ..scenarios.paper import get_scenario, scenario_from_dict
+    from ..sim.errors import ModelErrors
+    from .runner import run
+    over = {} if job["duration"] is None else {"duration": job["duration"]}
+    sc = scenario_from_dict(get_scenario("tracking"), over)
+    summary, _ = run(sc, job["law"], errors=ModelErrors.from_mapping(job["errors"]))
+    return {**job, "status": summary["status"], "max_error_norm": summary["max_error_norm"]}
+
+
+def robustness_rows(results) -> list[dict]:
+    """Max ``||e||`` under each Sec. 10.3 error against the law's error-free run (x3 rule).
+
+    Parameters
+    ----------
+    results : list of dict
+        ``_robust_job`` outputs: ``law``, ``case``, ``status``, ``max_error_norm``.
+
+    Returns
+    -------
+    list of dict
+        One row per law and error case: ``law``, ``case``, ``max_error_norm``, ``ideal``,
+        ``ratio`` and ``holds`` (status ok and ratio <= 3).
+    """
+    ideal = {r["law"]: r for r in results if r["case"] == "ideal"}
+    rows = []
+    for r in results:
+        if r["case"] == "ideal" or r["law"] not in ideal:
+            continue
+        i = ideal[r["law"]]
+        ratio = r["max_error_norm"] / i["max_error_norm"] if i["max_error_norm"] > 0 else math.inf
+        rows.append({"law": r["law"], "case": r["case"], "max_error_norm": r["max_error_norm"],
+                     "ideal": i["max_error_norm"], "ratio": ratio,
+                     "holds": bool(r["status"] == i["status"] == "ok" and ratio <= 3.0)})
+    return rows
+
+
 def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
-                 noise=NOISE_PX, log=None) -> dict:
+                 noise=NOISE_PX, log=None, robustness: bool = True) -> dict:
     """Run the study and write ``out/beyond.json`` (see the module notes).
 
     Parameters
@@ -202,6 +244,8 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
         Centroid noise levels (px).
     log : callable, optional
         ``log(message)`` for progress.
+    robustness : bool
+        Also run the Sec. 10.3 robustness check of the higher-order laws (default True).
 
     Returns
     -------
@@ -223,6 +267,10 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
     t0 = time.perf_counter()
     laws10 = sorted({x for pair in SEC10_PAIRS for x in pair})
     jobs10 = [{"law": law, "duration": d10} for law in laws10]
+    from .robustness import CASES
+    hosm_laws = [p[0] for p in SEC10_PAIRS]
+    jobs_rb = [{"law": law, "case": case, "errors": errs, "duration": d10}
+               for law in hosm_laws for case, errs in CASES.items()] if robustness else []
     jobs_tw = [{"law": law, "estimator": est, "sigma": s, "seed": seed, "duration": dtw}
                for s in noise for law in TWIN_LAWS for est in ESTIMATOR_NAMES
                for seed in (range(1) if s == 0.0 else range(seeds))]
@@ -230,6 +278,7 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
         with ProcessPoolExecutor(max_workers=workers) as pool:
             r10 = list(pool.map(_sec10_job, jobs10))
             rtw = list(pool.map(_twin_job, jobs_tw, chunksize=4))
+            rrb = list(pool.map(_robust_job, jobs_rb))
     else:
         r10 = []
         for j in jobs10:
@@ -241,6 +290,11 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
             rtw.append(_twin_job(j))
             if log and i % 10 == 0:
                 log(f"twin {i + 1}/{len(jobs_tw)}")
+        rrb = []
+        for i, j in enumerate(jobs_rb):
+            rrb.append(_robust_job(j))
+            if log and i % 10 == 0:
+                log(f"robustness {i + 1}/{len(jobs_rb)}")
     sec10 = {r["law"]: r for r in r10}
     groups: dict = {}
     for r in rtw:
@@ -249,6 +303,7 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
             "reaching_time", "pose_rotation_noise")
     twin = {k: _summarise(v, keys) for k, v in groups.items()}
     rows = must_hold_rows(sec10, twin)
+    robust = robustness_rows(rrb)
     result = {
         "what": "issue 16: higher-order sliding modes and derivative estimators vs the sign law",
         "quick": quick, "seeds": seeds, "noise_px": list(noise),
@@ -264,6 +319,9 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
                                f"least {TV_FACTOR:g}x against the paper's sign law of the same "
                                f"order at equal or better accuracy (max e_T within "
                                f"{ACCURACY_FACTOR:g}x)",
+        "robustness": robust,
+        "robustness_holds": {law: all(r["holds"] for r in robust if r["law"] == law)
+                             for law in hosm_laws} if robust else {},
         "holds_somewhere": {task: any(r["holds"] for r in rows if r["task"] == task)
                             for task in ("sec10-tracking", "twin-tracking")},
         "wall_time": time.perf_counter() - t0,
