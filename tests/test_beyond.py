@@ -34,10 +34,10 @@ def test_must_hold_judges_each_pair_with_its_numbers():
     sec10 = {"smc-vel-pinv": _sec10(100.0, 1e-3), "sta-vel-pinv": _sec10(5.0, 1.4e-3),
              "smc-acc-pinv": _sec10(100.0, 1e-3), "sta-acc-pinv": _sec10(11.0, 1e-4),
              "qc2-acc-pinv": _sec10(5.0, 2e-3)}
-    twin = {"smc-acc-pinv|model|0.25": {"tv_per_s": [2.0, 1, 3], "e_T": [0.01, 0, 1],
-                                         "statuses": ["ok"]},
-            "sta-acc-pinv|model|0.25": {"tv_per_s": [0.1, 0, 1], "e_T": [0.02, 0, 1],
-                                         "statuses": ["ok"]}}
+    twin = {"experiment-tracking|smc-acc-pinv|model|0.25":
+            {"tv_per_s": [2.0, 1, 3], "e_T": [0.01, 0, 1], "statuses": ["ok"]},
+            "experiment-tracking|sta-acc-pinv|model|0.25":
+            {"tv_per_s": [0.1, 0, 1], "e_T": [0.02, 0, 1], "statuses": ["ok"]}}
     rows = {(r["task"], r["law"], r["estimator"]): r for r in must_hold_rows(sec10, twin)}
     assert rows[("sec10-tracking", "sta-vel-pinv", "exact")]["holds"]          # 20x, 1.4x
     assert not rows[("sec10-tracking", "sta-acc-pinv", "exact")]["holds"]      # 9.1x only
@@ -48,7 +48,8 @@ def test_must_hold_judges_each_pair_with_its_numbers():
 
 
 @pytest.mark.parametrize("kwargs,param", [({"seeds": 0}, "seeds"), ({"workers": 0}, "workers"),
-                                          ({"noise": (-0.1,)}, "noise")])
+                                          ({"noise": (-0.1,)}, "noise"),
+                                          ({"twin_scenarios": ("x",)}, "twin_scenarios")])
 def test_bad_input(kwargs, param, tmp_path):
     with pytest.raises(ParameterError) as info:
         beyond_study(tmp_path, **kwargs)

@@ -1,4 +1,4 @@
-"""Derivative estimators for ``e'`` and ``e''`` beside the paper's backward Euler (beyond the paper).
+"""Derivative estimators of ``e'`` and ``e''`` beside the paper's backward Euler (beyond it).
 
 The paper differentiates the IIR-filtered pose signal by backward Euler (Sec. 7.1, Sec. 11.1 vii;
 :class:`smcvs.control.derivatives.DerivativeEstimator`), and the derivative enters the sliding

@@ -1,4 +1,4 @@
-"""Higher-order sliding-mode visual-servoing laws on the paper's sliding variables (beyond the paper).
+"""Higher-order sliding-mode visual-servoing laws on the paper's sliding variables (beyond it).
 
 The paper's laws (eqs. 12, 21; 27-28, 33-34) apply ``sign(phi)`` to the command itself: the
 command switches at the sampling rate with amplitude ``u+`` (the chattering of eq. 41). Two

@@ -6,7 +6,8 @@
   part there), the paper's sign laws ``smc-vel-*``, ``smc-acc-*`` against the higher-order laws
   of :mod:`smcvs.control.hosm` of the same command order (``sta-vel-*``; ``sta-acc-*``,
   ``qc2-acc-*``), with ``J^+`` and ``J^T``;
-* on the **Sec. 11 twin** (``experiment-tracking``, the multi-rate loop at the paper's camera
+* on the **Sec. 11 twin** (``experiment-tracking`` and ``experiment-positioning``,
+  :data:`TWIN_SCENARIOS`; the multi-rate loop at the paper's camera
   and rates, exact dot projections plus i.i.d. Gaussian centroid noise of sigma px, the pose by
   IPPE + LM), the acceleration laws ``smc-acc-pinv`` (the paper's), ``sta-acc-pinv`` and
   ``qc2-acc-pinv`` x the estimators ``backward-euler`` (the paper's, IIR pole 0.4), ``levant``,
@@ -50,9 +51,12 @@ import numpy as np
 
 from .._io import write_json
 
-__all__ = ["beyond_study", "run_metrics", "must_hold_rows", "robustness_rows", "NOISE_PX", "TWIN_LAWS",
+__all__ = ["beyond_study", "run_metrics", "must_hold_rows", "robustness_rows", "NOISE_PX",
+           "TWIN_SCENARIOS", "TWIN_LAWS",
            "SEC10_PAIRS", "ESTIMATOR_NAMES", "STEADY_FROM"]
 
+#: The twin's scenarios (Sec. 11.1 ix tracking, viii positioning).
+TWIN_SCENARIOS = ("experiment-tracking", "experiment-positioning")
 #: Centroid noise levels of the twin (px).
 NOISE_PX = (0.0, 0.25, 0.5)
 #: The twin's laws: the paper's acceleration SMC and the higher-order laws of the same order.
@@ -128,7 +132,7 @@ def _twin_job(job) -> dict:
             "derivative": job["estimator"]}
     if job["duration"] is not None:
         over["duration"] = job["duration"]
-    summary, res = run_experiment("experiment-tracking", job["law"], overrides=over)
+    summary, res = run_experiment(job["scenario"], job["law"], overrides=over)
     m = run_metrics(res.t, res.extra["e_true"], res.command, STEADY_FROM["twin"], res.e)
     return {**job, **m, "status": summary["status"],
             "pose_rotation_noise": summary["pose_estimation_error"]["rotation_std"]}
@@ -152,7 +156,7 @@ def must_hold_rows(sec10: dict, twin: dict) -> list[dict]:
     sec10 : dict
         ``{law: metrics}`` of the Sec. 10 runs.
     twin : dict
-        ``{"law|estimator|sigma": summary}`` of the twin ensembles.
+        ``{"scenario|law|estimator|sigma": summary}`` of the twin ensembles.
 
     Returns
     -------
@@ -173,15 +177,16 @@ def must_hold_rows(sec10: dict, twin: dict) -> list[dict]:
                      "holds": bool(a["status"] == b["status"] == "ok" and tv_ratio >= TV_FACTOR
                                    and e_ratio <= ACCURACY_FACTOR)})
     for key, s in twin.items():
-        law, est, sigma = key.split("|")
+        scen, law, est, sigma = key.split("|")
         if law == "smc-acc-pinv":
             continue
-        b = twin.get(f"smc-acc-pinv|{est}|{sigma}")
+        b = twin.get(f"{scen}|smc-acc-pinv|{est}|{sigma}")
         if b is None:
             continue
         tv_ratio = b["tv_per_s"][0] / s["tv_per_s"][0] if s["tv_per_s"][0] > 0 else math.inf
         e_ratio = s["e_T"][0] / b["e_T"][0] if b["e_T"][0] > 0 else math.inf
-        rows.append({"task": "twin-tracking", "law": law, "sign_law": "smc-acc-pinv",
+        rows.append({"task": "twin-" + scen.split("-", 1)[1], "law": law,
+                     "sign_law": "smc-acc-pinv",
                      "estimator": est, "sigma": float(sigma), "tv_ratio": tv_ratio,
                      "eT_ratio": e_ratio,
                      "holds": bool(s["statuses"] == b["statuses"] == ["ok"]
@@ -227,7 +232,8 @@ def robustness_rows(results) -> list[dict]:
 
 
 def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
-                 noise=NOISE_PX, log=None, robustness: bool = True) -> dict:
+                 noise=NOISE_PX, log=None, robustness: bool = True,
+                 twin_scenarios=TWIN_SCENARIOS) -> dict:
     """Run the study and write ``out/beyond.json`` (see the module notes).
 
     Parameters
@@ -246,11 +252,14 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
         ``log(message)`` for progress.
     robustness : bool
         Also run the Sec. 10.3 robustness check of the higher-order laws (default True).
+    twin_scenarios : sequence of str
+        Twin scenarios to run (default :data:`TWIN_SCENARIOS`).
 
     Returns
     -------
     dict
-        ``sec10`` (law -> metrics), ``twin`` ("law|estimator|sigma" -> ``[median, min, max]``
+        ``sec10`` (law -> metrics), ``twin`` ("scenario|law|estimator|sigma" ->
+        ``[median, min, max]``
         per metric), ``must_hold`` (:func:`must_hold_rows`), ``holds_somewhere`` and the
         conditions.
     """
@@ -271,8 +280,13 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
     hosm_laws = [p[0] for p in SEC10_PAIRS]
     jobs_rb = [{"law": law, "case": case, "errors": errs, "duration": d10}
                for law in hosm_laws for case, errs in CASES.items()] if robustness else []
-    jobs_tw = [{"law": law, "estimator": est, "sigma": s, "seed": seed, "duration": dtw}
-               for s in noise for law in TWIN_LAWS for est in ESTIMATOR_NAMES
+    for scen in twin_scenarios:
+        if scen not in TWIN_SCENARIOS:
+            raise ParameterError("twin_scenarios", scen, f"must be in {TWIN_SCENARIOS}")
+    jobs_tw = [{"scenario": scen, "law": law, "estimator": est, "sigma": s, "seed": seed,
+                "duration": dtw}
+               for scen in twin_scenarios for s in noise for law in TWIN_LAWS
+               for est in ESTIMATOR_NAMES
                for seed in (range(1) if s == 0.0 else range(seeds))]
     if workers > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
@@ -298,7 +312,8 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
     sec10 = {r["law"]: r for r in r10}
     groups: dict = {}
     for r in rtw:
-        groups.setdefault(f"{r['law']}|{r['estimator']}|{r['sigma']:g}", []).append(r)
+        groups.setdefault(f"{r['scenario']}|{r['law']}|{r['estimator']}|{r['sigma']:g}",
+                          []).append(r)
     keys = ("e_T", "e_R", "e_T_all", "e_R_all", "e_T_meas", "e_R_meas", "tv_per_s",
             "reaching_time", "pose_rotation_noise")
     twin = {k: _summarise(v, keys) for k, v in groups.items()}
@@ -309,7 +324,7 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
         "quick": quick, "seeds": seeds, "noise_px": list(noise),
         "conditions": {"sec10": "tracking scenario (Sec. 10.1), reference loop, exact "
                                 "measurements" + (f", {d10} s" if d10 else ""),
-                       "twin": "experiment-tracking (Sec. 11.1), exact dot projections + "
+                       "twin": ", ".join(twin_scenarios) + " (Sec. 11.1), exact dot projections + "
                                "Gaussian centroid noise, IPPE + LM pose" +
                                (f", {dtw} s" if dtw else ", 60 s"),
                        "steady_from_s": STEADY_FROM,
@@ -323,7 +338,8 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
         "robustness_holds": {law: all(r["holds"] for r in robust if r["law"] == law)
                              for law in hosm_laws} if robust else {},
         "holds_somewhere": {task: any(r["holds"] for r in rows if r["task"] == task)
-                            for task in ("sec10-tracking", "twin-tracking")},
+                            for task in ("sec10-tracking", "twin-tracking",
+                                         "twin-positioning")},
         "wall_time": time.perf_counter() - t0,
     }
     out = Path(out)
