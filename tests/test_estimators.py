@@ -1,13 +1,16 @@
 """Derivative estimators (smcvs.control.estimators) against closed forms and finite differences.
 
-* Levant's discrete differentiator (eq. D1): the exact derivatives of a polynomial of degree
-  <= n are a fixed point; from a cold start it converges on a polynomial to within its
-  eq. D2 bound ``~ L tau^(n+1-j)``; on a noisy sine its error falls with the noise bound eps as
-  ``eps^((n+1-j)/(n+1))`` (log-log slopes within 0.2 of the theory).
+* Levant's discrete differentiator (eq. D1): started at the exact derivatives of a polynomial
+  of degree <= n (the scheme's fixed point) it stays within the discrete accuracy
+  ``mu_j L tau^(n+1-j)`` (a rounding-level sigma flips sign(sigma): not bit-exact); from a cold
+  start it converges on a polynomial to within that eq. D2 bound; on a noisy sine its error
+  falls with the noise bound eps as ``eps^((n+1-j)/(n+1))`` (log-log slopes within 0.2).
 * The constant-acceleration Kalman filter (eq. K1): exact on a noise-free constant-acceleration
   signal, and its steady covariance matches the empirical error on a noisy one.
 * The model-based derivative: ``J_s q'`` of a real PBVS task against a central difference of
-  the true error along a joint motion.
+  the true error along a joint motion; its eq. 44 target-motion estimate on a drifting target.
+* The ``derivative=`` option of the multi-rate twin (default unchanged; the model-based
+  derivative far closer to the true e' under centroid noise) and of smcvs servo's controller.
 * The paper's default is unchanged: 'backward-euler' gives the numbers of DerivativeEstimator.
 """
 
