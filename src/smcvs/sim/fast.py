@@ -10,13 +10,14 @@ Model/Data split: :func:`fast_model` reads an immutable set of arrays from the r
 gains, the error magnitudes: one source of truth), and each run gets its own preallocated
 workspace; nothing is allocated per step.
 
-What the fast path covers: the eight controllers of :data:`smcvs.control.laws.CONTROLLERS`
+What the fast path covers: the eight controllers of :data:`smcvs.control.laws.PAPER_CONTROLLERS`
 (``SlidingModeVS`` with ``pinv`` or ``transpose``, ``ContinuousVS`` with ``pinv``, target motion
 ``given`` or ``estimate``), 6-joint revolute :class:`~smcvs.robot.dh.DHRobot` arms, the PBVS task
 with :class:`~smcvs.sim.targets.StaticTarget` or :class:`~smcvs.sim.targets.EllipsoidalTarget`,
 :class:`~smcvs.sim.loop.IdealBelief` or :class:`~smcvs.sim.errors.ModelBelief` (every error of
 Sec. 10.3) and the plant's low-level hook of :meth:`~smcvs.sim.errors.ModelErrors.lowlevel`.
-Anything else (another inverse, an adaptive ``u+``, a user controller, target or belief) raises
+Anything else (another inverse, an adaptive ``u+``, the higher-order laws of
+:mod:`smcvs.control.hosm`, a user controller, target or belief) raises
 :class:`Unsupported`; :func:`supported` says why, and callers fall back to the reference loop.
 
 Agreement with the reference: the kernels round like NumPy's OpenBLAS products (see
