@@ -24,6 +24,10 @@ def test_run_metrics_on_known_signals():
     assert m["e_T_all"] == pytest.approx(0.5)
     assert m["tv_per_s"] == pytest.approx((len(t) - 1) / (t[-1] - t[0]))
     assert 4.8 <= m["reaching_time"] <= 5.1
+    last = run_metrics(t, e, u, steady_from=-5.0)            # the last 5 s
+    assert last["e_T"] == pytest.approx(0.001)
+    early = run_metrics(t, e, u, steady_from=-16.95)         # from t = 2.95 s: still reaching
+    assert early["e_T"] == pytest.approx(0.1 * (5.0 - 3.0))
 
 
 def _sec10(tv, eT, status="ok"):

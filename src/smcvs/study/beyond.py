@@ -18,8 +18,10 @@ the metrics of one run (:func:`run_metrics`):
 
 * ``e_T``, ``e_R``: the largest ``||e_t||`` (m) and ``||e_theta||`` (rad) of the **true** error
   (from the simulated state; the twin's ``e_true``) over the steady window ``t >= t_steady``
-  (``STEADY_FROM``: 10 s on the twin, after its reaching phase; 2 s on Sec. 10, whose runs
-  start on the surface), and the same over the whole run (``e_T_all``, ``e_R_all``); on the
+  (:data:`STEADY_FROM`: 10 s on the tracking twin, after its reaching phase; the last 5 s of
+  the positioning twin, whose error decays with ``Ka`` = 10 s, as
+  :data:`smcvs.study.experiment.STEADY_WINDOW`; 2 s on Sec. 10, whose runs start on the
+  surface), and the same over the whole run (``e_T_all``, ``e_R_all``); on the
   twin also the measured (filtered) error's ``e_T_meas``, ``e_R_meas``;
 * ``tv_per_s``: the command's total variation per second, ``sum_k ||u_k - u_{k-1}||_1 / T``
   (the chattering measure; rad/s^2 per s for an acceleration command);
@@ -67,8 +69,8 @@ ESTIMATOR_NAMES = ("backward-euler", "levant", "kalman", "model")
 SEC10_PAIRS = (("sta-vel-pinv", "smc-vel-pinv"), ("sta-vel-transpose", "smc-vel-transpose"),
                ("sta-acc-pinv", "smc-acc-pinv"), ("sta-acc-transpose", "smc-acc-transpose"),
                ("qc2-acc-pinv", "smc-acc-pinv"), ("qc2-acc-transpose", "smc-acc-transpose"))
-#: Start of the steady window (s): twin, Sec. 10.
-STEADY_FROM = {"twin": 10.0, "sec10": 2.0}
+#: Start of the steady window (s) by task; a negative value counts from the run's end.
+STEADY_FROM = {"experiment-tracking": 10.0, "experiment-positioning": -5.0, "sec10": 2.0}
 #: The must-hold's factors.
 TV_FACTOR, ACCURACY_FACTOR = 10.0, 1.5
 
@@ -85,7 +87,8 @@ def run_metrics(t, e_true, command, steady_from: float, e_meas=None) -> dict:
     command : ndarray, shape (N, n)
         The commands.
     steady_from : float
-        Start of the steady window (s); a run shorter than that uses its second half.
+        Start of the steady window (s); negative: that many seconds before the run's end. A
+        run shorter than that uses its second half.
     e_meas : ndarray, shape (N, 6), optional
         The error the controller saw.
 
@@ -99,7 +102,9 @@ def run_metrics(t, e_true, command, steady_from: float, e_meas=None) -> dict:
     if len(t) < 2:
         return {k: math.nan for k in ("e_T", "e_R", "e_T_all", "e_R_all", "tv_per_s",
                                       "reaching_time")}
-    start = steady_from if t[-1] > steady_from else 0.5 * (t[0] + t[-1])
+    if steady_from < 0:
+        steady_from = t[-1] + steady_from
+    start = steady_from if t[0] < steady_from < t[-1] else 0.5 * (t[0] + t[-1])
     sel = t >= start
     eT, eR = np.linalg.norm(e_true[:, :3], axis=1), np.linalg.norm(e_true[:, 3:], axis=1)
     en = np.linalg.norm(e_true, axis=1)
@@ -133,7 +138,7 @@ def _twin_job(job) -> dict:
     if job["duration"] is not None:
         over["duration"] = job["duration"]
     summary, res = run_experiment(job["scenario"], job["law"], overrides=over)
-    m = run_metrics(res.t, res.extra["e_true"], res.command, STEADY_FROM["twin"], res.e)
+    m = run_metrics(res.t, res.extra["e_true"], res.command, STEADY_FROM[job["scenario"]], res.e)
     return {**job, **m, "status": summary["status"],
             "pose_rotation_noise": summary["pose_estimation_error"]["rotation_std"]}
 
