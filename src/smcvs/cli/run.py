@@ -8,6 +8,7 @@ from pathlib import Path
 
 from .._validate import MAX_RUN_BYTES
 from ..control import registry
+from ..errors import ParameterError
 from ._common import parse_errors, print_notes, read_toml, size_arg
 
 __all__ = ["register", "command", "report"]
@@ -27,6 +28,7 @@ def register(subparsers):
         The subcommand's parser.
     """
     from ..control.adaptive import ADAPTIVE_GAINS
+    from ..control.estimators import ESTIMATORS
     from ..scenarios import EXPERIMENT_NAMES as EXPERIMENTS
     from ..scenarios.paper import SCENARIOS
     r = subparsers.add_parser(
@@ -41,6 +43,10 @@ def register(subparsers):
                    help="one of: " + ", ".join(registry.names()))
     r.add_argument("--adaptive", metavar="LAW", choices=sorted(ADAPTIVE_GAINS),
                    help="adaptive switching gain for an SMC: " + ", ".join(sorted(ADAPTIVE_GAINS)))
+    r.add_argument("--derivative", choices=ESTIMATORS, default=None,
+                   help="multi-rate scenarios: estimator of e' (default backward-euler, the "
+                   "paper's; levant, kalman, model: beyond the paper); options via --config "
+                   "derivative_options")
     r.add_argument("--mass-error", type=float, default=0.0, metavar="M",
                    help="torque laws: the controller's inertia is (1+M) times the true one")
     r.add_argument("--ts", type=float, help="sampling time (s)")
@@ -86,6 +92,12 @@ def command(args) -> int:
         overrides["ts"] = args.ts
     if args.duration is not None:
         overrides["duration"] = args.duration
+    if args.derivative is not None:
+        if args.scenario not in EXPERIMENTS:
+            raise ParameterError("--derivative", args.derivative, "applies to the multi-rate "
+                                 "scenarios (" + ", ".join(sorted(EXPERIMENTS)) + "), where e' "
+                                 f"is estimated; {args.scenario} measures e' exactly")
+        overrides["derivative"] = args.derivative
     errors = ModelErrors.from_mapping(parse_errors(args.error))
     out = Path(args.out)
     # everything is checked before the output folder is touched and before anything runs

@@ -8,8 +8,9 @@ documentation (``docs/controllers.md``, checked against :func:`controller_table`
 Each entry says
 
 * ``family``: ``'smc'`` (Theorem 1, eqs. 21-40), ``'continuous'`` (the classical equivalents,
-  eqs. 43-47), ``'smc-torque'`` (eqs. 53, 57) or ``'computed-torque'`` (a kinematic SMC through
-  ``tau = M_hat q''_c + n_hat``);
+  eqs. 43-47), ``'smc-torque'`` (eqs. 53, 57), ``'computed-torque'`` (a kinematic SMC through
+  ``tau = M_hat q''_c + n_hat``), or beyond the paper ``'sta'`` (super-twisting, eq. H1) and
+  ``'qc2'`` (quasi-continuous second-order SMC, eq. H2) of :mod:`smcvs.control.hosm`;
 * ``order``: what the law commands, ``'vel'``, ``'acc'`` or ``'jerk'`` (for the torque laws, the
   order of the kinematic command they stand for: eq. 53 a torque ~ an acceleration, eq. 57 a
   torque rate ~ a jerk);
@@ -32,10 +33,14 @@ from dataclasses import dataclass
 
 from .._validate import choice
 
-__all__ = ["ControllerSpec", "REGISTRY", "FAMILIES", "ORDERS", "PLANTS", "get", "names",
-           "kinematic_table", "torque_table", "controller_table"]
+__all__ = ["ControllerSpec", "REGISTRY", "FAMILIES", "PAPER_FAMILIES", "ORDERS", "PLANTS", "get",
+           "names",
+           "kinematic_table", "paper_kinematic_table", "torque_table", "controller_table"]
 
-FAMILIES = ("smc", "continuous", "smc-torque", "computed-torque")
+FAMILIES = ("smc", "continuous", "smc-torque", "computed-torque", "sta", "qc2")
+#: The families of the paper's kinematic laws (Secs. 4-5); ``'sta'`` (super-twisting) and
+#: ``'qc2'`` (quasi-continuous second order) are the higher-order laws beyond the paper.
+PAPER_FAMILIES = ("smc", "continuous")
 ORDERS = ("vel", "acc", "jerk")
 PLANTS = ("kinematic", "torque")
 
@@ -48,7 +53,7 @@ class ControllerSpec:
     ----------
     name : str
         The name used everywhere (``smcvs run --controller NAME``), e.g. ``'smc-acc-pinv'``.
-    family : {'smc', 'continuous', 'smc-torque', 'computed-torque'}
+    family : {'smc', 'continuous', 'smc-torque', 'computed-torque', 'sta', 'qc2'}
     order : {'vel', 'acc', 'jerk'}
         Order of the command (see the module notes).
     level : {'vel', 'acc', 'jerk'}
@@ -109,6 +114,10 @@ _VEL, _ACC, _JERK = "joint velocities", "joint accelerations", "joint jerks"
 _SMC_VEL = "q'_c = -J_s^# sign(e) u+"
 _SMC_ACC = "q''_c = -Ka^-1 J_s^# sign(e + Ka e') u+"
 _SMC_JERK = "q'''_c = -Kj2^-1 J_s^# sign(e + Kj1 e' + Kj2 e'') u+"
+_STA = "w = k1 |phi|^(1/2) sign(phi) - v, v' = -k2 sign(phi)"
+_STA_VEL = "q'_c = -J_s^# w, " + _STA + ", phi = e"
+_STA_ACC = "q''_c = -Ka^-1 J_s^# w, " + _STA + ", phi = e + Ka e'"
+_QC2 = "q''_c = -J_s^# alpha (e' + beta |e|^(1/2) sign(e)) / (|e'| + beta |e|^(1/2))"
 
 #: name -> :class:`ControllerSpec`, in the order the documentation lists them.
 REGISTRY = {s.name: s for s in (
@@ -122,6 +131,12 @@ REGISTRY = {s.name: s for s in (
                "q'_c = -J_s^+ (Ka^-1 e + de/dt)"),
     _kinematic("continuous-acc", "continuous", "acc", "jerk", "pinv", "46", _ACC,
                "q''_c = -J_s^+ (Kj2^-1 e + Kj2^-1 Kj1 e' + J_s' q' + de'/dt)"),
+    _kinematic("sta-vel-pinv", "sta", "vel", "vel", "pinv", "H1", _VEL, _STA_VEL),
+    _kinematic("sta-vel-transpose", "sta", "vel", "vel", "transpose", "H1", _VEL, _STA_VEL),
+    _kinematic("sta-acc-pinv", "sta", "acc", "acc", "pinv", "H1", _ACC, _STA_ACC),
+    _kinematic("sta-acc-transpose", "sta", "acc", "acc", "transpose", "H1", _ACC, _STA_ACC),
+    _kinematic("qc2-acc-pinv", "qc2", "acc", "vel", "pinv", "H2", _ACC, _QC2),
+    _kinematic("qc2-acc-transpose", "qc2", "acc", "vel", "transpose", "H2", _ACC, _QC2),
     ControllerSpec("smc-torque-pinv", "smc-torque", "acc", "acc", "pinv", "torque",
                    "smcvs.control.torque:SmcTorque", ("53",), "joint torques",
                    "tau = -Ka^-1 M J_s^+ sign(e + Ka e') u+", torque_kind="eq53"),
@@ -187,6 +202,12 @@ def kinematic_table() -> dict:
     :data:`smcvs.control.laws.CONTROLLERS`)."""
     return {n: (REGISTRY[n].family, REGISTRY[n].order, REGISTRY[n].inverse)
             for n in names(plant="kinematic")}
+
+
+def paper_kinematic_table() -> dict:
+    """:func:`kinematic_table` restricted to the paper's families (:data:`PAPER_FAMILIES`):
+    the eight laws of Secs. 4-5, the ones the compiled fast path covers."""
+    return {n: v for n, v in kinematic_table().items() if v[0] in PAPER_FAMILIES}
 
 
 def torque_table() -> dict:
