@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from smcvs.control import registry
-from smcvs.control.laws import CONTROLLERS, controller_order, make_controller
+from smcvs.control.laws import CONTROLLERS, PAPER_CONTROLLERS, controller_order, make_controller
 from smcvs.errors import ParameterError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,11 +23,13 @@ def _equation_objects() -> dict[int, list[str]]:
 @pytest.mark.parametrize("name", registry.names(plant="kinematic"))
 def test_kinematic_entry_matches_the_built_law(name):
     spec = registry.get(name)
-    law = make_controller(name, **GAINS)
+    law = make_controller(name, **GAINS, ts=0.001)  # ts: the higher-order laws keep state
     assert law.order == spec.order == controller_order(name)
     assert law.inverse_option.kind == spec.inverse
-    assert type(law).__name__ == {"smc": "SlidingModeVS", "continuous": "ContinuousVS"}[spec.family]
-    if spec.family == "smc":  # the surface of the sliding law is its error equation
+    assert type(law).__name__ == {"smc": "SlidingModeVS", "continuous": "ContinuousVS",
+                                  "sta": "SuperTwistingVS",
+                                  "qc2": "QuasiContinuous2VS"}[spec.family]
+    if spec.family != "continuous":  # the surface of a sliding law is its error equation
         assert law.surface.order == spec.level
     assert spec.resolve_builder() is make_controller
 
@@ -42,6 +44,12 @@ def test_equation_numbers_are_those_of_the_equation_map(name):
         assert spec.equations == kin.equations + ("50",)
         spec = kin
     module = spec.builder.split(":")[0]
+    if spec.family in ("sta", "qc2"):  # beyond the paper: the [[beyond]] table (H1, H2)
+        eqs = tomllib.loads((ROOT / "docs" / "equations.toml").read_text(encoding="utf-8"))
+        entry = {e["id"]: e for e in eqs["beyond"]}[spec.equations[0]]
+        assert name in entry["controllers"]
+        assert any(o.startswith("smcvs.control.hosm") for o in entry["objects"])
+        return
     objects = _equation_objects()
     first = int(spec.equations[0])
     assert any(o.startswith(module) for o in objects[first]), (first, objects[first])
@@ -63,13 +71,16 @@ def test_tables_are_read_from_the_registry():
     from smcvs.study.spec import DEFAULT_REGISTRY
     from smcvs.study.torque import TORQUE_CONTROLLERS
     kin = [n for n, s in registry.REGISTRY.items() if s.plant == "kinematic"]
-    assert list(CONTROLLERS) == kin and len(kin) == 8
+    assert list(CONTROLLERS) == kin and len(kin) == 14  # the paper's 8, 6 higher-order laws
+    assert list(PAPER_CONTROLLERS) == [n for n in kin if registry.get(n).family
+                                       in registry.PAPER_FAMILIES] and len(PAPER_CONTROLLERS) == 8
     assert DEFAULT_REGISTRY.controllers == frozenset(kin)
     assert list(TORQUE_CONTROLLERS) == [n for n in registry.REGISTRY if n not in kin]
     assert TORQUE_CONTROLLERS["smc-torque-pinv"][:2] == ("eq53", None)
     assert TORQUE_CONTROLLERS["smc-jerk-pinv-computed-torque"][:2] == ("ct", "smc-jerk-pinv")
     assert SERVO_CONTROLLERS == ("smc-acc-pinv", "smc-acc-transpose", "smc-jerk-pinv",
-                                 "smc-jerk-transpose", "continuous-acc")
+                                 "smc-jerk-transpose", "continuous-acc", "sta-acc-pinv",
+                                 "sta-acc-transpose", "qc2-acc-pinv", "qc2-acc-transpose")
 
 
 def test_cli_offers_exactly_the_registry(capsys):

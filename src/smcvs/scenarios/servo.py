@@ -306,7 +306,7 @@ def build_rsi_setup(scenario: str, controller: str, ts: float | None = None,
     oracle = make_oracle(sc)
     q0 = refine_q0(oracle, sc.q0) if sc.refine_q0 else np.array(sc.q0)
     law = make_controller(controller, sc.Ka, sc.Kj1, sc.Kj2, sc.u_plus(controller),
-                          target_motion="estimate")
+                          target_motion="estimate", ts=ts)
     csMo = pose_to_matrix(sc.csMo)
     ctrl = PBVSServoController(law, oracle.task, csMo, ts)
     camera = SimulatedCamera(oracle.task, oracle.target)
@@ -329,7 +329,8 @@ def _experiment_setup(name: str, controller: str, ts: float, vision_period: floa
     if sc.task != "pbvs-eye-in-hand":
         raise ParameterError("task", sc.task, "smcvs servo runs the eye-in-hand PBVS task")
     task = build_task(sc)
-    law = make_controller(controller, sc.Ka, sc.Kj1, sc.Kj2, sc.u_plus, target_motion="estimate")
+    law = make_controller(controller, sc.Ka, sc.Kj1, sc.Kj2, sc.u_plus, target_motion="estimate",
+                          ts=ts)
     ctrl = PBVSServoController(law, task.pbvs, task.csMo, ts, pole=sc.filter_pole,
                                derivative=sc.derivative,
                                derivative_options=sc.derivative_kwargs())
