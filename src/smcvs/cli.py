@@ -140,6 +140,10 @@ def _reproduce(args) -> int:
             raise ParameterError("--parts", p, f"must be among {', '.join(PARTS)}")
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "must be >= 1")
+    ref = None
+    if args.compare is not None:  # checked before anything runs
+        from .study.claims import load_claims
+        ref = load_claims(args.compare)
     out = Path(args.out)
     txn = folder_transaction(out, "reproduction", name="out")
     with txn as stage:  # the folder changes as a whole at the end, or not at all
@@ -147,16 +151,44 @@ def _reproduce(args) -> int:
             print(str(msg).replace(str(stage), str(out)), file=sys.stderr, flush=True)
         res = reproduce(stage, quick=args.quick, workers=args.workers, parts=parts, log=log)
     _notes(txn)
-    bad = [r["id"] for r in res["claims"] if r["holds"] is False]
+    bad = [r["id"] for r in res["claims"] if r["verdict"] in ("does not", "mixed")]
     print(f"claims table: {out / 'claims.md'}"
-          + (f" (not reproduced: {', '.join(bad)})" if bad else ""))
+          + (f" (not reproduced or mixed: {', '.join(bad)})" if bad else ""))
+    if ref is not None:
+        return _compare({"meta": res["meta"], "claims": res["claims"]}, ref, args.compare)
     return 0
+
+
+def _compare(new: dict, ref: dict, ref_name) -> int:
+    """Print the comparison with a reference; 1 when a verdict changed, else 0."""
+    from .study.claims import compare, format_comparison
+    result = compare(new, ref)
+    for line in format_comparison(result, str(ref_name)):
+        print(line)
+    return 1 if result["verdicts"] else 0
 
 
 def _write_report(args) -> int:
-    from .study.report import write_report
-    print(f"report: {write_report(args.dir)}")
+    from .study.claims import load_claims
+    from .study.report import results_markdown, write_report
+    ref = load_claims(args.compare) if args.compare is not None else None
+    if args.markdown is not None:  # the Markdown claims page only, no report.html
+        from ._io import write_text
+        stored = load_claims(args.dir, name="DIR")
+        print(f"results page: {write_text(Path(args.markdown), results_markdown(stored, _display(args.dir)))}")
+    else:
+        print(f"report: {write_report(args.dir)}")
+    if ref is not None:
+        return _compare(load_claims(args.dir, name="DIR"), ref, args.compare)
     return 0
+
+
+def _display(path) -> str:
+    p = Path(path)
+    try:
+        return p.resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return p.as_posix()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -220,12 +252,23 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--parts", default=None, metavar="A,B",
                     help="comma-separated subset of: simulation (Secs. 9-10.2), robustness "
                     "(10.3), experiment (11), torque (7.4), adaptive (7.3); default all")
+    rp.add_argument("--compare", default=None, metavar="REF",
+                    help="compare the claims with a reference claims.json (or a folder holding "
+                    "one, e.g. docs/reference/quick): print every number that moved beyond its "
+                    "tolerance and every verdict that changed; exit 1 when a verdict changed, "
+                    "2 when REF is missing or not a claims table")
     rp.set_defaults(func=_reproduce)
     rr = sub.add_parser("report", help="write DIR/report.html from a stored reproduction",
                         description="Write DIR/report.html: one offline page with the claims, "
                         "figures, commands, run parameters and versions stored by "
                         "'smcvs reproduce --out DIR' (nothing is re-run).")
     rr.add_argument("dir", metavar="DIR", help="folder written by smcvs reproduce --out")
+    rr.add_argument("--compare", default=None, metavar="REF",
+                    help="also compare DIR's claims with a reference claims.json (or folder): "
+                    "exit 1 when a verdict changed, 2 for a bad reference")
+    rr.add_argument("--markdown", default=None, metavar="FILE",
+                    help="write DIR's claims table as a Markdown page to FILE instead of "
+                    "DIR/report.html (docs/results.md is made so from docs/reference/full)")
     rr.set_defaults(func=_write_report)
     for mod in _PLUGINS:
         try:

@@ -53,7 +53,7 @@ ADAPTIVE_CONTROLLERS = ("smc-acc-pinv", "smc-acc-transpose", "smc-jerk-pinv", "s
 #: Start of the window in which "after the gain's first descent" metrics are taken (s).
 SETTLE = 1.0
 #: Length of the --quick runs (s).
-QUICK_DURATION = 3.0
+QUICK_DURATION = 1.5
 
 
 def needed_gain(phi, u_plus, ts: float, gamma: float = 1.0) -> np.ndarray:
@@ -242,7 +242,7 @@ def _cases():
 
 
 def _job(job):
-    scenario, name, controller, law, params, out = job
+    m, scenario, name, controller, law, params, out = job
     gain = None
     if law is not None:
         p = dict(params)
@@ -253,10 +253,15 @@ def _job(job):
     arrays.update({k: v for k, v in result.extra.items() if isinstance(v, np.ndarray)})
     if controller.endswith("pinv") and law is not None:
         arrays["need"] = needed_gain(result.phi, arrays["u_plus"], scenario.ts)
-    return name, {k: v for k, v in summary.items() if k != "parameters"}, arrays
+    if out is None:  # an ensemble member after the nominal one: what the claims use
+        arrays = {"u_plus": arrays["u_plus"]} if "u_plus" in arrays else {}
+        arrays["phi_abs_max"] = np.array([np.abs(result.phi).max() if len(result.phi)
+                                          else np.nan])
+    return m, name, {k: v for k, v in summary.items() if k != "parameters"}, arrays
 
 
-def adaptive_study(out, quick: bool = False, workers: int | None = None, log=None) -> list[dict]:
+def adaptive_study(out, quick: bool = False, workers: int | None = None, log=None,
+                   members: int | None = None) -> list:
     """Fixed vs adaptive switching gain on the tracking task; return the claim rows.
 
     Writes ``runs/adaptive/<case>/`` (summary.json, signals.npz), ``adaptive.json`` (all the
@@ -274,12 +279,15 @@ def adaptive_study(out, quick: bool = False, workers: int | None = None, log=Non
         Parallel processes; default ``min(2, cores)``; 1 runs in this process.
     log : callable, optional
         ``log(message)``, called with a progress line as each run finishes; default silent.
+    members : int, optional
+        Ensemble size (:mod:`smcvs.study.claims`: q(0) perturbed at the 1e-9 rad level for
+        the members after the nominal one, which alone is stored and drawn); default
+        :data:`~smcvs.study.claims.ENSEMBLE` (``QUICK_ENSEMBLE`` when ``quick``).
 
     Returns
     -------
-    list of dict
-        The claims-table rows (``id``, ``section``, ``paper``, ``ours``, ``holds``,
-        ``note``) in the format of :mod:`smcvs.study.reproduce`: one per SMC of
+    list of Claim
+        The claims (:class:`smcvs.study.claims.Claim`): one per SMC of
         :data:`ADAPTIVE_CONTROLLERS`, plus one (reported only) for the increase-only law.
     """
     from ..plots import torque as P   # plots read recorded arrays only
@@ -289,21 +297,31 @@ def adaptive_study(out, quick: bool = False, workers: int | None = None, log=Non
     sc = get_scenario("tracking")
     if quick:
         sc = scenario_from_dict(sc, {"duration": QUICK_DURATION})
-    jobs = [(sc, name, c, law, params, out / "runs" / "adaptive" / name)
-            for name, c, law, params in _cases()]
+    from .claims import ENSEMBLE, QUICK_ENSEMBLE, perturbations
+    from .reproduce import member_scenario
+    members = members or (QUICK_ENSEMBLE if quick else ENSEMBLE)
+    jobs = []
+    for m, delta in enumerate(perturbations(members)):
+        scm = member_scenario(sc, delta)
+        jobs += [(m, scm, name, c, law, params,
+                  out / "runs" / "adaptive" / name if m == 0 else None)
+                 for name, c, law, params in _cases()]
     workers = workers or min(2, os.cpu_count() or 1)
     start = time.perf_counter()
-    res = {}
+    ens = [{} for _ in range(members)]
     if workers > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            for name, s, a in pool.map(_job, jobs):
-                res[name] = (s, a)
-                log(f"[adaptive] {name}: {s['status']} ({time.perf_counter() - start:.0f} s)")
+            results = pool.map(_job, jobs)
+            for m, name, s, a in results:
+                ens[m][name] = (s, a)
+                log(f"[adaptive] member {m} {name}: {s['status']} "
+                    f"({time.perf_counter() - start:.0f} s)")
     else:
         for job in jobs:
-            name, s, a = _job(job)
-            res[name] = (s, a)
-            log(f"[adaptive] {name}: {s['status']} ({time.perf_counter() - start:.0f} s)")
+            m, name, s, a = _job(job)
+            ens[m][name] = (s, a)
+            log(f"[adaptive] member {m} {name}: {s['status']} ({time.perf_counter() - start:.0f} s)")
+    res = ens[0]
     write_text(out / "adaptive.json", json.dumps({k: v[0] for k, v in res.items()}, indent=2,
                                                  default=float) + "\n")
     figdir = out / "figures"
@@ -317,7 +335,7 @@ def adaptive_study(out, quick: bool = False, workers: int | None = None, log=Non
                            "plestan2010 from u+=0.5": res["smc-acc-pinv-plestan2010"][1]},
                           "tracking, smc-acc-pinv: increase-only (Huang et al. 2008) vs "
                           "Plestan et al. 2010", figdir / "adaptive_huang_vs_plestan.png")
-    return _rows(res, sc, quick)
+    return _rows(ens, sc, quick)
 
 
 def _gamma_transpose(sc) -> float:
@@ -330,41 +348,53 @@ def _gamma_transpose(sc) -> float:
     return float(np.abs(J @ J.T).sum(axis=1).max())
 
 
-def _rows(res, sc, quick):
+def _rows(ens, sc, quick) -> list:
+    """The Claims of the adaptive-gain study from each member's ``{case: (summary, arrays)}``
+    (member 0 the nominal run, with every array)."""
+    from .claims import Claim, Number
     rows = []
+    n = len(ens)
+    res = ens[0]
+    ens_txt = f" Ensemble of {n} runs (q(0) perturbed at the 1e-9 rad level)."
+    qnote = f" (--quick: {sc.duration:g} s runs)" if quick else ""
     gamma_t = _gamma_transpose(sc)
     sec = "7.3 / 10.1 (beyond the paper)"
     paper = ("Sec. 7.3: an adaptive switching gain u+(t) would minimise the chattering amplitude "
              "online; out of the scope of the paper (further work) - fixed u+ of Sec. 10.1 iv "
              "as the reference")
+
+    def fixed_max(a):
+        if "phi_abs_max" in a:
+            return float(a["phi_abs_max"][0])
+        return float(np.abs(a["phi"]).max()) if len(a["phi"]) else math.nan
+
     for c in ADAPTIVE_CONTROLLERS:
+        band_r, after_r, passes = [], [], []
+        for res_m in ens:
+            (sf, af), (sa, aa) = res_m[f"{c}-fixed"], res_m[f"{c}-plestan2010"]
+            gf, ga = sf["gain_metrics"], sa["gain_metrics"]
+            fm = fixed_max(af)
+            band_r.append(ga.get("phi_band", math.inf) / gf.get("phi_band", math.nan))
+            after_r.append(ga.get("phi_max_after", math.inf) / fm)
+            passes.append(sf["status"] == "ok" and sa["status"] == "ok"
+                          and band_r[-1] <= 0.9 and after_r[-1] <= 1.0)
         (sf, af), (sa, aa) = res[f"{c}-fixed"], res[f"{c}-plestan2010"]
         gf, ga = sf["gain_metrics"], sa["gain_metrics"]
-        ok = sf["status"] == "ok" and sa["status"] == "ok"
-        fixed_max = float(np.abs(af["phi"]).max()) if len(af["phi"]) else math.nan
-        band_lower = ga.get("phi_band", math.inf) <= 0.9 * gf.get("phi_band", 0.0)
-        kept = ga.get("phi_max_after", math.inf) <= fixed_max
-        ours = (f"steady band max|phi_i| (last quarter): fixed {gf['phi_band']:.3e}, adaptive "
-                f"{ga['phi_band']:.3e} (x{ga['phi_band'] / gf['phi_band']:.2f}); median "
-                f"||phi||_inf (last quarter): fixed {gf['phi_median_last_quarter']:.3e}, adaptive "
-                f"{ga['phi_median_last_quarter']:.3e}; max||phi||_inf "
-                f"after {ga['settle']:g} s (adaptive) {ga['phi_max_after']:.3e} vs fixed run's "
-                f"max {fixed_max:.3e}; switching step (mean max_i|dphi_i|): fixed "
-                f"{gf['chattering_amplitude']:.2e}, adaptive {ga['chattering_amplitude']:.2e}; "
-                f"max||e|| (run / last quarter): fixed {sf['max_error_norm']:.3e} / "
-                f"{gf['max_error_last_quarter']:.3e}, adaptive {sa['max_error_norm']:.3e} / "
-                f"{ga['max_error_last_quarter']:.3e}; u+ after {ga['settle']:g} s: min "
-                f"{ga['u_plus_min_after']:.3g}, median {ga['u_plus_median_after']:.3g}, max "
-                f"{ga['u_plus_max_after']:.3g} at t = {ga['t_u_plus_max_after']:.3g} s "
-                f"(fixed {sc.u_plus(c):g}); "
-                f"||phi||_inf > eps(t) {100 * ga.get('fraction_outside_eps_after', math.nan):.0f} % "
-                f"of samples, max ||phi||_inf/eps {ga.get('max_phi_over_eps_after', math.nan):.2f}")
-        note = ("criterion: both runs ok, adaptive steady band at most 0.9 x fixed, and after the gain's "
-                "first descent ||phi||_inf never leaves the band the fixed-gain run occupies "
-                "(its max over the run). Plestan's law keeps ||phi||_inf around eps(t) = 4 u+ Ts "
-                "by design (real sliding mode, accuracy delta > eps); with a gain close to "
-                "|L_f phi| the dominant phi_i rests near eps(t) instead of chattering about 0, "
-                "so e (a low-pass of phi) is not reduced by the smaller band")
+        detail = (f"median ||phi||_inf (last quarter): fixed {gf['phi_median_last_quarter']:.3e}, "
+                  f"adaptive {ga['phi_median_last_quarter']:.3e}; switching step (mean "
+                  f"max_i|dphi_i|): fixed {gf['chattering_amplitude']:.2e}, adaptive "
+                  f"{ga['chattering_amplitude']:.2e}; max||e|| (run / last quarter): fixed "
+                  f"{sf['max_error_norm']:.3e} / {gf['max_error_last_quarter']:.3e}, adaptive "
+                  f"{sa['max_error_norm']:.3e} / {ga['max_error_last_quarter']:.3e}; u+ after "
+                  f"{ga['settle']:g} s: min {ga['u_plus_min_after']:.3g}, median "
+                  f"{ga['u_plus_median_after']:.3g}, max {ga['u_plus_max_after']:.3g} at t = "
+                  f"{ga['t_u_plus_max_after']:.3g} s (fixed {sc.u_plus(c):g}); ||phi||_inf > "
+                  f"eps(t) {100 * ga.get('fraction_outside_eps_after', math.nan):.0f} % of "
+                  f"samples, max ||phi||_inf/eps {ga.get('max_phi_over_eps_after', math.nan):.2f}")
+        note = ("Plestan's law keeps ||phi||_inf around eps(t) = 4 u+ Ts by design (real sliding "
+                "mode, accuracy delta > eps); with a gain close to |L_f phi| the dominant phi_i "
+                "rests near eps(t) instead of chattering about 0, so e (a low-pass of phi) is not "
+                "reduced by the smaller band")
         if c.endswith("transpose"):
             note += (f"; with J^T the input matrix is J J^T (max row sum of |J J^T| at q(0): "
                      f"{gamma_t:.2f}), which eps(t) = 4 u+ Ts does not account for (Plestan's "
@@ -373,29 +403,41 @@ def _rows(res, sc, quick):
         if c.endswith("pinv"):
             note += (f"; needed gain |L_f phi| (post hoc) max {ga['needed_gain_max_after']:.3g} "
                      f"after {ga['settle']:g} s")
-        rows.append({"id": f"adaptive-{c}", "section": sec, "paper": paper, "ours": ours,
-                     "holds": bool(ok and band_lower and kept), "note": note})
+        rows.append(Claim(
+            f"adaptive-{c}", sec, paper,
+            [Number(f"steady band max|phi_i| adaptive / fixed, {c}", band_r, fmt=".2f"),
+             Number(f"max||phi||_inf after {SETTLE:g} s (adaptive) / fixed run's max", after_r,
+                    fmt=".2f"),
+             Number("steady band, fixed", [r[f"{c}-fixed"][0]["gain_metrics"]["phi_band"]
+                                           for r in ens], fmt=".3e"),
+             Number("steady band, adaptive",
+                    [r[f"{c}-plestan2010"][0]["gain_metrics"]["phi_band"] for r in ens],
+                    fmt=".3e")],
+            "each member: both runs ok, adaptive steady band at most 0.9 x fixed, and after the "
+            "gain's first descent ||phi||_inf never leaves the band the fixed-gain run occupies "
+            "(its max over the run; ratio <= 1)", passes,
+            note + ". Nominal run: " + detail + "." + ens_txt + qnote))
     sh, ah = res["smc-acc-pinv-huang2008"]
     sp = res["smc-acc-pinv-plestan2010"][0]
     gh, gp = sh["gain_metrics"], sp["gain_metrics"]
-    u = ah["u_plus"]
-    rows.append({
-        "id": "adaptive-huang2008", "section": sec,
-        "paper": "Sec. 7.3 (adaptive algorithms [51-56]); the increase-only law of Huang et al. "
-                 "2008, which Plestan et al. 2010 review as overestimating the gain: it keeps the "
-                 "largest gain ever needed",
-        "ours": (f"smc-acc-pinv from u+(0)=0.05: u+ never decreases (max step-to-step decrease "
-                 f"{max(0.0, float(-np.diff(u).min())) if len(u) > 1 else 0.0:.1e}), final "
-                 f"{gh['u_plus_final']:.3g} vs needed max {gh['needed_gain_max_after']:.3g}; "
-                 f"Plestan final {gp['u_plus_final']:.3g}; steady band huang "
-                 f"{gh['phi_band']:.3e}, plestan {gp['phi_band']:.3e}; max||e|| huang "
-                 f"{sh['max_error_norm']:.3e}"),
-        "holds": None,
-        "note": "reported: dead zone eps = 4 u+ Ts added to the printed law (sampled time). It "
-                "ends at the run's peak need; on this task the need varies only within a factor "
-                "~3, so holding the peak costs little, and a gain always above the need chatters "
-                "about 0 (a band ~ Ts(u+ + |L_f phi|)) where Plestan's law rests near eps(t)"})
-    if quick:
-        for r in rows:
-            r["note"] += f" (--quick: {sc.duration:g} s runs)"
+    dec = []
+    for r in ens:
+        u = np.asarray(r["smc-acc-pinv-huang2008"][1]["u_plus"])
+        dec.append(max(0.0, float(-np.diff(u).min())) if len(u) > 1 else 0.0)
+    rows.append(Claim(
+        "adaptive-huang2008", sec,
+        "Sec. 7.3 (adaptive algorithms [51-56]); the increase-only law of Huang et al. 2008, "
+        "which Plestan et al. 2010 review as overestimating the gain: it keeps the largest gain "
+        "ever needed",
+        [Number("final u+, huang2008 from u+(0) = 0.05",
+                [r["smc-acc-pinv-huang2008"][0]["gain_metrics"]["u_plus_final"] for r in ens]),
+         Number("largest step-to-step decrease of u+", dec, fmt=".1e", atol=1e-12),
+         Number("needed max", [r["smc-acc-pinv-huang2008"][0]["gain_metrics"]
+                               ["needed_gain_max_after"] for r in ens])], "", None,
+        f"reported: dead zone eps = 4 u+ Ts added to the printed law (sampled time). It ends at "
+        f"the run's peak need; on this task the need varies only within a factor ~3, so holding "
+        f"the peak costs little, and a gain always above the need chatters about 0 (a band ~ "
+        f"Ts(u+ + |L_f phi|)) where Plestan's law rests near eps(t). Nominal run: Plestan final "
+        f"{gp['u_plus_final']:.3g}; steady band huang {gh['phi_band']:.3e}, plestan "
+        f"{gp['phi_band']:.3e}; max||e|| huang {sh['max_error_norm']:.3e}." + ens_txt + qnote))
     return rows

@@ -12,8 +12,9 @@ extra arrays) and the run's figures.
 continuous-vel} x {no error, jacobian=0.3}, the continuous law also with the feed-forward of the
 known target motion on the tracking task, the SMC positioning without pixel noise (a
 sensitivity run), and the IBVS and eye-to-hand positioning runs; it
-draws the equivalents of Figs. 14-18 into ``out/figures/`` and returns the claims rows of
-Secs. 11.2-11.3 in the format of :mod:`smcvs.study.reproduce`. Claims are judged on our numbers
+repeats each run for every member of an ensemble (pixel-noise seed and q(0) perturbed,
+:mod:`smcvs.study.claims`), draws the equivalents of Figs. 14-18 into ``out/figures/`` from the
+nominal member and returns the claims of Secs. 11.2-11.3 judged on the ensemble. Claims are judged on our numbers
 as they come out; nothing is tuned toward the paper.
 """
 
@@ -35,6 +36,7 @@ from ..robot import KukaKR6R900
 from ..scenarios.experiment import build_experiment, experiment_from_dict, get_experiment
 from ..sim.errors import ModelErrors
 from ..sim.multirate import simulate_multirate
+from .claims import jsonable
 from .metrics import summarize
 
 __all__ = ["run_experiment", "reproduce_experiments", "EXPERIMENT_RUNS", "QUICK_OVERRIDES",
@@ -42,10 +44,10 @@ __all__ = ["run_experiment", "reproduce_experiments", "EXPERIMENT_RUNS", "QUICK_
 
 #: Shortened conditions of ``quick=True`` (the claims that need converged runs are not judged).
 QUICK_OVERRIDES = {
-    "experiment-positioning": {"duration": 8.0},
-    "experiment-tracking": {"duration": 8.0},
-    "ibvs-positioning": {"duration": 3.0},
-    "eye-to-hand-positioning": {"duration": 3.0},
+    "experiment-positioning": {"duration": 3.0},
+    "experiment-tracking": {"duration": 3.0},
+    "ibvs-positioning": {"duration": 1.5},
+    "eye-to-hand-positioning": {"duration": 1.5},
 }
 #: Steady-state window (s) at the end of a run for the "goal reached" figures.
 STEADY_WINDOW = 5.0
@@ -208,14 +210,6 @@ def _err_label(summary) -> str:
     return "" if not e else " (" + ", ".join(f"{k}={v:g}" for k, v in e.items()) + ")"
 
 
-def _jsonable(x):
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        return x.item()
-    raise TypeError(f"not JSON serialisable: {type(x)}")
-
-
 def _arrays(result) -> dict:
     arrays = result.arrays()
     arrays.update({k: v for k, v in result.extra.items() if isinstance(v, np.ndarray)})
@@ -254,156 +248,190 @@ def load_experiment_signals(path) -> dict:
 # Reproduction of Secs. 11.2-11.3
 # ------------------------------------------------------------------------------------------
 def _one(job):
-    label, scen, ctrl, errs, over, out = job
-    summary, _ = run_experiment(scen, ctrl, errors=errs, overrides=over, out=out, figures=False)
-    return label, {k: v for k, v in summary.items() if k != "parameters"}
-
-
-def _claim(cid, section, paper, ours, holds, note=""):
-    # the row format of smcvs.study.reproduce._claim
-    return {"id": cid, "section": section, "paper": paper, "ours": ours,
-            "holds": None if holds is None else bool(holds), "note": note}
+    label, member, scen, ctrl, errs, over, out = job
+    summary, result = run_experiment(scen, ctrl, errors=errs, overrides=over, out=out,
+                                     figures=False)
+    cam, tgt = result.camera[:, :3], result.target
+    n = len(result.t)
+    paths = {"path_length": float(np.linalg.norm(cam[-1] - cam[0])) if n else math.nan,
+             "goal_distance": float(np.linalg.norm(tgt[-1] - cam[0])) if n else math.nan,
+             "circle_radius": float(np.linalg.norm(cam - cam.mean(axis=0), axis=1).mean())
+             if n else math.nan,
+             "max_path_error": _maxnorm(cam - tgt)}
+    return label, member, {k: v for k, v in summary.items() if k != "parameters"}, paths
 
 
 def _ok(s) -> bool:
     return s["status"] == "ok"
 
 
-def claims(S: dict, sig: dict, quick: bool) -> list[dict]:
-    """Rows for Secs. 11.2-11.3 and the IBVS / eye-to-hand runs from the summaries ``S``."""
+def claims(members: list, quick: bool) -> list:
+    """Claims of Secs. 11.2-11.3 and of the IBVS / eye-to-hand runs over the ensemble.
+
+    Parameters
+    ----------
+    members : list of dict
+        One ``{label: (summary, paths)}`` a member (member 0 the nominal run): the run's
+        summary and its path metrics (``path_length``, ``goal_distance``,
+        ``circle_radius``, ``max_path_error``).
+    quick : bool
+        Shortened runs: the claims that need converged runs are reported, not judged.
+
+    Returns
+    -------
+    list of Claim
+    """
+    from .claims import Claim, Number
     rows = []
-    qnote = " (not judged: quick runs are too short)" if quick else ""
+    n = len(members)
+    ens = (f" Ensemble of {n} runs: pixel-noise seeds 0-{n - 1}, q(0) perturbed at the 1e-9 "
+           "rad level.")
+    ens_nf = f" Ensemble of {n} runs: q(0) perturbed at the 1e-9 rad level (no image noise)."
+    qnote = " Not judged: quick runs are too short." if quick else ""
     P = "experiment-positioning/"
     T = "experiment-tracking/"
+    S = lambda key: [m[key][0] for m in members]
+    X = lambda key, f: [f(m[key][0]) for m in members]
+    steady = lambda key: (X(key, lambda s: s["steady_max_abs_translation_component"]),
+                          X(key, lambda s: s["steady_max_abs_rotation_component"]))
+    judged = lambda key, fn: None if quick else [_ok(s) and fn(s) for s in S(key)]
+    nom = members[0][P + "smc-acc-pinv"][0]
+    pe, im = nom["pose_estimation_error"], nom["image"]
     # --- 11.2 positioning
-    s = S[P + "smc-acc-pinv"]
-    eT, eR = s["steady_max_abs_translation_component"], s["steady_max_abs_rotation_component"]
-    tT, tR = (s["true"]["steady_max_abs_translation_component"],
-              s["true"]["steady_max_abs_rotation_component"])
-    fin = s["final_abs_error_components"]
-    pe = s["pose_estimation_error"]
-    rows.append(_claim(
-        "11.2-positioning-goal", "11.2 / Fig. 14",
-        "even with noisy signals and a sampling period of 0.1 s, the robot goal position is "
-        "reached with e_T,i < 5 mm and e_R,i < 0.002 rad",
-        f"smc-acc-pinv, max |e_i| over the last {STEADY_WINDOW:g} s of {s['duration']:g} s: "
-        f"e_T {eT * 1e3:.2f} mm, e_R {eR:.4f} rad (true pose: {tT * 1e3:.2f} mm, {tR:.4f} rad); "
-        f"final |e_T,i| max {max(fin[:3]) * 1e3:.2f} mm, |e_R,i| max {max(fin[3:]):.4f} rad",
-        None if quick or not _ok(s) else (eT < 5e-3 and eR < 2e-3),
-        "criterion: both steady maxima below the bounds; measured (filtered) error, as the "
-        "paper's figure; pose-estimation noise "
-        f"{pe['translation_std'] * 1e3:.3f} mm / {pe['rotation_std'] * 1e3:.2f} mrad (std of "
-        f"the error norm) with {s['image']['width']}x{s['image']['height']} images, noise "
-        f"{s['image']['noise_sigma']:g} grey levels, dots of {s['image']['dot_radius'] * 1e3:g} "
-        f"mm; steady max |phi_i| {s['phi_band']:.3f} against Ts u+ = "
-        f"{s['chattering_band_eq41']:.3f}: the backward-Euler derivative of the noisy pose, "
-        "times Ka = 10, dominates phi and makes the SMC dither" + qnote
-        + ("" if _ok(s) else f"; run stopped: {s['message']}")))
-    nf = S[P + "smc-acc-pinv-noise-free"]
-    rows.append(_claim(
-        "11.2-positioning-goal-noise-free", "11.2 / Fig. 14 (sensitivity)",
-        "(the same claim, our run without pixel noise)",
-        f"smc-acc-pinv, no pixel noise, max |e_i| over the last {STEADY_WINDOW:g} s: e_T "
-        f"{nf['steady_max_abs_translation_component'] * 1e3:.2f} mm, e_R "
-        f"{nf['steady_max_abs_rotation_component']:.4f} rad; steady max |phi_i| "
-        f"{nf['phi_band']:.3f}",
-        None if quick or not _ok(nf) else (nf["steady_max_abs_translation_component"] < 5e-3
-                                           and nf["steady_max_abs_rotation_component"] < 2e-3),
-        "same criterion; shows how much of the positioning error is image noise" + qnote))
-    c = S[P + "continuous-vel"]
-    rows.append(_claim(
+    for key, cid, sec, paper, extra in (
+            (P + "smc-acc-pinv", "11.2-positioning-goal", "11.2 / Fig. 14",
+             "even with noisy signals and a sampling period of 0.1 s, the robot goal position is "
+             "reached with e_T,i < 5 mm and e_R,i < 0.002 rad",
+             " Measured (filtered) error, as the paper's figure; pose-estimation noise of the "
+             f"nominal run {pe['translation_std'] * 1e3:.3f} mm / "
+             f"{pe['rotation_std'] * 1e3:.2f} mrad (std of the error norm) with "
+             f"{im['width']}x{im['height']} images, noise {im['noise_sigma']:g} grey levels, "
+             f"dots of {im['dot_radius'] * 1e3:g} mm; the backward-Euler derivative of the "
+             "noisy pose, times Ka = 10, dominates phi and makes the SMC dither." + ens),
+            (P + "smc-acc-pinv-noise-free", "11.2-positioning-goal-noise-free",
+             "11.2 / Fig. 14 (sensitivity)", "(the same claim, our run without pixel noise)",
+             " Shows how much of the positioning error is image noise." + ens_nf)):
+        eT, eR = steady(key)
+        rows.append(Claim(
+            cid, sec, paper,
+            [Number("steady max |e_T,i|, smc-acc-pinv", eT, "mm", 1e3, ".2f"),
+             Number("steady max |e_R,i|", eR, "rad", 1.0, ".4f"),
+             Number("true steady max |e_T,i|",
+                    X(key, lambda s: s["true"]["steady_max_abs_translation_component"]),
+                    "mm", 1e3, ".2f"),
+             Number("true steady max |e_R,i|",
+                    X(key, lambda s: s["true"]["steady_max_abs_rotation_component"]),
+                    "rad", 1.0, ".4f"),
+             Number("steady max |phi_i|", X(key, lambda s: s["phi_band"]), fmt=".3f")],
+            f"each member: status ok and max |e_i| over the last {STEADY_WINDOW:g} s below "
+            "5 mm and 0.002 rad (strict: the paper's bounds)",
+            judged(key, lambda s: s["steady_max_abs_translation_component"] < 5e-3
+                   and s["steady_max_abs_rotation_component"] < 2e-3),
+            f"Ts u+ = {nom['chattering_band_eq41']:.3f}." + extra + qnote))
+    eT, eR = steady(P + "continuous-vel")
+    rows.append(Claim(
         "11.2-positioning-continuous", "11.2",
         "(not stated for the continuous law in positioning)",
-        "continuous-vel: steady max |e_i| e_T "
-        f"{c['steady_max_abs_translation_component'] * 1e3:.2f} mm, e_R "
-        f"{c['steady_max_abs_rotation_component']:.4f} rad", None, "reported" + qnote))
-    sp = sig[P + "smc-acc-pinv"]
-    cam = sp["camera"][:, :3]
-    dist = float(np.linalg.norm(cam[-1] - cam[0])) if len(cam) else math.nan
-    goal = float(np.linalg.norm(sp["target"][-1] - cam[0])) if len(cam) else math.nan
-    dev = s["path_deviation"]
-    rows.append(_claim(
+        [Number("steady max |e_T,i|, continuous-vel", eT, "mm", 1e3, ".2f"),
+         Number("steady max |e_R,i|", eR, "rad", 1.0, ".4f")], "", None, "reported." + ens))
+    dev = X(P + "smc-acc-pinv", lambda s: s["path_deviation"])
+    goal = [m[P + "smc-acc-pinv"][1]["goal_distance"] for m in members]
+    rows.append(Claim(
         "11.2-positioning-straight", "11.2 / Fig. 15",
         "the 3D camera trajectory is very similar to the ideal trajectory, i.e. for PBVS a "
         "straight line from the initial C to the goal C*",
-        f"smc-acc-pinv: largest distance from the straight segment {dev * 1e3:.2f} mm over a "
-        f"path of {dist * 1e3:.0f} mm (C(0) to C* {goal * 1e3:.0f} mm)",
-        None if quick else dev < 0.1 * goal,
-        "criterion: deviation < 10 % of the distance C(0)-C*" + qnote))
+        [Number("largest distance from the straight segment / distance C(0)-C*",
+                [d / g for d, g in zip(dev, goal)], "%", 100.0, ".2f"),
+         Number("largest distance from the straight segment", dev, "mm", 1e3, ".2f"),
+         Number("C(0) to C*", goal, "mm", 1e3, ".0f")],
+        "each member: deviation < 10 % of the distance C(0)-C*",
+        None if quick else [d < 0.1 * g for d, g in zip(dev, goal)], ens.strip() + qnote))
     # --- 11.2 tracking
-    s = S[T + "smc-acc-pinv"]
-    rows.append(_claim(
+    key = T + "smc-acc-pinv"
+    mT = X(key, lambda s: s["max_abs_translation_component"])
+    mR = X(key, lambda s: s["max_abs_rotation_component"])
+    rows.append(Claim(
         "11.2-tracking-below-1cm", "11.2 / Fig. 16",
         "the tracking errors are relatively small: below 0.01 m or radians",
-        f"smc-acc-pinv: max |e_T,i| {s['max_abs_translation_component'] * 1e3:.2f} mm, max "
-        f"|e_R,i| {s['max_abs_rotation_component']:.4f} rad over {s['simulated_time']:.0f} s "
-        f"(true: {s['true']['max_abs_translation_component'] * 1e3:.2f} mm, "
-        f"{s['true']['max_abs_rotation_component']:.4f} rad)",
-        _ok(s) and s["max_abs_translation_component"] < 0.01
-        and s["max_abs_rotation_component"] < 0.01,
-        "measured (filtered) error components over the whole run"
-        + ("" if _ok(s) else f"; run stopped: {s['message']}")))
-    st = sig[T + "smc-acc-pinv"]
-    rad = float(np.linalg.norm(st["camera"][:, :3] - st["camera"][:, :3].mean(axis=0),
-                               axis=1).mean()) if len(st["t"]) else math.nan
-    rows.append(_claim(
+        [Number("max |e_T,i|, smc-acc-pinv", mT, "mm", 1e3, ".2f"),
+         Number("max |e_R,i|", mR, "rad", 1.0, ".4f"),
+         Number("true max |e_T,i|", X(key, lambda s: s["true"]["max_abs_translation_component"]),
+                "mm", 1e3, ".2f"),
+         Number("true max |e_R,i|", X(key, lambda s: s["true"]["max_abs_rotation_component"]),
+                "rad", 1.0, ".4f")],
+        "each member: status ok, max |e_T,i| < 0.01 m and max |e_R,i| < 0.01 rad over the run",
+        [_ok(s) and s["max_abs_translation_component"] < 0.01
+         and s["max_abs_rotation_component"] < 0.01 for s in S(key)],
+        f"measured (filtered) error components over the whole run ({nom['simulated_time']:.0f}"
+        " s for the nominal run)." + ens))
+    rows.append(Claim(
         "11.2-tracking-circle", "11.2 / Fig. 17",
         "circular 3D camera trajectory for a reference given by an almost closed circle "
         "(radius 8.5 cm)",
-        f"smc-acc-pinv: camera path {s['simulated_time']:.0f} s long, mean distance to its "
-        f"centroid {rad * 1e3:.1f} mm, max distance to the desired camera path "
-        f"{_maxnorm(st['camera'][:, :3] - st['target']) * 1e3:.2f} mm", None,
-        "reported; the circle is closed to 0.1 rad/s x the run length"))
+        [Number("mean distance of the camera path to its centroid",
+                [m[key][1]["circle_radius"] for m in members], "mm", 1e3, ".1f"),
+         Number("max distance to the desired camera path",
+                [m[key][1]["max_path_error"] for m in members], "mm", 1e3, ".2f")], "", None,
+        "reported; the circle is closed to 0.1 rad/s x the run length." + ens))
     # --- 11.3 Jacobian error
-    def mx(key):
-        x = S[key]
-        return x["max_abs_translation_component"], x["max_abs_rotation_component"], _ok(x)
+    mx = lambda key: (X(key, lambda s: s["max_abs_translation_component"]),
+                      X(key, lambda s: s["max_abs_rotation_component"]), X(key, _ok))
     sT0, sR0, ok0 = mx(T + "smc-acc-pinv")
     sT1, sR1, ok1 = mx(T + "smc-acc-pinv+jacobian")
-    rows.append(_claim(
+    rows.append(Claim(
         "11.3-smc-robust", "11.3 / Fig. 18",
         "with a 30 % signed error in the Jacobian the SMC tracking errors are not significantly "
         "modified: always below 0.010 m and 0.020 rad",
-        f"smc-acc-pinv tracking max |e_T,i| / |e_R,i|: no error {sT0 * 1e3:.2f} mm / {sR0:.4f} "
-        f"rad; j_e = 30 % {sT1 * 1e3:.2f} mm / {sR1:.4f} rad",
-        ok0 and ok1 and sT1 < 0.010 and sR1 < 0.020,
-        "criterion: with the error, below 0.010 m and 0.020 rad; Jacobian error J + j_e P o |J| "
-        "with P = p p^T (our choice of the signed pattern: the paper's formula is missing)"))
+        [Number("j_e = 30 %: max |e_T,i|, smc-acc-pinv", sT1, "mm", 1e3, ".2f"),
+         Number("j_e = 30 %: max |e_R,i|", sR1, "rad", 1.0, ".4f"),
+         Number("no error: max |e_T,i|", sT0, "mm", 1e3, ".2f"),
+         Number("no error: max |e_R,i|", sR0, "rad", 1.0, ".4f")],
+        "each member: with the error, both runs ok and below 0.010 m and 0.020 rad",
+        [a and b and t < 0.010 and r < 0.020 for a, b, t, r in zip(ok0, ok1, sT1, sR1)],
+        "Jacobian error J + j_e P o |J| with P = p p^T (our choice of the signed pattern: the "
+        "paper's formula is missing)." + ens))
     for variant, label in (("continuous-vel", "eq. 44 estimate of de/dt from measured e' and q'"),
                            ("continuous-vel-feedforward",
                             "feed-forward of the displayed target's known motion")):
         cT0, cR0, c0 = mx(T + variant)
         cT1, cR1, c1 = mx(T + variant + "+jacobian")
-        rT, rR = cT1 / cT0, cR1 / cR0
-        rows.append(_claim(
+        rT = [b / a for a, b in zip(cT0, cT1)]
+        rR = [b / a for a, b in zip(cR0, cR1)]
+        rows.append(Claim(
             f"11.3-{variant}-grows", "11.3 / Fig. 18",
             "for the continuous equivalent, position errors are approximately doubled when the "
             "error is introduced (up to 0.015 m) and orientation errors drastically increase "
             "(up to 0.047 rad)",
-            f"{variant} tracking max |e_T,i| / |e_R,i|: no error {cT0 * 1e3:.2f} mm / "
-            f"{cR0:.4f} rad; j_e = 30 % {cT1 * 1e3:.2f} mm / {cR1:.4f} rad (x{rT:.2f} / "
-            f"x{rR:.2f})",
-            c0 and c1 and rT >= 1.5 and rR >= 2.0,
-            f"target-motion term: {label}; criterion: translation x1.5 or more and rotation "
-            "x2 or more"))
-        rows.append(_claim(
+            [Number(f"max |e_T,i| with / without j_e = 30 %, {variant}", rT, fmt=".2f"),
+             Number("max |e_R,i| with / without", rR, fmt=".2f"),
+             Number("j_e = 30 %: max |e_T,i|", cT1, "mm", 1e3, ".2f"),
+             Number("j_e = 30 %: max |e_R,i|", cR1, "rad", 1.0, ".4f")],
+            "each member: both runs ok, translation x1.5 or more and rotation x2 or more",
+            [a and b and t >= 1.5 and r >= 2.0 for a, b, t, r in zip(c0, c1, rT, rR)],
+            f"target-motion term: {label}." + ens))
+        rows.append(Claim(
             f"11.3-smc-vs-{variant}", "11.3 / Fig. 18",
             "with the Jacobian error the SMC keeps smaller tracking errors than the continuous "
             "equivalent (SMC < 0.010 m / 0.020 rad, continuous up to 0.015 m / 0.047 rad)",
-            f"j_e = 30 %: smc-acc-pinv {sT1 * 1e3:.2f} mm / {sR1:.4f} rad vs {variant} "
-            f"{cT1 * 1e3:.2f} mm / {cR1:.4f} rad",
-            ok1 and c1 and sT1 < cT1 and sR1 < cR1,
-            f"target-motion term of the continuous law: {label}"))
+            [Number(f"j_e = 30 %: max |e_T,i| smc-acc-pinv / {variant}",
+                    [a / b for a, b in zip(sT1, cT1)], fmt=".2f"),
+             Number("max |e_R,i| smc-acc-pinv / continuous", [a / b for a, b in zip(sR1, cR1)],
+                    fmt=".2f")],
+            "each member: both runs ok and both ratios < 1",
+            [a and b and st < ct and sr < cr
+             for a, b, st, ct, sr, cr in zip(ok1, c1, sT1, cT1, sR1, cR1)],
+            f"target-motion term of the continuous law: {label}." + ens))
     for ctrl in ("smc-acc-pinv", "continuous-vel"):
-        a, b = S[P + ctrl], S[P + ctrl + "+jacobian"]
-        rows.append(_claim(
+        a0, a1 = steady(P + ctrl)
+        b0, b1 = steady(P + ctrl + "+jacobian")
+        rows.append(Claim(
             f"11.3-positioning-jacobian-{ctrl}", "11.3 (not in the paper)",
             "(the paper shows the Jacobian error on the tracking task only)",
-            f"{ctrl} positioning, steady max |e_T,i| / |e_R,i|: no error "
-            f"{a['steady_max_abs_translation_component'] * 1e3:.2f} mm / "
-            f"{a['steady_max_abs_rotation_component']:.4f} rad; j_e = 30 % "
-            f"{b['steady_max_abs_translation_component'] * 1e3:.2f} mm / "
-            f"{b['steady_max_abs_rotation_component']:.4f} rad", None, "reported" + qnote))
+            [Number(f"no error: steady max |e_T,i|, {ctrl} positioning", a0, "mm", 1e3, ".2f"),
+             Number("no error: steady max |e_R,i|", a1, "rad", 1.0, ".4f"),
+             Number("j_e = 30 %: steady max |e_T,i|", b0, "mm", 1e3, ".2f"),
+             Number("j_e = 30 %: steady max |e_R,i|", b1, "rad", 1.0, ".4f")], "", None,
+            "reported." + ens + qnote))
     # --- IBVS and eye-to-hand
     for key, cid, section, what in (
             ("ibvs-positioning/smc-acc-pinv", "6.1-ibvs-converges", "6.1 / 9.1",
@@ -411,15 +439,17 @@ def claims(S: dict, sig: dict, quick: bool) -> list[dict]:
              "domain"),
             ("eye-to-hand-positioning/smc-acc-pinv", "8-eye-to-hand-converges", "2, 8",
              "the method can also be used for the eye-to-hand configuration")):
-        x = S[key]
-        ratio = x["final_error_norm"] / x["initial_error_norm"]
-        rows.append(_claim(
+        ratio = X(key, lambda s: s["final_error_norm"] / s["initial_error_norm"])
+        x = members[0][key][0]
+        rows.append(Claim(
             cid, section, what,
-            f"smc-acc-pinv positioning ({x['task']}, Sec. 9.1 conditions, exact vision): "
-            f"||e|| {x['initial_error_norm']:.3g} -> {x['final_error_norm']:.3g} "
-            f"(ratio {ratio:.2e}) in {x['simulated_time']:.1f} s, status {x['status']}",
-            None if quick else (_ok(x) and ratio < 1e-2),
-            "criterion: final ||e|| < 1 % of the initial one" + qnote))
+            [Number(f"final / initial ||e||, smc-acc-pinv positioning ({x['task']})", ratio,
+                    fmt=".2e", rtol=1.0, atol=1e-4)],
+            "each member: status ok and final ||e|| < 1 % of the initial one",
+            None if quick else [_ok(s) and r < 1e-2 for s, r in zip(S(key), ratio)],
+            f"Sec. 9.1 conditions, exact vision; nominal run ||e|| "
+            f"{x['initial_error_norm']:.3g} -> {x['final_error_norm']:.3g} in "
+            f"{x['simulated_time']:.1f} s, status {x['status']}." + ens_nf + qnote))
     return rows
 
 
@@ -463,7 +493,7 @@ def figures(out: Path, sig: dict, S: dict):
 
 
 def reproduce_experiments(out, quick: bool = False, workers: int | None = None,
-                          log=None) -> list[dict]:
+                          log=None, members: int | None = None) -> list:
     """Run the twin's reproduction into ``out``; return the claims rows (Secs. 11.2-11.3).
 
     Writes ``out/runs/<scenario>/<controller>[+jacobian]/`` (one directory a run),
@@ -477,44 +507,56 @@ def reproduce_experiments(out, quick: bool = False, workers: int | None = None,
         Shorten the runs to :data:`QUICK_OVERRIDES` (for tests); the claims that need
         converged runs are then reported, not judged.
     workers : int, optional
-        Parallel processes; default one a core, at most one a run of
-        :data:`EXPERIMENT_RUNS`.
+        Parallel processes; default one a core.
     log : callable, optional
         ``log(message)``, called with a progress line as each run finishes; default a line
         on stderr.
+    members : int, optional
+        Ensemble size (:mod:`smcvs.study.claims`): every run of :data:`EXPERIMENT_RUNS` is
+        repeated with pixel-noise seed ``k`` and q(0) perturbed at the 1e-9 rad level for
+        member ``k`` (member 0 the nominal run, the only one stored); default
+        :data:`~smcvs.study.claims.ENSEMBLE` (``QUICK_ENSEMBLE`` when ``quick``).
 
     Returns
     -------
-    list of dict
-        The claims-table rows (``id``, ``section``, ``paper``, ``ours``, ``holds``,
-        ``note``) of Secs. 11.2-11.3 and of the IBVS and eye-to-hand runs, in the format of
-        :mod:`smcvs.study.reproduce`.
+    list of Claim
+        The claims (:class:`smcvs.study.claims.Claim`) of Secs. 11.2-11.3 and of the IBVS and
+        eye-to-hand runs.
     """
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    from .claims import ENSEMBLE, QUICK_ENSEMBLE, perturbations
+    members = members or (QUICK_ENSEMBLE if quick else ENSEMBLE)
+    deltas = perturbations(members)
     jobs = []
-    for label, scen, ctrl, errs, over in EXPERIMENT_RUNS:
-        over = dict(over)
-        if quick:
-            over.update(QUICK_OVERRIDES[scen])
-        jobs.append((label, scen, ctrl, errs, over, out / "runs" / label))
-    # the slow 1 kHz runs first, so that the pool stays busy
-    jobs.sort(key=lambda j: not j[1].startswith(("ibvs", "eye-to-hand")))
+    for m in range(members):
+        for label, scen, ctrl, errs, over in EXPERIMENT_RUNS:
+            over = dict(over)
+            if quick:
+                over.update(QUICK_OVERRIDES[scen])
+            if m:  # member 0 is the nominal run: seed 0, q(0) as given
+                q0 = np.array(get_experiment(scen).q0) + deltas[m]
+                over.update({"seed": m, "q0": tuple(float(x) for x in q0)})
+            jobs.append((label, m, scen, ctrl, errs, over, out / "runs" / label if m == 0
+                         else None))
+    # the nominal runs first (their figures and folders), the slow 1 kHz runs first in each
+    jobs.sort(key=lambda j: (j[1] > 0, not j[2].startswith(("ibvs", "eye-to-hand"))))
     workers = workers or min(len(jobs), os.cpu_count() or 1)
-    S = {}
+    res = [{} for _ in range(members)]
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        for i, (label, s) in enumerate(pool.map(_one, jobs), 1):
-            S[label] = s
+        for i, (label, m, s, paths) in enumerate(pool.map(_one, jobs), 1):
+            res[m][label] = (s, paths)
             el = time.perf_counter() - start
-            log(f"[{i}/{len(jobs)}] {label:<52} {s['status']:<6} "
+            log(f"[{i}/{len(jobs)}] member {m} {label:<52} {s['status']:<6} "
                 f"max|e|={s['max_error_norm']:.3e} final|e|={s['final_error_norm']:.3e} "
                 f"({el:.0f} s elapsed)")
+    S = {label: res[0][label][0] for label, *_ in EXPERIMENT_RUNS}
     sig = {label: load_experiment_signals(out / "runs" / label) for label in S}
-    rows = claims(S, sig, quick)
+    rows = claims(res, quick)
     figures(out, sig, S)
     write_text(out / "experiment_summaries.json",
-               json.dumps({"quick": quick, "wall_time": time.perf_counter() - start, "runs": S},
-                          indent=2, default=_jsonable) + "\n")
+               json.dumps({"quick": quick, "wall_time": time.perf_counter() - start,
+                           "members": members, "runs": S}, indent=2, default=jsonable) + "\n")
     return rows

@@ -1,13 +1,18 @@
 """The reproduction report: one self-contained HTML page from a stored ``smcvs reproduce`` folder.
 
 ``write_report(out)`` reads what :func:`smcvs.study.reproduce.reproduce` stored in ``out``
-(``claims.json``, ``figures/*.png``, the runs' ``summary.json``) and writes ``out/report.html``:
-a summary table (claims reproduced / not reproduced / reported / not yet covered), then one
-block per part of the paper (Secs. 7.3, 7.4, 9-10.2, 10.3, 11) with, for each claim, the
-paper's words, our number, the verdict and a link to its figure; the figures themselves
-(embedded as PNG data, so the page works offline and can be mailed as one file); the exact
-command that re-creates the part; the parameters of every stored run behind it; and the
-versions of smcvs and its dependencies and the machine the reproduction ran on.
+(``claims.json``, ``timing.json``, ``figures/*.png``, the runs' ``summary.json``) and writes
+``out/report.html``: a summary table (holds / does not / mixed / reported / not yet covered),
+then one section per section of the paper in its numbering (:data:`PAPER_ORDER`: 6.1, 7.3, 7.4,
+8, 9, 10.1, 10.2, 10.3, 11; the parts beyond the paper last) with, for each claim, the headline
+number (median [min, max] over the ensemble) and the verdict first, the paper's words, the
+criterion and the notes folded in ``<details>``, and its figure beside it (embedded as PNG data,
+so the page works offline and can be mailed as one file); then, for each part of the
+reproduction, the exact command that re-creates it and the parameters of every stored run behind
+it; and the versions of smcvs and its dependencies and the machine the reproduction ran on.
+
+:func:`results_markdown` renders the claims table of a stored ``claims.json`` as Markdown (the
+generated ``docs/results.md``).
 
 Nothing is re-computed: the page shows the stored numbers. The page has no script and no
 external reference.
@@ -25,8 +30,10 @@ from pathlib import Path
 
 from .. import _io
 from ..errors import ParameterError
+from .claims import VERDICTS, count_verdicts, verdict_of
 
-__all__ = ["SECTIONS", "NOT_COVERED", "environment", "figure_files", "write_report"]
+__all__ = ["SECTIONS", "PAPER_ORDER", "NOT_COVERED", "environment", "figure_files", "section_of",
+           "write_report", "results_markdown"]
 
 #: The reproduction's parts in the paper's order: part name -> (title, stored-run folders).
 SECTIONS = {
@@ -73,7 +80,32 @@ _FIGURE_OWNER = (
     (r"adaptive_", "adaptive"),
 )
 
-_VERDICT = {True: ("yes", "holds"), False: ("no", "fails"), None: ("reported", "reported")}
+#: verdict -> (label, CSS class)
+_VERDICT = {"holds": ("holds", "holds"), "does not": ("does not", "fails"),
+            "mixed": ("mixed", "mixed"), "reported": ("reported", "reported")}
+
+#: The report's sections in the paper's order: (anchor, title, claim-id test); the first
+#: section whose test accepts a claim shows it. The parts beyond the paper come last.
+PAPER_ORDER = (
+    ("sec-6.1", "Sec. 6.1 - IBVS features (on the digital twin)",
+     lambda cid: cid.startswith("6.1-")),
+    ("sec-7.3", "Sec. 7.3 - switching-gain selection (Theorem 1, eqs. 13 and 22)",
+     lambda cid: cid.startswith("3.1-")),
+    ("sec-7.4", "Sec. 7.4 - adaptation to dynamic robot control (torque-level laws)",
+     lambda cid: cid.startswith("torque-") and cid != "torque-eq53-adaptive"),
+    ("sec-8", "Sec. 8 - eye-to-hand configuration (on the digital twin)",
+     lambda cid: cid.startswith("8-")),
+    ("sec-9", "Sec. 9 - simulated positioning task", lambda cid: cid.startswith("9.")),
+    ("sec-10.1", "Sec. 10.1 - conditions of the simulated tracking task",
+     lambda cid: cid.startswith("10.1-")),
+    ("sec-10.2", "Sec. 10.2 - simulated tracking task", lambda cid: cid.startswith("10.2-")),
+    ("sec-10.3", "Sec. 10.3 - robustness against modelling errors and the sampling time",
+     lambda cid: cid.startswith("10.3-")),
+    ("sec-11", "Sec. 11 - the experiments, on the digital twin (multi-rate, noisy vision)",
+     lambda cid: cid.startswith("11.")),
+    ("beyond", "Beyond the paper - adaptive switching gains (Sec. 7.3's further work)",
+     lambda cid: True),
+)
 
 _CSS = """
 body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;margin:2em auto;max-width:1200px;
@@ -83,6 +115,7 @@ table{border-collapse:collapse;width:100%;margin:.8em 0;font-size:.9em}
 th,td{border:1px solid #ccc;padding:.3em .5em;vertical-align:top;text-align:left}
 th{background:#f0f0f0}td.verdict{font-weight:bold;white-space:nowrap}
 .holds{background:#e3f4e3}.fails{background:#fbe3e3}.reported{background:#eef0f7}
+.mixed{background:#fdf0d8}td.fig img{max-width:360px}td.num{font-family:monospace}
 .uncovered{background:#fff6db}
 figure{margin:1em 0;text-align:center}figure img{max-width:100%;border:1px solid #ddd}
 figcaption{font-size:.85em;color:#555}
@@ -245,9 +278,20 @@ def _check_claims(stored) -> tuple[list, dict]:
         if not r["id"] or r["id"] in seen:
             raise _bad(f"claims[{i}].id", r["id"], "must be a unique, non-empty string")
         seen.add(r["id"])
-        if "holds" not in r or r["holds"] not in (True, False, None) or \
+        if "verdict" in r:
+            if r["verdict"] not in VERDICTS:
+                raise _bad(f"claims[{i}].verdict", r["verdict"],
+                           "must be one of " + ", ".join(VERDICTS))
+        elif "holds" not in r or r["holds"] not in (True, False, None) or \
                 isinstance(r["holds"], (int, float)) and not isinstance(r["holds"], bool):
-            raise _bad(f"claims[{i}].holds", r.get("holds"), "must be true, false or null")
+            raise _bad(f"claims[{i}].holds", r.get("holds"), "must be true, false or null "
+                       "(or give a verdict)")
+        for key in ("criterion",):
+            if key in r and not isinstance(r[key], str):
+                raise _bad(f"claims[{i}].{key}", r[key], "must be a string")
+        if "numbers" in r and not (isinstance(r["numbers"], list) and all(
+                isinstance(n, dict) and isinstance(n.get("name"), str) for n in r["numbers"])):
+            raise _bad(f"claims[{i}].numbers", r["numbers"], "must be a list of named numbers")
     num = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)
     checks = {"quick": lambda v: isinstance(v, bool), "wall_time": num,
               "version": lambda v: isinstance(v, (str, int, float)),
@@ -344,16 +388,48 @@ def _e(x) -> str:
     return html.escape(str(x), quote=True)
 
 
-def _claim_table(rows, figs_of) -> list[str]:
-    h = ["<table><tr><th>id</th><th>section</th><th>the paper says</th><th>we get</th>"
-         "<th>verdict</th><th>note</th><th>figure</th></tr>"]
+def _headline(r) -> str:
+    nums = r.get("numbers") or []
+    if not nums:
+        return r["ours"]
+    n = nums[0]
+    g = lambda x: "nan" if x is None else f"{x * n.get('scale', 1.0):.3g}"
+    unit = f" {n['unit']}" if n.get("unit") else ""
+    if len(n.get("values", [])) <= 1:
+        return f"{n['name']}: {g(n.get('median'))}{unit}"
+    return f"{n['name']}: {g(n.get('median'))} [{g(n.get('min'))}, {g(n.get('max'))}]{unit}"
+
+
+def _claim_table(rows, figs_of, fig_data, shown) -> list[str]:
+    """One row a claim: headline number and verdict first, the rest folded; each figure
+    embedded (once, in the first row that shows it) beside its row, linked from the others."""
+    h = ["<table><tr><th>id</th><th>our number: median [min, max] over the ensemble</th>"
+         "<th>verdict</th><th>the paper, the criterion, every number</th><th>figure</th></tr>"]
     for r in rows:
-        label, cls = _VERDICT[r["holds"]]
-        links = " ".join(f'<a href="#{_anchor(f)}">{_e(f)}</a>' for f in figs_of[r["id"]]) or "-"
+        v = verdict_of(r)
+        label, cls = _VERDICT[v]
+        if r.get("passes") is not None and r.get("members"):
+            label += f" ({r.get('passing', sum(bool(x) for x in r['passes']))}/{r['members']})"
+        cells = []
+        for f in figs_of[r["id"]]:
+            if f in shown:
+                cells.append(f'<a href="#{_anchor(f)}">{_e(f)}</a>')
+            else:
+                shown.add(f)
+                cells.append(f'<figure id="{_anchor(f)}"><img src="{_img(fig_data[f])}" '
+                             f'alt="{_e(f)}"><figcaption>{_e(f)}</figcaption></figure>')
+        details = (f"<p><b>{_e(r['section'])}</b>: &ldquo;{_e(r['paper'])}&rdquo;</p>"
+                   f"<p><b>criterion</b>: {_e(r.get('criterion') or 'none (reported)')}</p>"
+                   f"<p><b>we get</b>: {_e(r['ours'])}</p>")
+        if r.get("passes") is not None:
+            details += ("<p><b>members meeting it</b>: "
+                        + _e(" ".join("yes" if x else "no" for x in r["passes"])) + "</p>")
+        if r.get("note"):
+            details += f"<p><b>note</b>: {_e(r['note'])}</p>"
         h.append(f'<tr class="{cls}" id="claim-{_e(r["id"])}"><td><code>{_e(r["id"])}</code></td>'
-                 f"<td>{_e(r['section'])}</td><td>{_e(r['paper'])}</td><td>{_e(r['ours'])}</td>"
-                 f'<td class="verdict">{label}</td><td>{_e(r.get("note", ""))}</td>'
-                 f"<td>{links}</td></tr>")
+                 f'<td class="num">{_e(_headline(r))}</td><td class="verdict">{_e(label)}</td>'
+                 f"<td><details><summary>{_e(r['section'])}: criterion and notes</summary>"
+                 f"{details}</details></td><td class=\"fig\">{' '.join(cells) or '-'}</td></tr>")
     h.append("</table>")
     return h
 
@@ -375,14 +451,49 @@ def _run_table(runs) -> list[str]:
     return h
 
 
+def _timing(out: Path, meta: dict, manifest) -> dict:
+    """``timing.json`` of the folder (wall times, the machine), or the legacy fields of meta."""
+    t = {k: meta[k] for k in ("wall_time", "part_times") if k in meta}
+    try:
+        got = _io.read_files(out, ["timing.json"], name="out", require_manifest=False,
+                             what="reproduction folder")
+        data = json.loads(got["timing.json"].decode("utf-8"))
+    except (ParameterError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
+        return t
+    if isinstance(data, dict):
+        num = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)
+        if num(data.get("wall_time")):
+            t["wall_time"] = data["wall_time"]
+        if isinstance(data.get("part_times"), dict) and all(
+                num(x) for x in data["part_times"].values()):
+            t["part_times"] = data["part_times"]
+        if isinstance(data.get("machine"), dict):
+            t["machine"] = data["machine"]
+    return t
+
+
+def section_of(claim: dict) -> str:
+    """The anchor of the report section (:data:`PAPER_ORDER`) that shows a claim."""
+    for anchor, _, test in PAPER_ORDER:
+        if test(claim["id"]):
+            return anchor
+    return PAPER_ORDER[-1][0]
+
+
 def write_report(out) -> Path:
     """Write ``out/report.html`` from a stored reproduction folder.
+
+    Sections follow the paper's numbering (:data:`PAPER_ORDER`), the parts beyond the paper
+    last; each row shows its headline number (median [min, max] over the ensemble) and verdict
+    first, the paper's words, the criterion and the notes folded (``<details>``), its figure
+    beside it.
 
     Parameters
     ----------
     out : str or pathlib.Path
         A folder written by ``smcvs reproduce --out``: it must hold ``claims.json``; the
-        figures (``figures/*.png``) and the runs' ``summary.json`` files are shown where present.
+        figures (``figures/*.png``), ``timing.json`` and the runs' ``summary.json`` files are
+        shown where present.
 
     Returns
     -------
@@ -398,19 +509,22 @@ def write_report(out) -> Path:
     if not out.is_dir():
         raise ParameterError("out", str(out), "is not a folder")
     rows, meta, fig_data, manifest, skipped = _load(out)
+    timing = _timing(out, meta, manifest)
     available = sorted(fig_data)
     figs_of = {r["id"]: figure_files(r, available) for r in rows}
     by_part: dict[str, list] = {}
+    by_sec: dict[str, list] = {}
     for r in rows:
         by_part.setdefault(_part_of(r), []).append(r)
+        by_sec.setdefault(section_of(r), []).append(r)
     ran = meta.get("parts", list(by_part))
     not_run = [p for p in SECTIONS if p not in ran]
-    n_hold = sum(r["holds"] is True for r in rows)
-    n_fail = sum(r["holds"] is False for r in rows)
-    n_rep = sum(r["holds"] is None for r in rows)
+    n = count_verdicts(rows)
     n_unc = len(NOT_COVERED) + len(not_run)
     env = meta.get("environment")
     quick = meta.get("quick", False)
+    ensemble = meta.get("ensemble") or {}
+    part_times = timing.get("part_times", {})
 
     h = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
          '<meta name="viewport" content="width=device-width, initial-scale=1">',
@@ -419,51 +533,61 @@ def write_report(out) -> Path:
          "control for robust and smooth reference tracking in robot visual servoing&rdquo;</h1>",
          f"<p>Generated from <code>{_e(_io.display_path(out))}</code> by <code>smcvs reproduce"
          f"{' --quick' if quick else ''}</code> (smcvs {_e(meta.get('version', '?'))}, "
-         f"{meta.get('wall_time', 0):.0f} s"
-         + (": " + ", ".join(f"{_e(k)} {v:.0f} s" for k, v in meta.get("part_times", {}).items())
-            if meta.get("part_times") else "") + ")."
+         f"{timing.get('wall_time', 0):.0f} s"
+         + (": " + ", ".join(f"{_e(k)} {v:.0f} s" for k, v in part_times.items())
+            if part_times else "") + ")."
          + (" <strong>Quick run</strong>: shortened durations "
             + _e(json.dumps(meta.get("durations", {}))) + "; claims that need the full "
             "length are reported, not judged." if quick else "") + "</p>",
-         '<h2 id="summary">Summary</h2><table class="summary"><tr><th>claims reproduced</th>'
-         "<th>not reproduced</th><th>reported (no verdict)</th><th>not yet covered</th>"
+         '<h2 id="summary">Summary</h2><table class="summary"><tr><th>holds</th>'
+         "<th>does not</th><th>mixed</th><th>reported (no verdict)</th><th>not yet covered</th>"
          "<th>all claims</th></tr>",
-         f'<tr><td class="holds">{n_hold}</td><td class="fails">{n_fail}</td>'
-         f'<td class="reported">{n_rep}</td><td class="uncovered">{n_unc}</td>'
-         f"<td>{len(rows)}</td></tr></table>",
-         "<p>A claim is <em>reproduced</em> when our number meets the stated criterion (see each "
-         "row's note), <em>not reproduced</em> when it does not, and <em>reported</em> when the "
-         "paper gives no number to judge against (or a quick run is too short to judge). Nothing "
-         "is tuned toward the paper.</p>",
-         "<table><tr><th>part</th><th>claims</th><th>yes</th><th>no</th><th>reported</th>"
-         "<th>time (s)</th></tr>"]
-    for part, (title, _) in SECTIONS.items():
-        prow = by_part.get(part, [])
-        t = meta.get("part_times", {}).get(part)
-        h.append(f'<tr><td><a href="#part-{part}">{_e(title)}</a></td><td>{len(prow)}</td>'
-                 f"<td>{sum(r['holds'] is True for r in prow)}</td>"
-                 f"<td>{sum(r['holds'] is False for r in prow)}</td>"
-                 f"<td>{sum(r['holds'] is None for r in prow)}</td>"
-                 f"<td>{'not run' if part in not_run else (f'{t:.0f}' if t is not None else '-')}"
-                 "</td></tr>")
+         f'<tr><td class="holds">{n["holds"]}</td><td class="fails">{n["does not"]}</td>'
+         f'<td class="mixed">{n["mixed"]}</td><td class="reported">{n["reported"]}</td>'
+         f'<td class="uncovered">{n_unc}</td><td>{len(rows)}</td></tr></table>',
+         "<p>Every number of a switching or noisy run comes from an ensemble"
+         + (f" of {_e(ensemble.get('members'))} runs (q(0) perturbed at the "
+            f"{_e(ensemble.get('q0_perturbation'))} rad level, one pixel-noise seed a member "
+            "where there is image noise)" if ensemble else "")
+         + ", shown as median [min, max]. A claim <em>holds</em> when every member meets the "
+         "stated criterion (its threshold and tolerance are in the row), <em>does not</em> when "
+         "none does, <em>mixed</em> when some do, and is <em>reported</em> when the paper gives "
+         "no number to judge against (or a quick run is too short to judge). Nothing is tuned "
+         "toward the paper.</p>",
+         "<table><tr><th>section</th><th>claims</th><th>holds</th><th>does not</th>"
+         "<th>mixed</th><th>reported</th></tr>"]
+    for anchor, title, _ in PAPER_ORDER:
+        srow = by_sec.get(anchor, [])
+        if not srow:
+            continue
+        c = count_verdicts(srow)
+        h.append(f'<tr><td><a href="#{anchor}">{_e(title)}</a></td><td>{len(srow)}</td>'
+                 + "".join(f"<td>{c[v]}</td>" for v in VERDICTS) + "</tr>")
     h.append("</table>")
-    shown = set()
+    shown: set = set()
+    for anchor, title, _ in PAPER_ORDER:
+        srow = by_sec.get(anchor, [])
+        if not srow:
+            continue
+        h.append(f'<h2 id="{anchor}">{_e(title)}</h2>')
+        h += _claim_table(srow, figs_of, fig_data, shown)
+    h.append('<h2 id="parts">The parts of the reproduction: commands, times, stored runs</h2>')
     for part, (title, folders) in SECTIONS.items():
-        h.append(f'<h2 id="part-{part}">{_e(title)}</h2>')
+        h.append(f'<h3 id="part-{part}">{_e(title)}</h3>')
         if part in not_run:
             h.append(f"<p class='uncovered'>Not run in this reproduction. Run it with "
                      f"<code>{_e(_command(part, meta, out))}</code>.</p>")
             continue
         prow = by_part.get(part, [])
-        h += _claim_table(prow, figs_of)
-        figs = [f for r in prow for f in figs_of[r["id"]]]
-        figs += [f for f in available if _owner(f) == part]
-        for f in dict.fromkeys(figs):
-            if f in shown:
-                continue
-            shown.add(f)
-            h.append(f'<figure id="{_anchor(f)}"><img src="{_img(fig_data[f])}" alt="{_e(f)}">'
-                     f"<figcaption>{_e(f)}</figcaption></figure>")
+        c = count_verdicts(prow)
+        t = part_times.get(part)
+        h.append(f"<p>{len(prow)} claims: " + ", ".join(f"{c[v]} {v}" for v in VERDICTS)
+                 + (f"; {t:.0f} s" if t is not None else "") + ".</p>")
+        for f in available:
+            if _owner(f) == part and f not in shown:
+                shown.add(f)
+                h.append(f'<figure id="{_anchor(f)}"><img src="{_img(fig_data[f])}" '
+                         f'alt="{_e(f)}"><figcaption>{_e(f)}</figcaption></figure>')
         h.append(f"<p>Re-create this part: <code>{_e(_command(part, meta, out))}</code></p>")
         h += _run_table(_runs(out, folders, manifest))
     rest = [f for f in available if f not in shown]
@@ -488,11 +612,70 @@ def write_report(out) -> Path:
         env = environment()
         h.append("<p>claims.json records no environment; these are the versions of the machine "
                  "that wrote this report.</p>")
+    env = {**timing.get("machine", {}), **env}
     h.append("<table>" + "".join(
         f"<tr><th>{_e(k)}</th><td>{_e(v)}</td></tr>" for k, v in env.items() if k != "packages")
         + "".join(f"<tr><th>{_e(k)}</th><td>{_e(v)}</td></tr>"
-                  for k, v in env.get("packages", {}).items()) + "</table>")
+                  for k, v in (env.get("packages") or {}).items()) + "</table>")
     h.append("</body></html>")
     with _io.folder_transaction(out, "reproduction", update=True, name="out") as stage:
         _io.write_text(stage / "report.html", "\n".join(h) + "\n")
     return out / "report.html"
+
+
+def results_markdown(stored: dict, source: str) -> str:
+    """The claims table of a parsed ``claims.json`` as a Markdown page (``docs/results.md``).
+
+    Parameters
+    ----------
+    stored : dict
+        ``{"meta", "claims"}`` as :func:`smcvs.study.reproduce.reproduce` writes them.
+    source : str
+        How the page names the file it was generated from.
+
+    Returns
+    -------
+    str
+        The page: counts of each verdict, the ensemble, then one table a section of the
+        paper (:data:`PAPER_ORDER`) with id, headline number (median [min, max]), members
+        meeting the criterion, verdict and criterion. Deterministic: the same input gives the
+        same bytes.
+    """
+    rows, meta = _check_claims(stored)
+    n = count_verdicts(rows)
+    ens = meta.get("ensemble") or {}
+    pk = (meta.get("environment") or {}).get("packages") or {}
+    cell = lambda x: str(x).replace("|", "\\|").replace("\n", " ")
+    lines = ["# Results: the paper's claims against our numbers", "",
+             f"<!-- generated by `smcvs report {source} --markdown docs/results.md` from "
+             f"`{source}/claims.json`; do not edit by hand -->", "",
+             f"Generated from the committed {'quick' if meta.get('quick') else 'full'} reference "
+             f"`{source}/claims.json` (smcvs {meta.get('version', '?')}"
+             + (", " + ", ".join(f"{k} {pk[k]}" for k in ("numpy", "scipy", "numba",
+                                                         "opencv-python-headless") if k in pk)
+                if pk else "") + ").", "",
+             f"**{len(rows)} claims: {n['holds']} hold, {n['does not']} do not, {n['mixed']} "
+             f"mixed, {n['reported']} reported.**", ""]
+    if ens:
+        lines += [f"Every number of a switching or noisy run is an ensemble statistic: "
+                  f"{ens.get('members')} runs with q(0) perturbed at the "
+                  f"{ens.get('q0_perturbation')} rad level (and pixel-noise seeds "
+                  f"0-{int(ens.get('members', 1)) - 1} for the Sec. 11 twin), shown as median "
+                  "[min, max]. A claim holds when every member meets the criterion, does not "
+                  "when none does, and is mixed otherwise; `members` counts the members that "
+                  "meet it.", ""]
+    by_sec: dict = {}
+    for r in rows:
+        by_sec.setdefault(section_of(r), []).append(r)
+    for anchor, title, _ in PAPER_ORDER:
+        srow = by_sec.get(anchor)
+        if not srow:
+            continue
+        lines += [f"## {title}", "", "| id | our number: median [min, max] | members | verdict "
+                  "| criterion |", "|---|---|---|---|---|"]
+        for r in srow:
+            m = "-" if r.get("passes") is None else f"{r.get('passing')}/{r.get('members')}"
+            lines.append(f"| `{r['id']}` | {cell(_headline(r))} | {m} | {verdict_of(r)} | "
+                         f"{cell(r.get('criterion') or 'reported')} |")
+        lines.append("")
+    return "\n".join(lines)

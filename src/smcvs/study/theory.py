@@ -89,27 +89,46 @@ def gain_requirements(sig: dict, ts: float, u_plus: float, oracle, skip: float =
             "eig_min_JJt": float(eig.min())}
 
 
-def claim_rows(sig_by_run: dict, scenarios: dict, oracles: dict, skip: float = 0.1) -> list:
-    """Claims-table rows: for each (scenario, order) J+ run, the gain bounds against the
-    paper's u+ (Secs. 9.1 vi, 10.1 iv)."""
-    from .reproduce import _claim
+def claim_rows(members: list, scenarios: dict, oracles: dict, skip: float = 0.1) -> list:
+    """Claims (:class:`smcvs.study.claims.Claim`): for each (scenario, order) J+ run, the gain
+    bounds against the paper's u+ (Secs. 9.1 vi, 10.1 iv), over the ensemble.
+
+    Parameters
+    ----------
+    members : list of dict
+        One ``{(scenario, controller): signals}`` a member of the ensemble (member 0 the
+        nominal run).
+    scenarios, oracles : dict
+        The scenario and its true task by scenario name.
+    skip : float
+        The reaching phase left out of the criterion (s).
+    """
+    from .claims import Claim, Number
     rows = []
-    for (scn, ctrl), sig in sig_by_run.items():
+    for key in members[0]:
+        scn, ctrl = key
         sc = scenarios[scn]
-        full = gain_requirements(sig, sc.ts, sc.u_plus_pinv, oracles[scn], skip=0.0)
-        late = gain_requirements(sig, sc.ts, sc.u_plus_pinv, oracles[scn], skip=skip)
-        rows.append(_claim(
+        full = [gain_requirements(m[key], sc.ts, sc.u_plus_pinv, oracles[scn], skip=0.0)
+                for m in members]
+        late = [gain_requirements(m[key], sc.ts, sc.u_plus_pinv, oracles[scn], skip=skip)
+                for m in members]
+        rows.append(Claim(
             f"3.1-gain-bound-{scn}-{ctrl}", "3.1 eqs. 13, 22 / 7.3",
             f"Theorem 1: sliding is guaranteed when u+ > ||L_f phi||_1 (J+, eq. 22) or "
             f"u+ > ||L_f phi||_1 / eig_min(J J^T) (J^T, eq. 13); the paper tunes u+ empirically "
             f"(u+ = {sc.u_plus_pinv:g} with J+, {sc.u_plus_transpose:g} with J^T)",
-            f"{scn} {ctrl}: max ||L_f phi||_1 = {full['pinv_bound']:.3g} over the run, "
-            f"{late['pinv_bound']:.3g} after {skip:g} s (median {late['pinv_bound_median']:.3g}; "
-            f"eq. 22 met {100 * full['pinv_bound_met']:.1f} % of the time); J^T bound (eq. 13) "
-            f"after {skip:g} s: {late['transpose_bound']:.3g} (eig_min(J J^T) >= "
-            f"{late['eig_min_JJt']:.3g})",
-            late["pinv_bound"] < sc.u_plus_pinv,
-            f"criterion: eq. 22 met by the J+ gain after the first {skip:g} s. The bounds are "
-            "sufficient, not necessary: the J^T runs slide with a gain below their eq. 13 bound "
-            "when it is exceeded"))
+            [Number(f"{scn} {ctrl}: max ||L_f phi||_1 after {skip:g} s",
+                    [x["pinv_bound"] for x in late]),
+             Number("max ||L_f phi||_1 over the run", [x["pinv_bound"] for x in full]),
+             Number(f"median ||L_f phi||_1 after {skip:g} s",
+                    [x["pinv_bound_median"] for x in late]),
+             Number("fraction of the run meeting eq. 22", [x["pinv_bound_met"] for x in full],
+                    "%", 100.0, ".1f"),
+             Number(f"J^T bound (eq. 13) after {skip:g} s", [x["transpose_bound"] for x in late]),
+             Number("eig_min(J J^T)", [x["eig_min_JJt"] for x in late])],
+            f"each member: eq. 22 met by the J+ gain after the first {skip:g} s (max "
+            f"||L_f phi||_1 < u+ = {sc.u_plus_pinv:g}, strictly)",
+            [x["pinv_bound"] < sc.u_plus_pinv for x in late],
+            "The bounds are sufficient, not necessary: the J^T runs slide with a gain below "
+            f"their eq. 13 bound when it is exceeded. Ensemble of {len(members)} runs."))
     return rows

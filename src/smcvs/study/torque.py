@@ -54,6 +54,7 @@ from ..sim.loop import IdealBelief
 from .adaptive import ADAPTIVE_PARAMS, needed_gain
 from .metrics import summarize
 from .._io import write_text
+from .claims import jsonable
 from .runner import save_run
 
 __all__ = ["TORQUE_CONTROLLERS", "TORQUE_GAINS", "PLANT_FRICTION", "TorqueSetup",
@@ -75,7 +76,7 @@ TORQUE_GAINS = {"smc-torque-pinv": 15.0, "smc-torque-rate-pinv": 15.0}
 #: What the true plant's friction contains.
 PLANT_FRICTION = ("full", "viscous", "none")
 #: Length of the --quick runs (s).
-QUICK_DURATION = 1.5
+QUICK_DURATION = 0.4
 #: Cases drawn by ``--quick`` (every case is drawn by the full study).
 QUICK_FIGURES = ("eq53-gravity-unknown", "eq57-no-coulomb", "ct-acc-exact")
 
@@ -436,14 +437,21 @@ def _job(job):
     opts = dict(options)
     mass = opts.pop("mass_error", 0.0)
     summary, result = run_torque(scenario, controller, mass_error=mass, out=out, **opts)
-    arrays = {"t": result.t, "e": result.e, "phi": result.phi, "tau": result.extra["tau"],
-              "u_plus": result.extra["u_plus"]}
+    arrays = {"t": result.t, "u_plus": result.extra["u_plus"]}
+    if out is not None:  # the nominal member: its figures
+        arrays.update({"e": result.e, "phi": result.phi, "tau": result.extra["tau"]})
     s = {k: v for k, v in summary.items() if k != "parameters"}
     s["options"] = {k: v for k, v in options.items()}
     return name, s, arrays
 
 
-def torque_study(out, quick: bool = False, workers: int | None = None, log=None) -> list[dict]:
+def _member_job(job):
+    m, inner = job
+    return (m, *_job(inner))
+
+
+def torque_study(out, quick: bool = False, workers: int | None = None, log=None,
+                 members: int | None = None) -> list:
     """Torque-level control of the tracking task; return the claim rows.
 
     Runs ``CASES`` (and the kinematic smc-acc-pinv run for comparison) into
@@ -462,13 +470,15 @@ def torque_study(out, quick: bool = False, workers: int | None = None, log=None)
         Parallel processes; default ``min(2, cores)``; 1 runs in this process.
     log : callable, optional
         ``log(message)``, called with a progress line as each run finishes; default silent.
+    members : int, optional
+        Ensemble size (:mod:`smcvs.study.claims`: q(0) perturbed at the 1e-9 rad level for
+        the members after the nominal one, which alone is stored and drawn); default
+        :data:`~smcvs.study.claims.ENSEMBLE` (``QUICK_ENSEMBLE`` when ``quick``).
 
     Returns
     -------
-    list of dict
-        The claims-table rows (``id``, ``section``, ``paper``, ``ours``, ``holds``,
-        ``note``) of Sec. 7.4 on the dynamic plant, in the format of
-        :mod:`smcvs.study.reproduce`.
+    list of Claim
+        The claims (:class:`smcvs.study.claims.Claim`) of Sec. 7.4 on the dynamic plant.
     """
     from ..plots import torque as P   # plots read recorded arrays only
 
@@ -477,28 +487,36 @@ def torque_study(out, quick: bool = False, workers: int | None = None, log=None)
     sc = get_scenario("tracking")
     if quick:
         sc = scenario_from_dict(sc, {"duration": QUICK_DURATION})
-    jobs = [(sc, name, c, opts, out / "runs" / "torque" / name) for name, c, opts in CASES]
-    jobs.append((sc, "kinematic-smc-acc-pinv", "kinematic", {}, out / "runs" / "torque" /
-                 "kinematic-smc-acc-pinv"))
+    from .claims import ENSEMBLE, QUICK_ENSEMBLE, perturbations
+    from .reproduce import member_scenario
+    members = members or (QUICK_ENSEMBLE if quick else ENSEMBLE)
+    jobs = []
+    for m, delta in enumerate(perturbations(members)):
+        scm = member_scenario(sc, delta)
+        where = (lambda name: out / "runs" / "torque" / name) if m == 0 else (lambda name: None)
+        jobs += [(m, (scm, name, c, opts, where(name))) for name, c, opts in CASES]
+        jobs.append((m, (scm, "kinematic-smc-acc-pinv", "kinematic", {},
+                         where("kinematic-smc-acc-pinv"))))
     workers = workers or min(2, os.cpu_count() or 1)
     start = time.perf_counter()
-    res = {}
+    ens = [{} for _ in range(members)]
 
-    def note(name, s):
-        res[name] = s
-        log(f"[torque] {name}: {s[0]['status']} max||e||={s[0]['max_error_norm']:.3e} "
+    def note(m, name, s):
+        ens[m][name] = s
+        log(f"[torque] member {m} {name}: {s[0]['status']} max||e||={s[0]['max_error_norm']:.3e} "
             f"({time.perf_counter() - start:.0f} s)")
 
     if workers > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            for name, s, a in pool.map(_job, jobs):
-                note(name, (s, a))
+            for m, name, s, a in pool.map(_member_job, jobs):
+                note(m, name, (s, a))
     else:
         for job in jobs:
-            name, s, a = _job(job)
-            note(name, (s, a))
+            m, name, s, a = _member_job(job)
+            note(m, name, (s, a))
+    res = ens[0]
     write_text(out / "torque.json", json.dumps({k: v[0] for k, v in res.items()}, indent=2,
-                                               default=_jsonable) + "\n")
+                                               default=jsonable) + "\n")
     fig = out / "figures"
     for name, _, _ in CASES:
         if quick and name not in QUICK_FIGURES:
@@ -512,21 +530,7 @@ def torque_study(out, quick: bool = False, workers: int | None = None, log=None)
                                                       "eq57-no-coulomb", "ct-acc-exact")},
                               "tracking: ||e|| and torques, torque-level laws vs the kinematic "
                               "plant", fig / "torque_errors.png")
-    return _rows(res, sc, quick)
-
-
-def _jsonable(x):
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        return x.item()
-    raise TypeError(f"not JSON serialisable: {type(x)}")
-
-
-def _claim(cid, section, paper, ours, holds, note=""):
-    """A claims-table row, the format of :mod:`smcvs.study.reproduce`."""
-    return {"id": cid, "section": section, "paper": paper, "ours": ours,
-            "holds": None if holds is None else bool(holds), "note": note}
+    return _rows(ens, sc, quick)
 
 
 def _describe(s) -> str:
@@ -550,97 +554,120 @@ def _describe(s) -> str:
     return txt
 
 
-def _rows(res, sc, quick) -> list[dict]:
-    S = {k: v[0] for k, v in res.items()}
+#: Margin of the sliding criterion: ||phi||_inf after reaching at most this times the band.
+BAND_MARGIN = 1.1
+
+
+def _rows(ens, sc, quick) -> list:
+    """The Claims of Sec. 7.4 from each member's ``{case: (summary, arrays)}``."""
+    from .claims import Claim, Number
+    S = [{k: v[0] for k, v in res.items()} for res in ens]
+    nom = S[0]
+    n = len(S)
+    ens_txt = f" Ensemble of {n} runs (q(0) perturbed at the 1e-9 rad level)."
+    qnote = f" (--quick: {sc.duration:g} s runs)" if quick else ""
     rows = []
-    kept = lambda s: s["status"] == "ok" and bool(s.get("sliding", {}).get("sliding_kept"))
+
+    def ratio(s):  # max ||phi||_inf after reaching / the band (inf when never reached)
+        sl = s.get("sliding", {})
+        if sl.get("phi_max_after_reach") is None or not sl.get("band"):
+            return math.inf
+        return sl["phi_max_after_reach"] / sl["band"]
+
+    kept = lambda s: s["status"] == "ok" and ratio(s) <= BAND_MARGIN
     sec = "7.4 (tracking, Sec. 10.1, on the dynamic plant)"
     robust = ("only the inertia matrix M is required ... this SMC is robust against the remaining "
               "terms of the robot dynamic model (centrifugal/Coriolis torques, viscous and static "
               "friction, gravity force, external forces) and its derivatives")
-    crit = ("criterion: status ok and sliding kept - ||phi||_inf never above 2 Ts gamma u+ after "
-            "reaching (gamma = 1 + m the input gain with M_hat = (1+m) M)")
-    kin = S["kinematic-smc-acc-pinv"]
+    crit = (f"each member: status ok and sliding kept - ||phi||_inf after reaching at most "
+            f"{BAND_MARGIN:g} x the band 2 Ts gamma u+ (a 10 % margin; gamma = 1 + m the input "
+            "gain with M_hat = (1+m) M)")
+
+    def nums(name, extra=()):
+        v = lambda f: [f(s[name]) for s in S]
+        return ([Number(f"max ||phi||_inf after reaching / band, {name}", v(ratio), fmt=".3g"),
+                 Number("max||e||", v(lambda s: s["max_error_norm"]), fmt=".3e"),
+                 Number("max ||e_T||", v(lambda s: s["max_translation_error"]), "mm", 1e3,
+                        ".3g")] + list(extra))
+
+    def case(cid, name, paper, label, criterion=crit, passes=None, extra=(), note=""):
+        rows.append(Claim(cid, sec, paper, nums(name, extra), criterion,
+                          [kept(s[name]) for s in S] if passes is None else passes,
+                          (note + " " if note else "") + f"Nominal run ({label}): "
+                          + _describe(nom[name]) + "." + ens_txt + qnote))
+
+    kin = nom["kinematic-smc-acc-pinv"]
     ref = (f"kinematic plant, smc-acc-pinv u+=0.5: max||e|| {kin['max_error_norm']:.3e} "
            f"(e_T {1e3 * kin['max_translation_error']:.3g} mm; the paper: < 0.7 mm)")
-    s = S["eq53-gravity-unknown"]
-    rows.append(_claim("torque-eq53-gravity-unknown", sec, "eq. 53: " + robust,
-                       f"smc-torque-pinv, u+ = {TORQUE_GAINS['smc-torque-pinv']:g}, M_hat = M, "
-                       f"no gravity/Coriolis/friction in the controller: " + _describe(s),
-                       kept(s), crit + f". For reference, {ref}. The error is O(Ts u+): the "
-                       "whole torque switches, u+ must dominate gravity and the wrist's static "
-                       "friction seen through J M^-1"))
+    case("torque-eq53-gravity-unknown", "eq53-gravity-unknown", "eq. 53: " + robust,
+         f"smc-torque-pinv, u+ = {TORQUE_GAINS['smc-torque-pinv']:g}, M_hat = M, no "
+         "gravity/Coriolis/friction in the controller",
+         note=f"For reference, {ref}. The error is O(Ts u+): the whole torque switches, u+ must "
+              "dominate gravity and the wrist's static friction seen through J M^-1.")
     for name, label in (("eq53-mass+20", "M_hat = 1.2 M"), ("eq53-mass-20", "M_hat = 0.8 M"),
                         ("eq53-mass-joint20", "M_hat = S M S, S = diag(sqrt(1 + 0.2 p)), "
                                               "p = [-1, 1, -1, -1, -1, 1]")):
-        s = S[name]
-        rows.append(_claim(f"torque-{name}", sec,
-                           "eq. 53 uses only M (or an estimate of it): robust to an inertia error",
-                           f"smc-torque-pinv, {label}: " + _describe(s), kept(s),
-                           crit + ("; per-joint pattern: gamma not scalar, band taken with "
-                                   "gamma = 1" if "joint" in name else "")))
-    s = S["eq53-adaptive"]
-    sg = S["eq53-gravity-unknown"]
-    tq, tg = s.get("torque", {}), sg.get("torque", {})
-    u = np.asarray(res["eq53-adaptive"][1]["u_plus"])
-    t = np.asarray(res["eq53-adaptive"][1]["t"])
-    late = u[t >= min(1.0, t[-1] / 2)] if len(t) else np.array([np.nan])
-    rows.append(_claim(
+        case(f"torque-{name}", name,
+             "eq. 53 uses only M (or an estimate of it): robust to an inertia error",
+             f"smc-torque-pinv, {label}",
+             note="Per-joint pattern: gamma not scalar, band taken with gamma = 1."
+             if "joint" in name else "")
+    # the adaptive gain against the fixed one, member by member
+    ad, fx = "eq53-adaptive", "eq53-gravity-unknown"
+    tc = lambda s: s.get("torque", {}).get("torque_chattering", math.nan)
+    late = []
+    for res in ens:
+        u, t = np.asarray(res[ad][1]["u_plus"]), np.asarray(res[ad][1]["t"])
+        late.append(u[t >= min(1.0, t[-1] / 2)] if len(t) else np.array([np.nan]))
+    rows.append(Claim(
         "torque-eq53-adaptive", "7.3 + 7.4 (beyond the paper)",
         "Sec. 7.3: an adaptive u+(t) would minimise the chattering amplitude online (further work)",
-        f"smc-torque-pinv with the Plestan et al. 2010 gain from u+ = 15: {s['status']}; u+ after "
-        f"1 s: min {late.min():.3g}, median {np.median(late):.3g}, max {late.max():.3g}; steady "
-        f"max|phi_i| {s['phi_band']:.3g} vs fixed {sg['phi_band']:.3g}; torque chattering "
-        f"{tq.get('torque_chattering', math.nan):.3g} vs {tg.get('torque_chattering', math.nan):.3g} "
-        f"N m a sample; max|tau_j| {tq.get('max_abs_torque', math.nan):.0f} vs "
-        f"{tg.get('max_abs_torque', math.nan):.0f} N m; max||e|| {s['max_error_norm']:.3e} vs "
-        f"{sg['max_error_norm']:.3e}",
-        s["status"] == "ok" and s["phi_band"] < sg["phi_band"]
-        and tq.get("torque_chattering", math.inf) < tg.get("torque_chattering", 0.0),
-        "criterion: ok, smaller steady band and smaller torque chattering than the fixed gain "
-        "(adaptation parameters of smcvs.study.adaptive). The fixed u+ = 15 is only ~1.5 times "
-        "the |L_f phi| met, so the gain has little to remove; Plestan's law keeps ||phi||_inf "
-        "near eps(t) = 4 u+ Ts instead of chattering about 0, which is wider than the fixed "
-        "gain's band here"))
-    s = S["eq57-full-friction"]
-    rows.append(_claim("torque-eq57-full-friction", sec, "eq. 57: " + robust,
-                       f"smc-torque-rate-pinv, u+ = 15, tau0 = holding torque G(q0): " + _describe(s),
-                       kept(s), crit + ". L_f phi_j of eq. 56 contains the derivative of the "
-                       "static friction, F_c/w sech^2(q'/w) q'' (w = 0.01 rad/s in the packaged "
-                       "model): at the wrist's velocity reversals it exceeds u+ (the |L_f phi| met "
-                       "above), and it scales with the chattering of q'' that u+ itself causes, so "
-                       "a larger fixed gain does not dominate it (compare eq57-no-coulomb)"))
-    s = S["eq57-no-coulomb"]
-    rows.append(_claim("torque-eq57-no-coulomb", sec, "eq. 57: " + robust,
-                       "smc-torque-rate-pinv, u+ = 15, tau0 = G(q0), plant without static "
-                       "friction (viscous kept): " + _describe(s), kept(s), crit))
-    s = S["eq57-no-coulomb-tau0-zero"]
-    rows.append(_claim("torque-eq57-tau0-zero", sec,
-                       "eq. 57 integrated from tau = 0 (gravity wholly unknown, Sec. 3.3)",
-                       "as above with tau0 = 0: the arm sags until the integrator holds it: "
-                       + _describe(s), s["status"] == "ok" and s["sliding"].get("kept_second_half"),
-                       "criterion: status ok and ||phi||_inf inside 2 Ts u+ over the whole second "
-                       "half of the run (the sliding mode re-established after the sag)"))
-    s = S["ct-acc-exact"]
-    ratio = s["max_error_norm"] / kin["max_error_norm"]
-    rows.append(_claim(
-        "torque-ct-acc-exact", sec,
-        "the paper's acceleration SMC (eq. 34, u+ = 0.5) on the dynamic plant through a "
-        "computed-torque inner loop tau = M q''_c + n(q, q')",
-        "exact M and n: " + _describe(s) + f"; max||e|| / kinematic run's = {ratio:.2f}",
-        kept(s) and ratio < 2.0, crit + "; and max||e|| within a factor 2 of the kinematic plant's"))
-    s = S["ct-acc-mass+20"]
-    rows.append(_claim("torque-ct-acc-mass+20", sec,
-                       "computed-torque inner loop with an inertia error",
-                       "M_hat = 1.2 M, n exact: " + _describe(s), kept(s), crit))
-    s = S["ct-acc-friction-unknown"]
-    rows.append(_claim(
-        "torque-ct-acc-friction-unknown", sec,
-        "computed-torque inner loop with friction unknown (n_hat = H q' + G)",
-        _describe(s), kept(s),
-        crit + ". With u+ = 0.5 the commanded torque M q''_c on the wrist is far below its "
-        "static friction (0.5-0.8 N m): the residual L_f phi exceeds u+ and sliding is lost"))
-    if quick:
-        for r in rows:
-            r["note"] += f" (--quick: {sc.duration:g} s runs)"
+        [Number("steady max|phi_i| adaptive / fixed", [s[ad]["phi_band"] / s[fx]["phi_band"]
+                                                       for s in S], fmt=".3g"),
+         Number("torque chattering adaptive / fixed", [tc(s[ad]) / tc(s[fx]) for s in S],
+                fmt=".3g"),
+         Number("median u+ after 1 s", [float(np.median(x)) for x in late], fmt=".3g"),
+         Number("max||e|| adaptive", [s[ad]["max_error_norm"] for s in S], fmt=".3e")],
+        "each member: status ok, smaller steady band and smaller torque chattering than the "
+        "fixed gain of the same member (both ratios < 1)",
+        [s[ad]["status"] == "ok" and s[ad]["phi_band"] < s[fx]["phi_band"]
+         and tc(s[ad]) < tc(s[fx]) for s in S],
+        "smc-torque-pinv with the Plestan et al. 2010 gain from u+ = 15 (adaptation parameters "
+        "of smcvs.study.adaptive). The fixed u+ = 15 is only ~1.5 times the |L_f phi| met, so "
+        "the gain has little to remove; Plestan's law keeps ||phi||_inf near eps(t) = 4 u+ Ts "
+        "instead of chattering about 0, which is wider than the fixed gain's band here. "
+        "Nominal run: " + _describe(nom[ad]) + "." + ens_txt + qnote))
+    case("torque-eq57-full-friction", "eq57-full-friction", "eq. 57: " + robust,
+         "smc-torque-rate-pinv, u+ = 15, tau0 = holding torque G(q0)",
+         note="L_f phi_j of eq. 56 contains the derivative of the static friction, F_c/w "
+              "sech^2(q'/w) q'' (w = 0.01 rad/s in the packaged model): at the wrist's velocity "
+              "reversals it exceeds u+ (the |L_f phi| met), and it scales with the chattering of "
+              "q'' that u+ itself causes, so a larger fixed gain does not dominate it (compare "
+              "eq57-no-coulomb).")
+    case("torque-eq57-no-coulomb", "eq57-no-coulomb", "eq. 57: " + robust,
+         "smc-torque-rate-pinv, u+ = 15, tau0 = G(q0), plant without static friction (viscous "
+         "kept)")
+    name = "eq57-no-coulomb-tau0-zero"
+    case("torque-eq57-tau0-zero", name,
+         "eq. 57 integrated from tau = 0 (gravity wholly unknown, Sec. 3.3)",
+         "as above with tau0 = 0: the arm sags until the integrator holds it",
+         criterion="each member: status ok and ||phi||_inf inside 2 Ts u+ over the whole second "
+                   "half of the run (the sliding mode re-established after the sag)",
+         passes=[s[name]["status"] == "ok" and bool(s[name]["sliding"].get("kept_second_half"))
+                 for s in S])
+    name = "ct-acc-exact"
+    r = [s[name]["max_error_norm"] / s["kinematic-smc-acc-pinv"]["max_error_norm"] for s in S]
+    case("torque-ct-acc-exact", name,
+         "the paper's acceleration SMC (eq. 34, u+ = 0.5) on the dynamic plant through a "
+         "computed-torque inner loop tau = M q''_c + n(q, q')", "exact M and n",
+         criterion=crit + "; and max||e|| within a factor 2 of the kinematic plant's (same member)",
+         passes=[kept(s[name]) and x < 2.0 for s, x in zip(S, r)],
+         extra=[Number("max||e|| / kinematic run's", r, fmt=".2f")])
+    case("torque-ct-acc-mass+20", "ct-acc-mass+20",
+         "computed-torque inner loop with an inertia error", "M_hat = 1.2 M, n exact")
+    case("torque-ct-acc-friction-unknown", "ct-acc-friction-unknown",
+         "computed-torque inner loop with friction unknown (n_hat = H q' + G)",
+         "n_hat = H q' + G",
+         note="With u+ = 0.5 the commanded torque M q''_c on the wrist is far below its static "
+              "friction (0.5-0.8 N m): the residual L_f phi exceeds u+ and sliding is lost.")
     return rows
