@@ -204,13 +204,15 @@ def test_image_pipeline_gives_a_pose_error_and_dot_paths():
 
 
 def test_quick_reproduction_rows(tmp_path):
-    rows = reproduce_experiments(tmp_path, quick=True, workers=2, log=lambda m: None)
+    rows = [r.to_dict() for r in reproduce_experiments(tmp_path, quick=True, workers=2,
+                                                        log=lambda m: None, members=2)]
     ids = {r["id"] for r in rows}
     assert {"11.2-positioning-goal", "11.2-tracking-below-1cm", "11.3-smc-robust",
             "11.3-continuous-vel-grows", "6.1-ibvs-converges", "8-eye-to-hand-converges"} <= ids
     for r in rows:
-        assert set(r) == {"id", "section", "paper", "ours", "holds", "note"}
-        assert r["holds"] in (True, False, None)
+        assert {"id", "section", "paper", "ours", "verdict", "criterion", "note"} <= set(r)
+        assert r["verdict"] in ("holds", "does not", "mixed", "reported")
+        assert r["members"] == 2
     for f in ("fig14_positioning_smc", "fig15_positioning_paths", "fig16_tracking_smc",
               "fig17_tracking_path", "fig18_tracking_jacobian_error"):
         assert (tmp_path / "figures" / f"{f}.png").is_file()

@@ -225,8 +225,8 @@ def _loader(parts):
 def _reproduce_trials(quick_reproduction, tmp_path, parts, n, seed):
     """Trials into copies of the session's whole quick reproduction; the kill moments span
     the parts' times as that reproduction measured them, plus start-up and report."""
-    meta = json.loads((quick_reproduction / "claims.json").read_text())["meta"]
-    length = 10.0 + sum(meta["part_times"][p] for p in parts)
+    timing = json.loads((quick_reproduction / "timing.json").read_text())  # not in claims.json
+    length = 10.0 + sum(timing["part_times"][p] for p in parts)
     cmd = [*SMCVS, "reproduce", "--quick", "--parts", ",".join(parts)]
     return _trials("reproduce", n, lambda f: shutil.copytree(quick_reproduction, f), cmd,
                    None, _loader(list(parts)), length * 1.2, tmp_path, seed)

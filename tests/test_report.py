@@ -21,16 +21,28 @@ def test_quick_reproduction_ends_with_the_report(quick_reproduction):
     stored = _stored(quick_reproduction)
     rows = stored["claims"]
     # one table row per claim, with its verdict
-    ids = re.findall(r'<tr class="(holds|fails|reported)" id="claim-([^"]+)"', page)
-    assert sorted(i for _, i in ids) == sorted(r["id"] for r in rows)  # grouped by part
+    ids = re.findall(r'<tr class="(holds|fails|mixed|reported)" id="claim-([^"]+)"', page)
+    assert sorted(i for _, i in ids) == sorted(r["id"] for r in rows)  # grouped by section
     assert len(set(i for _, i in ids)) == len(rows)
-    verdict = {True: "holds", False: "fails", None: "reported"}
+    verdict = {"holds": "holds", "does not": "fails", "mixed": "mixed", "reported": "reported"}
     shown = {i: cls for cls, i in ids}
-    assert all(shown[r["id"]] == verdict[r["holds"]] for r in rows)
+    assert all(shown[r["id"]] == verdict[r["verdict"]] for r in rows)
     # the summary counts agree with claims.json
-    n = [sum(r["holds"] is v for r in rows) for v in (True, False, None)]
+    n = [sum(r["verdict"] == v for r in rows) for v in ("holds", "does not", "mixed", "reported")]
     assert (f'<td class="holds">{n[0]}</td><td class="fails">{n[1]}</td>'
-            f'<td class="reported">{n[2]}</td><td class="uncovered">{len(NOT_COVERED)}</td>') in page
+            f'<td class="mixed">{n[2]}</td><td class="reported">{n[3]}</td>'
+            f'<td class="uncovered">{len(NOT_COVERED)}</td>') in page
+    # sections in the paper's numbering, the parts beyond the paper last
+    order = [m for m in re.findall(r'<h2 id="(sec-[0-9.]+|beyond)">', page)]
+    assert order[:2] == ["sec-6.1", "sec-7.3"] and order[-2:] == ["sec-11", "beyond"]
+    assert order.index("sec-9") < order.index("sec-10.2") < order.index("sec-10.3")
+    # each row: headline (median [min, max]) and verdict first, the rest folded
+    row = re.search(r'<tr class="\w+" id="claim-10\.2-below-0\.7mm-smc-acc-pinv">(.*?)</tr>',
+                    page, re.S)[1]
+    cells = re.findall(r"<td[^>]*>(.*?)</td>", row, re.S)
+    assert re.search(r"max \|\|e_T\|\|, smc-acc-pinv: [0-9.]+ \[[0-9.]+, [0-9.]+\] mm", cells[1])
+    assert cells[2].startswith("holds (8/8)")
+    assert cells[3].startswith("<details>") and "criterion" in cells[3]
     # every figure is embedded exactly once, and nothing is fetched from elsewhere
     figs = sorted(p.name for p in (quick_reproduction / "figures").glob("*.png"))
     assert len(re.findall(r'<img src="data:image/png;base64,', page)) == len(figs)
@@ -39,8 +51,9 @@ def test_quick_reproduction_ends_with_the_report(quick_reproduction):
     for part in stored["meta"]["parts"]:
         assert f"smcvs reproduce --parts {part} --quick --out" in page
     env = stored["meta"]["environment"]
-    assert env["packages"]["numpy"] in page and env["cpu"] in page
-    assert env["smcvs_commit"] and env["smcvs_commit"] in page
+    machine = json.loads((quick_reproduction / "timing.json").read_text())["machine"]
+    assert env["packages"]["numpy"] in page and machine["cpu"] in page
+    assert machine["smcvs_commit"] and machine["smcvs_commit"] in page
     # each part lists the parameters of its stored runs
     assert "runs/tracking/smc-acc-pinv" in page and "robustness/dh/smc-jerk-pinv" in page
 
@@ -50,6 +63,7 @@ def test_every_claim_is_tagged_with_its_part(quick_reproduction):
     parts = {r["part"] for r in rows}
     assert parts == {"simulation", "robustness", "experiment", "torque", "adaptive"}
     assert {r["id"] for r in rows if r["part"] == "robustness"} >= {"10.3-ts-smc-smc-jerk-pinv"}
+    assert all(r["verdict"] in ("holds", "does not", "mixed", "reported") for r in rows)
 
 
 def test_figures_follow_the_paper_numbers():

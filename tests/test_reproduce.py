@@ -1,14 +1,20 @@
 """`smcvs reproduce --quick`: the fast version of the paper's reproduction that CI runs.
 
 The full reproduction (`smcvs reproduce`, marked slow here) is the same code with the paper's
-run lengths; its claims are checked in `test_full_reproduction_claims`.
+run lengths; its claims are checked in `test_full_reproduction_claims`. Both are compared with
+the committed references (docs/reference/quick, docs/reference/full) by verdict, with each
+number's tolerance: not bit for bit, so that they hold on another CPU.
 """
 
 import json
+from pathlib import Path
 
 import pytest
 
 from smcvs.cli import main
+from smcvs.study.claims import compare, format_comparison, load_claims
+
+REF = Path(__file__).resolve().parents[1] / "docs" / "reference"
 
 
 def _claims(out):
@@ -25,28 +31,52 @@ def test_quick_reproduction_writes_figures_and_claims(quick):
     for n in ("02", "03", "04", "05", "06", "07", "08", "09", "10", "11", "12"):
         assert any(f.startswith(f"fig{n}") for f in figs), n
     text = (quick / "claims.md").read_text()
-    assert "| 10.2-below-0.7mm |" in text and "| 10.3-ts-smc-smc-jerk-pinv |" in text
+    assert "| 10.2-below-0.7mm-smc-acc-pinv |" in text and "| 10.3-ts-smc-smc-jerk-pinv |" in text
     runs = quick / "runs" / "tracking" / "smc-acc-pinv"
     assert (runs / "summary.json").exists() and (runs / "signals.npz").exists()
+    timing = json.loads((quick / "timing.json").read_text())
+    assert timing["wall_time"] > 0 and set(timing["part_times"]) == {
+        "simulation", "robustness", "experiment", "torque", "adaptive"}
 
 
 def test_quick_reproduction_holds_the_issue_lines(quick):
     c = _claims(quick)
     # Sec. 10.2: J+ SMCs below 0.7 mm; Sec. 10.3: continuous-vel >= 2 orders under each
-    # error, the J+ SMCs within a small factor, Ts/10 reduces the jerk J+ error >= 5x and
-    # leaves the continuous acceleration law within 2x.
-    for cid in ("10.2-below-0.7mm", "10.3-continuous-orders-continuous-vel",
-                "10.3-smc-pinv-same-smc-acc-pinv", "10.3-smc-pinv-same-smc-jerk-pinv",
+    # error, the J+ SMCs within a small factor, Ts/10 reduces the J+ errors >= 5x and
+    # leaves the continuous acceleration law within 2x; every member of the ensemble.
+    for cid in ("10.2-below-0.7mm-smc-acc-pinv", "10.2-below-0.7mm-smc-jerk-pinv",
+                "10.3-continuous-orders-continuous-vel-dh",
+                "10.3-smc-pinv-same-smc-acc-pinv-dh", "10.3-smc-pinv-same-smc-jerk-pinv-joint",
                 "10.3-ts-smc-smc-jerk-pinv", "10.3-ts-continuous-continuous-acc",
-                "9.2-straight-line", "10.1-on-surface"):
-        assert c[cid]["holds"] is True, (cid, c[cid]["ours"])
-    assert c["9.2-converges"]["holds"] is None  # not judged on shortened runs
+                "9.2-straight-line-smc-acc-pinv", "10.1-on-surface"):
+        assert c[cid]["verdict"] == "holds", (cid, c[cid]["ours"])
+        assert c[cid]["passing"] == c[cid]["members"]
+    assert c["9.2-converges-smc-acc-pinv"]["verdict"] == "reported"  # not judged on short runs
+    # the J^T SMCs exceed 0.7 mm: their rows say so (the paper's sentence covers them)
+    assert c["10.2-below-0.7mm-smc-acc-transpose"]["verdict"] == "does not"
+    assert c["10.3-ts-smc-smc-jerk-pinv"]["members"] >= 8
+
+
+def test_quick_reproduction_matches_the_committed_reference(quick):
+    """No verdict differs from docs/reference/quick (numbers within their tolerances are
+    printed, not failed: another CPU rounds otherwise)."""
+    ref = load_claims(REF / "quick")
+    got = load_claims(quick)
+    result = compare(got, ref)
+    assert result["verdicts"] == [], "\n".join(format_comparison(result, "docs/reference/quick"))
+    assert result["compared"] == len(ref["claims"])
+
+
+def test_claims_json_holds_nothing_machine_dependent(quick):
+    meta = json.loads((quick / "claims.json").read_text())["meta"]
+    assert set(meta) == {"quick", "version", "parts", "ensemble", "durations", "environment"}
+    assert set(meta["environment"]) == {"python", "lock", "packages"}
 
 
 @pytest.mark.slow
 def test_full_reproduction_claims(tmp_path):
-    assert main(["reproduce", "--out", str(tmp_path)]) == 0
+    assert main(["reproduce", "--out", str(tmp_path), "--compare", str(REF / "full")]) == 0
     c = _claims(tmp_path)
-    for cid in ("9.2-converges", "9.2-straight-line", "10.2-below-0.7mm",
-                "10.3-continuous-orders-continuous-vel", "10.3-ts-smc-smc-jerk-pinv"):
-        assert c[cid]["holds"] is True, (cid, c[cid]["ours"])
+    for cid in ("9.2-converges-smc-acc-pinv", "9.2-straight-line-smc-acc-pinv",
+                "10.2-below-0.7mm-smc-acc-pinv", "10.3-ts-smc-smc-jerk-pinv"):
+        assert c[cid]["verdict"] == "holds", (cid, c[cid]["ours"])

@@ -678,4 +678,4 @@ def results_markdown(stored: dict, source: str) -> str:
             lines.append(f"| `{r['id']}` | {cell(_headline(r))} | {m} | {verdict_of(r)} | "
                          f"{cell(r.get('criterion') or 'reported')} |")
         lines.append("")
-    return "\n".join(lines)
+    return "\n".join(lines)[:-1] + "\n" if lines[-1] == "" else "\n".join(lines) + "\n"
