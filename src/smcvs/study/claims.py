@@ -36,7 +36,7 @@ from ..errors import ParameterError
 
 __all__ = ["VERDICTS", "ENSEMBLE", "QUICK_ENSEMBLE", "Q0_PERTURBATION", "Number", "Claim",
            "judge", "perturbations", "jsonable", "count_verdicts", "load_claims", "compare",
-           "format_comparison", "verdict_of"]
+           "format_comparison", "verdict_of", "number_ok"]
 
 #: The four verdicts of a claim, in the order the summaries count them.
 VERDICTS = ("holds", "does not", "mixed", "reported")
@@ -244,6 +244,17 @@ def jsonable(x):
     raise TypeError(f"not JSON serialisable: {type(x)}")
 
 
+def number_ok(n) -> bool:
+    """Whether a stored number (:meth:`Number.to_dict`) has the shape the readers use."""
+    real = lambda v: v is None or isinstance(v, (int, float)) and not isinstance(v, bool)
+    return (isinstance(n, dict) and isinstance(n.get("name"), str)
+            and isinstance(n.get("unit", ""), str)
+            and all(real(n.get(k)) for k in ("median", "min", "max", "rtol", "atol"))
+            and real(n.get("scale", 1.0)) and n.get("scale", 1.0) is not None
+            and isinstance(n.get("values", []), list)
+            and all(real(v) for v in n.get("values", [])))
+
+
 def verdict_of(row: dict) -> str:
     """The verdict of a stored row (``verdict``, or the legacy ``holds`` true/false/null)."""
     if "verdict" in row:
@@ -292,8 +303,10 @@ def load_claims(path, name: str = "--compare") -> dict:
     rows = data.get("claims") if isinstance(data, dict) else None
     if not isinstance(rows, list) or not all(
             isinstance(r, dict) and isinstance(r.get("id"), str)
-            and ("verdict" in r and r["verdict"] in VERDICTS
-                 or "verdict" not in r and r.get("holds", 0) in (True, False, None))
+            and (r["verdict"] in VERDICTS if "verdict" in r else
+                 r.get("holds", 0) is None or isinstance(r.get("holds"), bool))
+            and isinstance(r.get("numbers", []), list)
+            and all(number_ok(n) for n in r.get("numbers", []))
             for r in rows):
         raise ParameterError(name, str(path), "is not a claims table (a 'claims' list of rows "
                              "with an id and a verdict)")

@@ -30,7 +30,7 @@ from pathlib import Path
 
 from .. import _io
 from ..errors import ParameterError
-from .claims import VERDICTS, count_verdicts, verdict_of
+from .claims import VERDICTS, count_verdicts, number_ok as _number_ok, verdict_of
 
 __all__ = ["SECTIONS", "PAPER_ORDER", "NOT_COVERED", "environment", "figure_files", "section_of",
            "write_report", "results_markdown"]
@@ -290,8 +290,16 @@ def _check_claims(stored) -> tuple[list, dict]:
             if key in r and not isinstance(r[key], str):
                 raise _bad(f"claims[{i}].{key}", r[key], "must be a string")
         if "numbers" in r and not (isinstance(r["numbers"], list) and all(
-                isinstance(n, dict) and isinstance(n.get("name"), str) for n in r["numbers"])):
-            raise _bad(f"claims[{i}].numbers", r["numbers"], "must be a list of named numbers")
+                _number_ok(n) for n in r["numbers"])):
+            raise _bad(f"claims[{i}].numbers", r["numbers"], "must be a list of numbers (name, "
+                       "unit, scale, median, min, max, values)")
+        if "passes" in r and r["passes"] is not None and not (
+                isinstance(r["passes"], list) and all(isinstance(x, bool) for x in r["passes"])):
+            raise _bad(f"claims[{i}].passes", r["passes"], "must be null or a list of booleans")
+        for key in ("members", "passing"):
+            if key in r and r[key] is not None and (not isinstance(r[key], int)
+                                                    or isinstance(r[key], bool)):
+                raise _bad(f"claims[{i}].{key}", r[key], "must be an integer or null")
     num = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)
     checks = {"quick": lambda v: isinstance(v, bool), "wall_time": num,
               "version": lambda v: isinstance(v, (str, int, float)),
