@@ -80,3 +80,10 @@ def test_full_reproduction_claims(tmp_path):
     for cid in ("9.2-converges-smc-acc-pinv", "9.2-straight-line-smc-acc-pinv",
                 "10.2-below-0.7mm-smc-acc-pinv", "10.3-ts-smc-smc-jerk-pinv"):
         assert c[cid]["verdict"] == "holds", (cid, c[cid]["ours"])
+
+
+@pytest.mark.slow
+def test_two_reproductions_give_byte_identical_claims(quick, tmp_path):
+    """The must-hold of issue 12: no timing, machine or ordering in claims.json."""
+    assert main(["reproduce", "--quick", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "claims.json").read_bytes() == (quick / "claims.json").read_bytes()
