@@ -137,15 +137,18 @@ class Number:
 
     @property
     def median(self) -> float:
+        """Median of the members' values (NaN for none)."""
         v = np.asarray(self.values)
         return float(np.median(v)) if len(v) else math.nan
 
     @property
     def min(self) -> float:
+        """Smallest member value (NaN for none)."""
         return float(np.min(self.values)) if self.values else math.nan
 
     @property
     def max(self) -> float:
+        """Largest member value (NaN for none)."""
         return float(np.max(self.values)) if self.values else math.nan
 
     def text(self) -> str:
@@ -158,6 +161,8 @@ class Number:
                 f"{_fmt(self.max * s, self.fmt)}]{unit}")
 
     def to_dict(self) -> dict:
+        """The JSON form: name, unit, scale, median, min, max, values (null for inf or NaN),
+        rtol, atol."""
         return {"name": self.name, "unit": self.unit, "scale": self.scale,
                 "median": _finite(self.median), "min": _finite(self.min),
                 "max": _finite(self.max), "values": [_finite(v) for v in self.values],
@@ -199,10 +204,12 @@ class Claim:
 
     @property
     def verdict(self) -> str:
+        """:func:`judge` of the members' passes."""
         return judge(self.passes)
 
     @property
     def members(self) -> int:
+        """Ensemble size: the most values any of the numbers has."""
         return max((len(n.values) for n in self.numbers), default=0)
 
     def ours(self) -> str:
@@ -245,7 +252,19 @@ def jsonable(x):
 
 
 def number_ok(n) -> bool:
-    """Whether a stored number (:meth:`Number.to_dict`) has the shape the readers use."""
+    """Whether a stored number (:meth:`Number.to_dict`) has the shape the readers use.
+
+    Parameters
+    ----------
+    n : object
+        One entry of a row's ``numbers``.
+
+    Returns
+    -------
+    bool
+        True for a dict with a string ``name`` (and ``unit``) and real or null ``median``,
+        ``min``, ``max``, ``rtol``, ``atol``, ``scale`` and ``values``.
+    """
     real = lambda v: v is None or isinstance(v, (int, float)) and not isinstance(v, bool)
     return (isinstance(n, dict) and isinstance(n.get("name"), str)
             and isinstance(n.get("unit", ""), str)
@@ -256,14 +275,36 @@ def number_ok(n) -> bool:
 
 
 def verdict_of(row: dict) -> str:
-    """The verdict of a stored row (``verdict``, or the legacy ``holds`` true/false/null)."""
+    """The verdict of a stored row (``verdict``, or the legacy ``holds`` true/false/null).
+
+    Parameters
+    ----------
+    row : dict
+        A row of a stored ``claims.json``.
+
+    Returns
+    -------
+    str
+        One of :data:`VERDICTS`.
+    """
     if "verdict" in row:
         return row["verdict"]
     return {True: "holds", False: "does not", None: "reported"}[row.get("holds")]
 
 
 def count_verdicts(rows) -> dict:
-    """``{verdict: count}`` over claim rows (dicts or :class:`Claim`), every verdict present."""
+    """``{verdict: count}`` over claim rows, every verdict present.
+
+    Parameters
+    ----------
+    rows : iterable of dict or Claim
+        Stored rows or :class:`Claim` objects.
+
+    Returns
+    -------
+    dict
+        Count of each of :data:`VERDICTS`, in that order.
+    """
     n = dict.fromkeys(VERDICTS, 0)
     for r in rows:
         n[r.verdict if isinstance(r, Claim) else verdict_of(r)] += 1
@@ -369,7 +410,20 @@ def compare(new: dict, ref: dict) -> dict:
 
 
 def format_comparison(result: dict, ref_name: str) -> list[str]:
-    """The lines :func:`compare`'s result prints (one a changed verdict or a moved number)."""
+    """The lines :func:`compare`'s result prints (one a changed verdict or a moved number).
+
+    Parameters
+    ----------
+    result : dict
+        What :func:`compare` returned.
+    ref_name : str
+        How the lines name the reference.
+
+    Returns
+    -------
+    list of str
+        A summary line, the warnings, then one line a changed verdict and a moved number.
+    """
     g = lambda x: "none" if x is None else f"{x:.4g}"
     lines = [f"compare with {ref_name}: {result['compared']} claims compared, "
              f"{len(result['verdicts'])} verdicts changed, {len(result['numbers'])} numbers "

@@ -481,7 +481,18 @@ def _timing(out: Path, meta: dict, manifest) -> dict:
 
 
 def section_of(claim: dict) -> str:
-    """The anchor of the report section (:data:`PAPER_ORDER`) that shows a claim."""
+    """The anchor of the report section (:data:`PAPER_ORDER`) that shows a claim.
+
+    Parameters
+    ----------
+    claim : dict
+        A row of ``claims.json`` (its ``id`` is used).
+
+    Returns
+    -------
+    str
+        The anchor, e.g. ``"sec-10.2"``; ``"beyond"`` for the parts beyond the paper.
+    """
     for anchor, _, test in PAPER_ORDER:
         if test(claim["id"]):
             return anchor
