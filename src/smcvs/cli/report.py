@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 __all__ = ["register", "command"]
 
 
@@ -23,6 +25,12 @@ def register(subparsers):
         description="Write DIR/report.html: one offline page with the claims, figures, commands, "
         "run parameters and versions stored by 'smcvs reproduce --out DIR' (nothing is re-run).")
     rr.add_argument("dir", metavar="DIR", help="folder written by smcvs reproduce --out")
+    rr.add_argument("--compare", default=None, metavar="REF",
+                    help="also compare DIR's claims with a reference claims.json (or folder): "
+                    "exit 1 when a verdict changed, 2 for a bad reference")
+    rr.add_argument("--markdown", default=None, metavar="FILE",
+                    help="write DIR's claims table as a Markdown page to FILE instead of "
+                    "DIR/report.html (docs/results.md is made so from docs/reference/full)")
     rr.set_defaults(func=command)
     return rr
 
@@ -38,8 +46,28 @@ def command(args) -> int:
     Returns
     -------
     int
-        The exit status (0).
+        The exit status: 0, or 1 when ``--compare`` found a changed verdict.
     """
-    from ..study.report import write_report
-    print(f"report: {write_report(args.dir)}")
+    from .._io import write_text
+    from ..study.claims import load_claims
+    from ..study.report import results_markdown, write_report
+    from .reproduce import compare_and_print
+    ref = load_claims(args.compare) if args.compare is not None else None
+    if args.markdown is not None:  # the Markdown claims page only, no report.html
+        stored = load_claims(args.dir, name="DIR")
+        page = write_text(Path(args.markdown), results_markdown(stored, _display(args.dir)))
+        print(f"results page: {page}")
+    else:
+        print(f"report: {write_report(args.dir)}")
+    if ref is not None:
+        return compare_and_print(load_claims(args.dir, name="DIR"), ref, args.compare)
     return 0
+
+
+def _display(path) -> str:
+    """``path`` relative to the working directory when inside it (as the page cites it)."""
+    p = Path(path)
+    try:
+        return p.resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return p.as_posix()

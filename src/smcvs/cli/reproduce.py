@@ -9,7 +9,7 @@ from pathlib import Path
 from ..errors import ParameterError
 from ._common import print_notes
 
-__all__ = ["register", "command"]
+__all__ = ["register", "command", "compare_and_print"]
 
 
 def register(subparsers):
@@ -33,6 +33,11 @@ def register(subparsers):
     rp.add_argument("--parts", default=None, metavar="A,B",
                     help="comma-separated subset of: simulation (Secs. 9-10.2), robustness "
                     "(10.3), experiment (11), torque (7.4), adaptive (7.3); default all")
+    rp.add_argument("--compare", default=None, metavar="REF",
+                    help="compare the claims with a reference claims.json (or a folder holding "
+                    "one, e.g. docs/reference/quick): print every number that moved beyond its "
+                    "tolerance and every verdict that changed; exit 1 when a verdict changed, "
+                    "2 when REF is missing or not a claims table")
     rp.set_defaults(func=command)
     return rp
 
@@ -48,7 +53,8 @@ def command(args) -> int:
     Returns
     -------
     int
-        The exit status (0; bad input raises ParameterError).
+        The exit status: 0, or 1 when ``--compare`` found a changed verdict (bad input, a
+        missing or malformed reference among it, raises ParameterError: exit 2).
     """
     from .._io import folder_transaction
     from ..study.reproduce import PARTS, reproduce
@@ -58,6 +64,10 @@ def command(args) -> int:
             raise ParameterError("--parts", p, f"must be among {', '.join(PARTS)}")
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "must be >= 1")
+    ref = None
+    if args.compare is not None:  # checked before anything runs
+        from ..study.claims import load_claims
+        ref = load_claims(args.compare)
     out = Path(args.out)
     txn = folder_transaction(out, "reproduction", name="out")
     with txn as stage:  # the folder changes as a whole at the end, or not at all
@@ -65,7 +75,31 @@ def command(args) -> int:
             print(str(msg).replace(str(stage), str(out)), file=sys.stderr, flush=True)
         res = reproduce(stage, quick=args.quick, workers=args.workers, parts=parts, log=log)
     print_notes(txn)
-    bad = [r["id"] for r in res["claims"] if r["holds"] is False]
+    bad = [r["id"] for r in res["claims"] if r["verdict"] in ("does not", "mixed")]
     print(f"claims table: {out / 'claims.md'}"
-          + (f" (not reproduced: {', '.join(bad)})" if bad else ""))
+          + (f" (not reproduced or mixed: {', '.join(bad)})" if bad else ""))
+    if ref is not None:
+        return compare_and_print({"meta": res["meta"], "claims": res["claims"]}, ref, args.compare)
     return 0
+
+
+def compare_and_print(new: dict, ref: dict, ref_name) -> int:
+    """Print the comparison of a claims table with a reference (:func:`smcvs.study.claims.compare`).
+
+    Parameters
+    ----------
+    new, ref : dict
+        Claims tables (``{"meta": ..., "claims": [...]}``).
+    ref_name : str or path-like
+        How the reference is named in the output.
+
+    Returns
+    -------
+    int
+        1 when a verdict changed, else 0.
+    """
+    from ..study.claims import compare, format_comparison
+    result = compare(new, ref)
+    for line in format_comparison(result, str(ref_name)):
+        print(line)
+    return 1 if result["verdicts"] else 0

@@ -49,7 +49,7 @@ def run(scenario: Scenario, controller: str, out=None, progress=None, robot=None
         The task conditions (:class:`smcvs.scenarios.paper.Scenario`: Sec. 9.1 positioning,
         Sec. 10.1 tracking, or a variant); its ``ts`` and ``duration`` set the run.
     controller : str
-        A controller name of :data:`smcvs.control.laws.CONTROLLERS` (DESIGN.md sec. 3), e.g.
+        A controller name of :data:`smcvs.control.laws.CONTROLLERS` (docs/conventions.md sec. 3), e.g.
         ``"smc-acc-pinv"`` (eq. 34) or ``"continuous-vel"`` (eq. 43).
     out : str or Path, optional
         Directory to write ``summary.json`` and ``signals.npz`` into (:func:`save_run`);
@@ -60,7 +60,7 @@ def run(scenario: Scenario, controller: str, out=None, progress=None, robot=None
     robot : KukaKR6R900, optional
         The true robot; default a new :class:`smcvs.robot.KukaKR6R900` (Table I).
     errors : ModelErrors, optional
-        The modelling errors of Sec. 10.3 (:class:`smcvs.sim.errors.ModelErrors`, eqs. 59-64
+        The modelling errors of Sec. 10.3 (:class:`smcvs.sim.model_errors.ModelErrors`, eqs. 59-64
         and the Jacobian error) in the controller's belief; default none.
     engine : {'fast', 'reference'}
         Which loop runs (see above).

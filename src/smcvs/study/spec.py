@@ -204,7 +204,7 @@ class Registry:
             object.__setattr__(self, field, frozenset(getattr(self, field)))
 
 
-#: The names of DESIGN.md (controllers, Sec. 3) and of the paper's Sec. 10.3 errors.
+#: The names of docs/conventions.md (controllers, sec. 3) and of the paper's Sec. 10.3 errors.
 DEFAULT_REGISTRY = Registry(
     scenarios={"positioning", "tracking"},
     controllers=controller_names(plant="kinematic"),
