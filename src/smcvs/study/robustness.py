@@ -36,7 +36,11 @@ CASES = {
 #: Fig. 12: every error combined.
 COMBINED = {"low-level": 0.2, "target-motion": 0.2, "camera-translation": 0.02,
             "camera-rotation": 0.2, "dh": 0.1, "joint": 0.1}
-QUICK_DURATION = 2.0
+#: Run length of ``--quick`` (s). At 2 s the J^T SMCs under the printed low-level error sit
+#: in their transient (jerk J^T: x8.8 to x9.9 against the criterion's x10: a verdict that
+#: another draw of the ensemble, or another CPU, turns to "mixed"); from 3 s on they have lost
+#: the sliding mode (x22 to x42), as in the full runs (x290 and more).
+QUICK_DURATION = 3.0
 
 
 def _jobs(quick: bool, delta):
