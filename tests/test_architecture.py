@@ -50,7 +50,7 @@ KNOWN_CYCLES = set()
 #: Longest source file (lines).
 MAX_LINES = 700
 #: Files above MAX_LINES, known and not yet split (path relative to src/ -> reason).
-KNOWN_LONG = {"smcvs/study/spec.py": "being rewritten with the study/ package"}
+KNOWN_LONG: dict = {}
 
 #: the builtin exception classes (``ValueError``, ``RuntimeError``, ...)
 BUILTIN_EXCEPTIONS = {name for name, obj in vars(builtins).items()

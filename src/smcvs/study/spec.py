@@ -120,6 +120,7 @@ from typing import Any, Callable, Iterator, Mapping
 
 from ..control.registry import names as controller_names
 from ..errors import ParameterError
+from . import _spec_values as V
 
 __all__ = ["Registry", "DEFAULT_REGISTRY", "DEFAULT_RUN_FUNCTION", "MAX_RUNS", "Run", "Spec",
            "RunSequence", "parse_spec", "load_spec", "registry_for", "run_id", "canonical_json",
@@ -151,7 +152,7 @@ def register_run_function(path: str) -> str:
     ParameterError
         If ``path`` is not of the form ``"package.module:function"``.
     """
-    _check_function_path("run_function", path)
+    V.check_function_path("run_function", path)
     _REGISTERED.add(path)
     return path
 
@@ -445,19 +446,19 @@ def parse_spec(source: str | Mapping, registry: Registry | None = None,
         Naming the offending key, for any unknown key or name, empty range, wrong type, a run
         function that is not registered, too many runs; or from ``registry.check``.
     """
-    if max_runs is not None and (not _is_int(max_runs) or max_runs < 1):
+    if max_runs is not None and (not V.is_int(max_runs) or max_runs < 1):
         raise ParameterError("max_runs", max_runs, "must be an integer >= 1 or None")
     limit = math.inf if max_runs is None else max_runs
-    data = _toml(source) if isinstance(source, str) else source
-    _table("spec", data)
-    _check_keys("", data, required={"sweep"}, optional={"random"})
-    sweep = _table("sweep", data["sweep"])
-    _check_keys("sweep", sweep, required={"scenarios", "controllers"},
+    data = V.parse_toml(source) if isinstance(source, str) else source
+    V.as_table("spec", data)
+    V.check_keys("", data, required={"sweep"}, optional={"random"})
+    sweep = V.as_table("sweep", data["sweep"])
+    V.check_keys("sweep", sweep, required={"scenarios", "controllers"},
                 optional={"ts", "duration", "seeds", "combine_errors", "run_function",
                           "description", "errors", "gains"})
     if run_function is None:
         run_function = sweep.get("run_function", DEFAULT_RUN_FUNCTION)
-        _check_function_path("sweep.run_function", run_function)
+        V.check_function_path("sweep.run_function", run_function)
         known = registered_run_functions()
         if not trust_run_function and run_function not in known:
             raise ParameterError("sweep.run_function", run_function, "is not a registered run "
@@ -466,26 +467,26 @@ def parse_spec(source: str | Mapping, registry: Registry | None = None,
                                  "on the command line (--run-function MODULE:FUNC, or "
                                  "--trust-run-function to accept the spec's)")
     else:
-        _check_function_path("run_function", run_function)
+        V.check_function_path("run_function", run_function)
     if registry is None:
         registry = registry_for(run_function)
 
     axes = {  # name -> list of values (the grid)
-        "scenario": _names("sweep.scenarios", sweep["scenarios"], registry.scenarios),
-        "controller": _names("sweep.controllers", sweep["controllers"], registry.controllers),
-        "ts": _values("sweep.ts", sweep["ts"], positive=True, limit=limit)
+        "scenario": V.names("sweep.scenarios", sweep["scenarios"], registry.scenarios),
+        "controller": V.names("sweep.controllers", sweep["controllers"], registry.controllers),
+        "ts": V.values("sweep.ts", sweep["ts"], positive=True, limit=limit)
         if "ts" in sweep else [None],
-        "seed": _seeds("sweep.seeds", sweep.get("seeds", [0])),
+        "seed": V.seeds("sweep.seeds", sweep.get("seeds", [0])),
     }
-    duration = _number("sweep.duration", sweep["duration"], positive=True) \
+    duration = V.number("sweep.duration", sweep["duration"], positive=True) \
         if "duration" in sweep else None
     if "description" in sweep and not isinstance(sweep["description"], str):
         raise ParameterError("sweep.description", sweep["description"], "must be a string")
     combine = sweep.get("combine_errors", "product")
     if combine not in ("product", "separate"):
         raise ParameterError("sweep.combine_errors", combine, 'must be "product" or "separate"')
-    errors = _named_values("sweep.errors", sweep.get("errors", {}), registry.errors, limit)
-    gains = _named_values("sweep.gains", sweep.get("gains", {}), registry.gains, limit)
+    errors = V.named_values("sweep.errors", sweep.get("errors", {}), registry.errors, limit)
+    gains = V.named_values("sweep.gains", sweep.get("gains", {}), registry.gains, limit)
 
     base = len(axes["scenario"]) * len(axes["controller"]) * len(axes["seed"])
     grid_count = base * len(axes["ts"]) * math.prod(len(v) for v in gains.values()) * (
@@ -495,7 +496,7 @@ def parse_spec(source: str | Mapping, registry: Registry | None = None,
         count = grid_count
         factory = lambda: _grid(axes, errors, gains, combine, duration)  # noqa: E731
     else:
-        rand = _table("random", data["random"])
+        rand = V.as_table("random", data["random"])
         dists, samples, seed, include_grid = _random_setup(rand, registry)
         drawn = {name for (group, name) in dists if group != "ts"}
         per_draw = base * (1 if ("ts", "ts") in dists else len(axes["ts"])) * math.prod(
@@ -580,12 +581,12 @@ def _random_runs(draws, axes, errors, gains, duration) -> Iterator[dict]:
 
 def _random_setup(table: Mapping, registry: Registry):
     """The distributions, sample count, seed and include_grid of a ``[random]`` table."""
-    _check_keys("random", table, required={"samples", "seed"},
+    V.check_keys("random", table, required={"samples", "seed"},
                 optional={"include_grid", "ts", "errors", "gains"})
     samples, seed = table["samples"], table["seed"]
-    if not _is_int(samples) or samples < 1:
+    if not V.is_int(samples) or samples < 1:
         raise ParameterError("random.samples", samples, "must be an integer >= 1")
-    if not _is_int(seed):
+    if not V.is_int(seed):
         raise ParameterError("random.seed", seed, "must be an integer")
     include_grid = table.get("include_grid", False)
     if not isinstance(include_grid, bool):
@@ -593,7 +594,7 @@ def _random_setup(table: Mapping, registry: Registry):
     dists = {}
     for group in ("errors", "gains"):
         known = registry.errors if group == "errors" else registry.gains
-        entries = _table(f"random.{group}", table.get(group, {}))
+        entries = V.as_table(f"random.{group}", table.get(group, {}))
         for name in sorted(entries):
             key = f"random.{group}.{name}"
             if name not in known:
@@ -624,150 +625,26 @@ def _draws(dists: dict, samples: int, seed: int) -> Iterator[dict]:
 
 def _distribution(key: str, spec, positive: bool):
     """Return a function ``rng -> value`` for a one-key distribution table."""
-    table = _table(key, spec)
+    table = V.as_table(key, spec)
     if len(table) != 1 or next(iter(table)) not in ("uniform", "loguniform", "choice"):
         raise ParameterError(key, spec, "must be one of {uniform = [lo, hi]}, "
                              "{loguniform = [lo, hi]}, {choice = [v, ...]}")
     kind, arg = next(iter(table.items()))
     sub = f"{key}.{kind}"
     if kind == "choice":
-        values = _values(sub, arg, positive=positive) if isinstance(arg, list) and arg else None
+        values = V.values(sub, arg, positive=positive) if isinstance(arg, list) and arg else None
         if values is None:
             raise ParameterError(sub, arg, "must be a non-empty list of numbers")
         return lambda rng: rng.choice(values)
     if not (isinstance(arg, list) and len(arg) == 2):
         raise ParameterError(sub, arg, "must be a list [lo, hi]")
-    lo, hi = (_number(sub, v) for v in arg)
+    lo, hi = (V.number(sub, v) for v in arg)
     if not lo < hi:
         raise ParameterError(sub, arg, "is empty: needs lo < hi")
     if kind == "loguniform" or positive:
         if lo <= 0:
             raise ParameterError(sub, arg, "needs lo > 0")
     if kind == "uniform":
-        return lambda rng: _tidy(rng.uniform(lo, hi))
+        return lambda rng: V.tidy(rng.uniform(lo, hi))
     llo, lhi = math.log(lo), math.log(hi)
-    return lambda rng: _tidy(math.exp(rng.uniform(llo, lhi)))
-
-
-# --- validation helpers --------------------------------------------------------------------
-
-def _toml(text: str) -> dict:
-    try:
-        return tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, RecursionError) as exc:
-        raise ParameterError("spec", "<TOML>", f"is not valid TOML: {exc}") from None
-
-
-def _check_keys(where: str, table: Mapping, required: set, optional: set) -> None:
-    prefix = f"{where}." if where else ""
-    for key in table:
-        if key not in required | optional:
-            allowed = ", ".join(sorted(required | optional))
-            raise ParameterError(prefix + key, table[key], f"unknown key; allowed: {allowed}")
-    for key in sorted(required):
-        if key not in table:
-            raise ParameterError(prefix + key, None, "is required")
-
-
-def _table(key: str, value) -> Mapping:
-    if not isinstance(value, Mapping):
-        raise ParameterError(key, value, "must be a table")
-    return value
-
-
-def _check_function_path(key: str, value) -> None:
-    module, sep, func = value.partition(":") if isinstance(value, str) else ("", "", "")
-    if not (sep and module and func.isidentifier() and func.isascii()
-            and all(p.isidentifier() and p.isascii() for p in module.split("."))):
-        raise ParameterError(key, value, 'must be "package.module:function"')
-
-
-def _names(key: str, value, known: frozenset) -> list[str]:
-    if isinstance(value, str):
-        value = [value]
-    if not isinstance(value, list) or not value:
-        raise ParameterError(key, value, "must be a non-empty list of names")
-    for name in value:
-        if name not in known:
-            raise ParameterError(key, name, f"unknown name; known: {', '.join(sorted(known))}")
-    if len(set(value)) != len(value):
-        raise ParameterError(key, value, "has a repeated name")
-    return list(value)
-
-
-def _seeds(key: str, value) -> list[int]:
-    if _is_int(value):
-        value = [value]
-    if not isinstance(value, list) or not value or not all(_is_int(v) and v >= 0 for v in value):
-        raise ParameterError(key, value, "must be a non-empty list of integers >= 0")
-    if len(set(value)) != len(value):
-        raise ParameterError(key, value, "has a repeated seed")
-    return list(value)
-
-
-def _named_values(key: str, table, known: frozenset, limit=math.inf) -> dict[str, list[float]]:
-    table = _table(key, table)
-    out = {}
-    for name in sorted(table):
-        if name not in known:
-            raise ParameterError(f"{key}.{name}", name, f"unknown name; known: "
-                                 f"{', '.join(sorted(known))}")
-        out[name] = _values(f"{key}.{name}", table[name], positive=False, limit=limit)
-    return out
-
-
-def _values(key: str, value, positive: bool, limit=math.inf) -> list[float]:
-    """A value set: a number, a non-empty list of numbers, or a range table."""
-    if isinstance(value, Mapping):
-        values = _range(key, value, limit)
-    elif isinstance(value, list):
-        if not value:
-            raise ParameterError(key, value, "is empty")
-        values = [_number(key, v) for v in value]
-    else:
-        values = [_number(key, value)]
-    if positive and any(v <= 0 for v in values):
-        raise ParameterError(key, value, "must be > 0")
-    if len(set(values)) != len(values):
-        raise ParameterError(key, value, "has a repeated value")
-    return values
-
-
-def _range(key: str, table: Mapping, limit=math.inf) -> list[float]:
-    _check_keys(key, table, required={"start", "stop", "num"}, optional={"scale"})
-    start, stop = _number(f"{key}.start", table["start"]), _number(f"{key}.stop", table["stop"])
-    num, scale = table["num"], table.get("scale", "linear")
-    if not _is_int(num):
-        raise ParameterError(f"{key}.num", num, "must be an integer")
-    if num < 1:
-        raise ParameterError(f"{key}.num", num, "makes an empty range: needs num >= 1")
-    if num > limit:
-        raise ParameterError(f"{key}.num", num, f"makes more values than the limit of "
-                             f"{limit:,} runs (--max-runs N allows more)")
-    if scale not in ("linear", "log"):
-        raise ParameterError(f"{key}.scale", scale, 'must be "linear" or "log"')
-    if num == 1:
-        return [_tidy(start)]
-    if scale == "linear":
-        return [_tidy(start + (stop - start) * i / (num - 1)) for i in range(num)]
-    if start <= 0 or stop <= 0:
-        raise ParameterError(key, dict(table), 'needs start > 0 and stop > 0 with scale = "log"')
-    ls, le = math.log(start), math.log(stop)
-    return [_tidy(math.exp(ls + (le - ls) * i / (num - 1))) for i in range(num)]
-
-
-def _number(key: str, value, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParameterError(key, value, "must be a finite number")
-    if positive and value <= 0:
-        raise ParameterError(key, value, "must be > 0")
-    return float(value)
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
-def _tidy(x: float) -> float:
-    """Round a generated value to 12 significant digits (0.30000000000000004 -> 0.3)."""
-    return float(f"{x:.12g}")
+    return lambda rng: V.tidy(math.exp(rng.uniform(llo, lhi)))
