@@ -294,7 +294,19 @@ class KalmanCA:
 
     @staticmethod
     def transition(tau: float):
-        """``F`` and ``Q / q`` of eq. K1 for a step ``tau`` (s)."""
+        """``F`` and ``Q / q`` of eq. K1 for a step ``tau``.
+
+        Parameters
+        ----------
+        tau : float
+            The time step (s).
+
+        Returns
+        -------
+        F, Q : ndarray (3, 3)
+            The constant-acceleration transition matrix and the process-noise covariance per
+            unit of the noise intensity ``q``.
+        """
         F = np.array([[1.0, tau, tau * tau / 2], [0.0, 1.0, tau], [0.0, 0.0, 1.0]])
         Q = np.array([[tau ** 5 / 20, tau ** 4 / 8, tau ** 3 / 6],
                       [tau ** 4 / 8, tau ** 3 / 3, tau ** 2 / 2],
@@ -362,7 +374,20 @@ class BackwardEulerIIR:
         self.inner.reset()
 
     def update(self, x, t=None):
-        """``(x_filtered, x_dot, x_ddot)`` of :meth:`DerivativeEstimator.update`; ``t`` unused."""
+        """Filter and differentiate one sample (:meth:`DerivativeEstimator.update`).
+
+        Parameters
+        ----------
+        x : array_like
+            The sample (the error ``e`` of this step).
+        t : float, optional
+            Its time (s); unused: backward Euler steps by the fixed ``ts``.
+
+        Returns
+        -------
+        tuple of ndarray
+            ``(x_filtered, x_dot, x_ddot)``.
+        """
         return self.inner.update(x)
 
 
