@@ -104,3 +104,20 @@ def test_fk_and_jacobe_agree_with_the_robotics_toolbox():
 def test_bad_q_is_rejected_with_the_parameter_name(bad):
     with pytest.raises(ParameterError, match="q"):
         ROBOT.fkine(bad)
+
+
+def test_limit_checks_of_a_recorded_run_equal_the_row_by_row_checks():
+    rng = np.random.default_rng(3)
+    lo, hi = ROBOT.qlim
+    q = rng.uniform(lo, hi, size=(200, 6))
+    qd = rng.uniform(-0.9, 0.9, size=(200, 6)) * ROBOT.qd_max
+    assert ROBOT.within_limits(q) and ROBOT.within_speed_limits(qd)
+    for k, j in ((17, 1), (199, 5)):
+        bad_q, bad_qd = q.copy(), qd.copy()
+        bad_q[k, j] = hi[j] + 1e-9
+        bad_qd[k, j] = -1.0001 * ROBOT.qd_max[j]
+        assert not ROBOT.within_limits(bad_q)
+        assert not ROBOT.within_speed_limits(bad_qd)
+        assert ROBOT.within_limits(bad_q) == all(ROBOT.within_limits(r) for r in bad_q)
+    q[5, 2] = np.nan
+    assert not ROBOT.within_limits(q)

@@ -45,7 +45,8 @@ def save_run(out, summary: dict, result, extra: dict | None = None, figures=None
     result : SimResult
         The recorded signals; :meth:`smcvs.sim.loop.SimResult.arrays` (``t``, ``q``, ``qd``,
         ``qdd``, ``camera``, ``target``, ``e``, ``e_dot``, ``phi``, ``command``, one row a
-        sample) go to the compressed archive.
+        sample) go to the archive, stored without deflate: recorded doubles deflate by ~10 %
+        only, at 20x the write time (0.3 s of a 15 s run).
     extra : dict of str to ndarray, optional
         More arrays for the archive (a study's own signals).
     figures : callable, optional
@@ -60,7 +61,8 @@ def save_run(out, summary: dict, result, extra: dict | None = None, figures=None
     out = Path(out)
     with _io.folder_transaction(out, RUN_KIND) as stage:
         _io.write_json(stage / "summary.json", summary)
-        _io.write_npz(stage / "signals.npz", {**result.arrays(), **(extra or {})})
+        _io.write_npz(stage / "signals.npz", {**result.arrays(), **(extra or {})},
+                      compressed=False)
         if figures is not None:
             figures(stage)
     return out

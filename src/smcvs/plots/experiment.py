@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .figures import _save  # noqa: E402
+from .envelope import envelope  # noqa: E402
 
 __all__ = ["run_figure", "paths_figure", "path3d_figure", "comparison_figure"]
 
@@ -50,26 +51,28 @@ def run_figure(sig: dict, title: str, path, order: str = "acc"):
     e = sig["e"]
     fig, ax = plt.subplots(2, 2, figsize=(10, 6.5))
     if e.shape[1] == 6:
-        ax[0, 0].plot(t, e[:, :3] * 1e3)
+        te, ye = envelope(t, e)
+        ax[0, 0].plot(te, ye[:, :3] * 1e3)
         ax[0, 0].set(title="translation errors $e_T$ (measured)", ylabel="mm")
         ax[0, 0].legend(("x", "y", "z"), fontsize=7)
-        ax[0, 1].plot(t, e[:, 3:])
+        ax[0, 1].plot(te, ye[:, 3:])
         ax[0, 1].set(title=r"rotation errors $e_R$ (θu, measured)", ylabel="rad")
         ax[0, 1].legend(("x", "y", "z"), fontsize=7)
     else:
-        ax[0, 0].plot(t, e)
+        ax[0, 0].plot(*envelope(t, e))
         ax[0, 0].set(title="feature errors e (measured)")
-        ax[0, 1].semilogy(t, np.maximum(np.linalg.norm(e, axis=1), 1e-16), label="measured")
+        ax[0, 1].semilogy(*envelope(t, np.maximum(np.linalg.norm(e, axis=1), 1e-16)),
+                          label="measured")
         if "e_true" in sig:
-            ax[0, 1].semilogy(t, np.maximum(np.linalg.norm(sig["e_true"], axis=1), 1e-16),
-                              "--", label="true")
+            ax[0, 1].semilogy(*envelope(t, np.maximum(np.linalg.norm(sig["e_true"], axis=1),
+                                                     1e-16)), "--", label="true")
         ax[0, 1].set(title="||e||")
         ax[0, 1].legend(fontsize=7)
     lab, unit = _COMMAND.get(order, _COMMAND["acc"])
     ax[1, 0].step(t, sig["command"], where="post")
     ax[1, 0].set(title=lab, ylabel=unit, xlabel="t (s)")
     ax[1, 0].legend([f"q{i + 1}" for i in range(sig["command"].shape[1])], fontsize=7, ncol=2)
-    ax[1, 1].plot(t, sig["phi"])
+    ax[1, 1].plot(*envelope(t, sig["phi"]))
     sub = {"vel": "v", "acc": "a", "jerk": "j"}.get(order, "a")  # phi_v, phi_a, phi_j
     ax[1, 1].set(title=rf"constraint function $\phi_{sub}$", xlabel="t (s)")
     fig.suptitle(title)
@@ -169,8 +172,8 @@ def comparison_figure(runs: dict, title: str, path):
     styles = ["-", "-", "--", "--", ":", ":"]
     for i, (label, s) in enumerate(runs.items()):
         ls = styles[i % len(styles)]
-        ax[0].plot(s["t"], np.linalg.norm(s["e"][:, :3], axis=1) * 1e3, ls, label=label)
-        ax[1].plot(s["t"], np.linalg.norm(s["e"][:, 3:], axis=1), ls, label=label)
+        ax[0].plot(*envelope(s["t"], np.linalg.norm(s["e"][:, :3], axis=1) * 1e3), ls, label=label)
+        ax[1].plot(*envelope(s["t"], np.linalg.norm(s["e"][:, 3:], axis=1)), ls, label=label)
     ax[0].set(title=r"$\|e_T\|$ (measured)", ylabel="mm", xlabel="t (s)")
     ax[1].set(title=r"$\|e_R\|$ (measured)", ylabel="rad", xlabel="t (s)")
     for a in ax:

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .._io import save_figure  # noqa: E402
+from .envelope import envelope  # noqa: E402
 
 __all__ = ["run_figure", "path_figure", "difference_figure", "error_norm_figure",
            "error_norm_panels"]
@@ -67,20 +68,24 @@ def run_figure(sig: dict, title: str, path, order: str = "acc",
         If ``layout`` is not one of the two.
     """
     t = sig["t"]
+    # long runs are drawn as their min-max envelope (same band and peaks, ~10x faster)
+    te, ye = envelope(t, sig["e"])
+    tp, yp = envelope(t, sig["phi"])
     key, lab = ("qdd", r"$\ddot q$ (rad/s²)") if order == "jerk" else ("qd", r"$\dot q$ (rad/s)")
     if layout == "tracking":
         fig = plt.figure(figsize=(10, 6.5))
         grid = fig.add_gridspec(2, 2)
         left, top, bottom = (fig.add_subplot(grid[:, 0]), fig.add_subplot(grid[0, 1]),
                              fig.add_subplot(grid[1, 1]))
-        left.plot(t, sig[key])
+        tk, yk = envelope(t, sig[key])
+        left.plot(tk, yk)
         left.set(title="joint " + ("accelerations" if order == "jerk" else "speeds"),
                  ylabel=lab, xlabel="t (s)")
         left.legend([f"q{i + 1}" for i in range(sig[key].shape[1])], fontsize=7, ncol=2)
-        top.plot(t, sig["e"])
+        top.plot(te, ye)
         top.set(title="error e (m, rad)")
         top.legend(["x", "y", "z", "θu x", "θu y", "θu z"], fontsize=6, ncol=2)
-        bottom.plot(t, sig["phi"])
+        bottom.plot(tp, yp)
         bottom.set(title=r"constraint function $\phi$", xlabel="t (s)")
         fig.suptitle(title)
         return _save(fig, path)
@@ -88,16 +93,16 @@ def run_figure(sig: dict, title: str, path, order: str = "acc",
         from ..errors import ParameterError
         raise ParameterError("layout", layout, "must be 'positioning' or 'tracking'")
     fig, ax = plt.subplots(2, 2, figsize=(10, 6.5))
-    ax[0, 0].plot(t, sig["e"][:, :3] * 1e3)
+    ax[0, 0].plot(te, ye[:, :3] * 1e3)
     ax[0, 0].set(title="translation error $e_T$", ylabel="mm")
     ax[0, 0].legend(_AXES, fontsize=7)
-    ax[0, 1].plot(t, sig["e"][:, 3:])
+    ax[0, 1].plot(te, ye[:, 3:])
     ax[0, 1].set(title="rotation error $e_R$ (θu)", ylabel="rad")
-    ax[1, 0].plot(t, sig[key])
+    ax[1, 0].plot(*envelope(t, sig[key]))
     ax[1, 0].set(title="joint " + ("accelerations" if order == "jerk" else "speeds"), ylabel=lab,
                  xlabel="t (s)")
     ax[1, 0].legend([f"q{i + 1}" for i in range(sig[key].shape[1])], fontsize=7, ncol=2)
-    ax[1, 1].plot(t, sig["phi"])
+    ax[1, 1].plot(tp, yp)
     ax[1, 1].set(title=r"constraint function $\phi$", xlabel="t (s)")
     fig.suptitle(title)
     return _save(fig, path)
@@ -158,7 +163,7 @@ def difference_figure(pairs: dict, title: str, path) -> Path:
     """
     fig, ax = plt.subplots(len(pairs), 1, figsize=(8, 2.2 * len(pairs)), squeeze=False)
     for a, (label, (t, y)) in zip(ax[:, 0], pairs.items()):
-        a.semilogy(t, np.maximum(y, 1e-16))
+        a.semilogy(*envelope(t, np.maximum(y, 1e-16)))
         a.set(title=label, xlabel="t (s)")
         a.grid(True, which="both", alpha=0.3)
     fig.suptitle(title)
@@ -185,7 +190,7 @@ def error_norm_figure(series: dict, title: str, path) -> Path:
     """
     fig, ax = plt.subplots(figsize=(8, 4))
     for label, (t, en) in series.items():
-        ax.semilogy(t, np.maximum(en, 1e-16), label=label)
+        ax.semilogy(*envelope(t, np.maximum(en, 1e-16)), label=label)
     ax.set_ylim(bottom=1e-7)
     ax.set(title=title, xlabel="t (s)", ylabel="||e||")
     ax.grid(True, which="both", alpha=0.3)
@@ -227,7 +232,8 @@ def error_norm_panels(panels: dict, title: str, path) -> Path:
         for label, (t, en) in series.items():
             kind = "continuous" if label.startswith("continuous") else label.rsplit("-", 1)[-1]
             style, colour = _STYLE.get(kind, ("-", None))
-            a.semilogy(t, np.maximum(en, 1e-16), style, color=colour, label=label)
+            a.semilogy(*envelope(t, np.maximum(en, 1e-16)), style, color=colour,
+                       label=label)
         a.set_ylim(bottom=1e-7)  # e(0) = 0 exactly would squash the scale
         a.set(title=case, xlabel="t (s)", ylabel="||e||")
         a.grid(True, which="both", alpha=0.3)

@@ -256,13 +256,14 @@ class DHRobot:
 
         Parameters
         ----------
-        q : array_like, shape (n,)
-            Joint angles (rad) in the convention of ``qlim``; the limits are inclusive.
+        q : array_like, shape (n,) or (N, n)
+            Joint angles (rad) in the convention of ``qlim``, or ``N`` such rows (a recorded
+            run: every row is checked); the limits are inclusive.
 
         Returns
         -------
         bool
-            Whether every joint satisfies ``qlim[0] <= q <= qlim[1]``.
+            Whether every joint (of every row) satisfies ``qlim[0] <= q <= qlim[1]``.
         """
         if self.qlim is None:
             return True
@@ -274,13 +275,13 @@ class DHRobot:
 
         Parameters
         ----------
-        qd : array_like, shape (n,)
-            Joint velocities (rad/s).
+        qd : array_like, shape (n,) or (N, n)
+            Joint velocities (rad/s), or ``N`` such rows (every row is checked).
 
         Returns
         -------
         bool
-            Whether every joint satisfies ``|qd_i| <= qd_max_i``.
+            Whether every joint (of every row) satisfies ``|qd_i| <= qd_max_i``.
         """
         if self.qd_max is None:
             return True

@@ -80,8 +80,9 @@ def summarize(result, setup, robot) -> dict:
     e = result.e
     en = np.linalg.norm(e, axis=1)
     quarter = max(1, len(result.t) // 4)
-    q_ok = bool(all(robot.within_limits(q) for q in result.q)) if len(result.q) else True
-    qd_ok = bool(all(robot.within_speed_limits(qd) for qd in result.qd)) if len(result.qd) else True
+    # one vectorised check of every sample (a loop over 15,000 rows took 0.7 s of `smcvs run`)
+    q_ok = robot.within_limits(result.q) if len(result.q) else True
+    qd_ok = robot.within_speed_limits(result.qd) if len(result.qd) else True
     out = {
         "controller": setup.controller_name,
         "scenario": sc.name,
