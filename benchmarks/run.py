@@ -15,8 +15,11 @@ Measured, in one run (medians over repeats):
    tracking runs (random modelling errors, gains, controllers);
 4. reference points: a straightforward NumPy loop (``baseline_numpy.py``), the reference path
    (``smcvs.sim.loop.simulate``), Pinocchio's and the Robotics Toolbox's Jacobians (when
-   installed), the fast path's own Jacobian; the warm start of ``smcvs run``; the whole
-   ``smcvs reproduce`` (unless ``--quick`` or ``--no-reproduce``);
+   installed), the fast path's own Jacobian;
+5. issue 17's user-facing times: ``smcvs run tracking --controller smc-acc-pinv`` in a new
+   process, warm (the kernels in Numba's on-disk cache) and, unless ``--quick``, the first ever
+   (an empty ``NUMBA_CACHE_DIR``); ``smcvs reproduce --quick`` and, unless ``--quick``, the full
+   ``smcvs reproduce``, with the per-part times it writes (skipped by ``--no-reproduce``);
 
 and the pass/fail of each "must hold" line of the issue. Per-step costs are CPU time of the
 calling thread (``time.thread_time``): on a shared machine wall time also counts the time the
@@ -264,44 +267,61 @@ def bench_baselines(quick):
     return out
 
 
-def bench_startup():
-    """Wall time of a warm ``smcvs run`` (import, cached kernels, a 50 ms run, figure)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "smcvs.cli", "run", "positioning", "--controller",
-               "smc-acc-pinv", "--duration", "0.05", "--out", tmp]
-        subprocess.run(cmd, check=True, capture_output=True)  # warm the caches
-        w0 = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True)
-        run_s = time.perf_counter() - w0
-        code = ("import time; t=time.perf_counter(); from smcvs.sim.fast import simulate_fast;"
-                "from smcvs.scenarios.paper import build_run, get_scenario;"
-                "simulate_fast(build_run(get_scenario('positioning'), 'smc-acc-pinv'),"
-                " duration=0.05); print(time.perf_counter()-t)")
-        first = float(subprocess.run([sys.executable, "-c", code], check=True,
-                                     capture_output=True, text=True).stdout)
-    return {"smcvs_run_s": run_s, "import_and_first_fast_run_s": first}
+RUN_CMD = ["run", "tracking", "--controller", "smc-acc-pinv"]  # issue 17's first-run command
 
 
-def bench_reproduce():
-    """Wall time of the whole ``smcvs reproduce`` and of its Secs. 9-10 part."""
+def _wall(cmd, env=None):
+    w0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True, env=env)
+    return time.perf_counter() - w0
+
+
+def bench_startup(quick):
+    """Wall time of ``smcvs run tracking --controller smc-acc-pinv`` in a new process.
+
+    ``warm_s``: the median of new processes after the first ever (the Numba kernels are in the
+    on-disk cache); ``cold_s`` (not with ``quick``): the first ever, with an empty
+    ``NUMBA_CACHE_DIR`` (every kernel compiled), and ``after_cold_s`` the next process with that
+    cache. Each run is the default 15 s simulation at 1 kHz with its figure and files.
+    """
+    out = {}
     with tempfile.TemporaryDirectory() as tmp:
-        w0 = time.perf_counter()
-        p = subprocess.run([sys.executable, "-m", "smcvs.cli", "reproduce", "--out", tmp],
-                           capture_output=True, text=True)
-        whole = time.perf_counter() - w0
-        code = ("import time,sys; from pathlib import Path; t=time.perf_counter();"
-                "from smcvs.study.reproduce import run_all;"
-                "from smcvs.study.robustness import robustness_study;"
-                f"run_all(Path({tmp!r})/'a', False, log=lambda m: None);"
-                f"robustness_study(Path({tmp!r})/'a', log=lambda m: None);"
-                "print(time.perf_counter()-t)")
-        q = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    secs = float(q.stdout.split()[-1]) if q.returncode == 0 else None
-    return {"whole_s": whole, "returncode": p.returncode, "secs_9_10_runs_s": secs,
-            "note": "whole: every claim of smcvs reproduce, Secs. 9-11; secs_9_10_runs: "
-                    "run_all (Secs. 9, 10.1-10.2) + robustness_study (Sec. 10.3, Ts = 1 ms and "
-                    "0.1 ms), runs saved as the reproduction does, without its figures",
-            "stderr_tail": p.stderr[-500:] if p.returncode else ""}
+        cmd = [sys.executable, "-m", "smcvs", *RUN_CMD, "--out", str(Path(tmp) / "run")]
+        if not quick:
+            env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba-cache")}
+            out["cold_s"] = _wall(cmd, env)
+            out["after_cold_s"] = _wall(cmd, env)
+        _wall(cmd)  # the package's own cache, warm
+        walls = [_wall(cmd) for _ in range(3 if quick else 7)]
+        out["warm_s"] = statistics.median(walls)
+        out["warm_range_s"] = [min(walls), max(walls)]
+        fast_cmd = [sys.executable, "-m", "smcvs", "run", "positioning", "--controller",
+                    "smc-acc-pinv", "--duration", "0.05", "--out", str(Path(tmp) / "short")]
+        out["smcvs_run_50ms_s"] = statistics.median(_wall(fast_cmd) for _ in range(3))
+    return out
+
+
+def bench_reproduce(quick):
+    """Wall time of ``smcvs reproduce --quick`` (and, unless ``quick``, the full one), per part.
+
+    The parts' times are those the reproduction itself writes (``timing.json``).
+    """
+    out = {}
+    for kind in (("quick",) if quick else ("quick", "full")):
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = [sys.executable, "-m", "smcvs", "reproduce", "--out", tmp]
+            if kind == "quick":
+                cmd.append("--quick")
+            w0 = time.perf_counter()
+            p = subprocess.run(cmd, capture_output=True, text=True)
+            whole = time.perf_counter() - w0
+            timing = {}
+            if p.returncode == 0 and (Path(tmp) / "timing.json").exists():
+                timing = json.loads((Path(tmp) / "timing.json").read_text())
+        out[kind] = {"whole_s": whole, "returncode": p.returncode,
+                     "part_times_s": timing.get("part_times", {}),
+                     "stderr_tail": p.stderr[-500:] if p.returncode else ""}
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -331,18 +351,25 @@ def must_hold(R):
     rows.append({"claim": ">= 300,000 arm-steps per second in batch (2 cores)",
                  "measured": f"{b:,.0f} arm-steps/s ({R['batch']['threads']} threads)",
                  "holds": b >= 3e5})
-    rep = R.get("reproduce")
-    if rep and rep.get("secs_9_10_runs_s") is not None:
-        rows.append({"claim": "whole smcvs reproduce (Secs. 9-10, both sampling times) <= 2 min",
-                     "measured": f"Secs. 9-10 runs {rep['secs_9_10_runs_s']:.0f} s; the whole "
-                                 f"command (with Sec. 11 and every figure) {rep['whole_s']:.0f} s",
-                     "holds": rep["secs_9_10_runs_s"] <= 120,
-                     "note": "" if rep["whole_s"] <= 120 else
-                     "the whole command also runs the Sec. 11 experiments (IBVS, eye-to-hand, "
-                     "twin: not on the fast path) and writes every run's signals"})
-    else:
-        rows.append({"claim": "whole smcvs reproduce (Secs. 9-10, both sampling times) <= 2 min",
-                     "measured": "not measured (--quick or --no-reproduce)", "holds": None})
+    rep = R.get("reproduce") or {}
+    for kind, limit in (("full", 90.0), ("quick", 30.0)):
+        r = rep.get(kind)
+        claim = f"smcvs reproduce{' --quick' if kind == 'quick' else ''} <= {limit:.0f} s"
+        if not r:
+            rows.append({"claim": claim, "measured": "not measured", "holds": None})
+            continue
+        parts = ", ".join(f"{k} {v:.0f} s" for k, v in r["part_times_s"].items())
+        rows.append({"claim": claim, "measured": f"{r['whole_s']:.0f} s (exit "
+                     f"{r['returncode']}; {parts})",
+                     "holds": r["returncode"] == 0 and r["whole_s"] <= limit})
+    st = R["startup"]
+    rows.append({"claim": "first `smcvs run tracking --controller smc-acc-pinv` in a new process "
+                          "after the first ever < 2 s",
+                 "measured": f"median {st['warm_s']:.2f} s (range {st['warm_range_s'][0]:.2f}-"
+                             f"{st['warm_range_s'][1]:.2f} s)"
+                             + (f"; the first ever {st['cold_s']:.0f} s (compiles), the next "
+                                f"{st['after_cold_s']:.2f} s" if "cold_s" in st else ""),
+                 "holds": st["warm_s"] < 2.0})
     for order, (t, p, c) in {"acc": ("smc-acc-transpose", "smc-acc-pinv", "continuous-vel"),
                              "jerk": ("smc-jerk-transpose", "smc-jerk-pinv",
                                       "continuous-acc")}.items():
@@ -431,13 +458,13 @@ def report(R):
         out.append(f"  {name:<55} {v:10.3f} {unit}" + (f"   ({ratio:.0f}x the fast step)"
                                                         if ratio and ratio != 1.0 else ""))
     S = R["startup"]
-    out.append(f"  warm `smcvs run` (50 ms run + figure): {S['smcvs_run_s']:.2f} s; import + "
-               f"first fast run in a fresh process: {S['import_and_first_fast_run_s']:.2f} s")
-    if R.get("reproduce"):
-        rp = R["reproduce"]
-        out.append(f"  smcvs reproduce: whole command {rp['whole_s']:.0f} s (exit "
-                   f"{rp['returncode']}); Secs. 9-10 runs "
-                   + (f"{rp['secs_9_10_runs_s']:.0f} s" if rp["secs_9_10_runs_s"] else "n/a"))
+    out.append(f"  `smcvs {' '.join(RUN_CMD)}` in a new process: warm {S['warm_s']:.2f} s"
+               + (f", first ever {S['cold_s']:.0f} s" if "cold_s" in S else "")
+               + f"; a 50 ms run {S['smcvs_run_50ms_s']:.2f} s")
+    for kind, rp in (R.get("reproduce") or {}).items():
+        parts = ", ".join(f"{k} {v:.0f} s" for k, v in rp["part_times_s"].items())
+        out.append(f"  smcvs reproduce ({kind}): {rp['whole_s']:.0f} s (exit {rp['returncode']}"
+                   f"){': ' + parts if parts else ''}")
     out.append("\nmust hold:")
     mark = {True: "PASS", False: "FAIL", None: "n/a "}
     for r in R["must_hold"]:
@@ -476,10 +503,10 @@ def main(argv=None):
         print(f"running {key} ...", file=sys.stderr, flush=True)
         R[key] = f(args.quick)
     print("running startup ...", file=sys.stderr, flush=True)
-    R["startup"] = bench_startup()
-    if not (args.quick or args.no_reproduce):
-        print("running smcvs reproduce (a few minutes) ...", file=sys.stderr, flush=True)
-        R["reproduce"] = bench_reproduce()
+    R["startup"] = bench_startup(args.quick)
+    if not args.no_reproduce:
+        print("running smcvs reproduce ...", file=sys.stderr, flush=True)
+        R["reproduce"] = bench_reproduce(args.quick)
     R["meta"]["load_before"] = round(load0, 2) if load0 is not None else None
     R["meta"]["load_after"] = round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None
     R["must_hold"] = must_hold(R)
