@@ -82,7 +82,7 @@ from ..robot import KukaKR6R900
 from .paper import _check_joint_limits
 from ..sim.camera_tasks import EyeInHandIBVS, EyeInHandPBVS, EyeToHandPBVS, ScreenCircleTarget
 from ..sim.model_errors import ModelErrors
-from ..sim.multirate import Timing, Vision
+from ..sim.multirate import VISION_MODES, Timing, Vision
 from ..sim.targets import StaticTarget
 from ..spatial import inv, pose_to_matrix, thetau_to_rotation, transform
 from ..vision.camera import CameraParameters
@@ -205,9 +205,12 @@ class ExperimentScenario:
     filter_pole : float, optional
         Pole in [0, 1) of the first-order IIR filter on the pose signal before
         differentiation (Sec. 11.1 vii: 0.4, the default); 0 is no filter.
-    vision : {'image', 'exact'}, optional
-        ``'image'`` (the default) renders, tracks the dots and estimates the pose; ``'exact'``
-        uses the dots' exact projections and the true pose.
+    vision : {'image', 'centroids', 'exact'}, optional
+        ``'image'`` (the default) renders, tracks the dots and estimates the pose;
+        ``'centroids'`` (the fast twin) measures the dot centroids from the projected discs
+        with the centroid noise the pixel noise would give, then estimates the pose as
+        ``'image'`` does (:class:`smcvs.sim.multirate.Vision`); ``'exact'`` uses the dots'
+        exact projections and the true pose.
     noise_sigma : float, optional
         Standard deviation (>= 0) of the additive Gaussian pixel noise in grey levels;
         default 5.
@@ -292,7 +295,7 @@ class ExperimentScenario:
         choice("task", self.task, TASKS)
         choice("target", self.target, ("static", "circle"))
         choice("s0_reading", self.s0_reading, ("csMc", "object-offset"))
-        choice("vision", self.vision, ("image", "exact"))
+        choice("vision", self.vision, VISION_MODES)
         choice("target_motion", self.target_motion, ("estimate", "feedforward"))
         for key in ("duration", "image_scale", "marker_side", "dot_radius", "circle_radius",
                     "circle_speed", "circle_accel", "Ka", "Kj1", "Kj2", "u_plus"):

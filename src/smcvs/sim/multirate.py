@@ -15,7 +15,11 @@ Three periodic activities on one clock, as the three threads of Sec. 11.1 ii:
   (:mod:`smcvs.vision`), and the task builds its feature. The result becomes available to the
   control ``Timing.delay`` seconds later (the processing delay), at the first server tick at or
   after ``capture + delay``. ``mode='exact'`` skips the image: the dots are the exact
-  projections and the pose is the true one.
+  projections and the pose is the true one. ``mode='centroids'`` (the fast twin) skips the
+  image but not the measurement: each dot's centroid is the area centroid of its projected disc
+  (:mod:`smcvs.vision.disc_centroids`), plus the Gaussian centroid noise that the image's pixel
+  noise gives the intensity centroid (its first-order covariance), and the pose is estimated
+  from them as in ``'image'`` mode.
 * **control** (every ``Timing.control`` = Ts): with the latest *available* vision sample the
   controller gets ``e`` low-passed by the first-order IIR filter of Sec. 11.1 vii (pole 0.4)
   and ``e'`` (``e''``) by backward Euler of the filtered signal (Sec. 7.1,
@@ -57,6 +61,7 @@ count, see :data:`MAX_REJECTED_IN_A_ROW`) those without a pose.
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 from dataclasses import dataclass
 
@@ -68,15 +73,15 @@ from ..control.estimators import make_estimator
 from ..control.laws import Measurement
 from ..errors import ParameterError, SingularityError
 from ..spatial import jacobian_rate, thetau
-from ..vision.camera import CameraParameters
-from ..vision.markers import DetectionError, DotTracker, MarkerTarget, dot_centroids, render_image
-from ..vision.pose import REJECT_REASONS, PoseEstimationError, estimate_pose, pose_error
+from ..vision.markers import DetectionError
+from ..vision.pose import REJECT_REASONS, PoseEstimationError, pose_error
 from .closed_loop import STATUSES, ClosedLoop, Recorder, Stop
 from .model_errors import ModelErrors
 from .loop import SimResult
+from .vision_thread import VISION_MODES, Vision, VisionPipeline, _project
 
 __all__ = ["Timing", "Vision", "VisionPipeline", "MultirateLoop", "simulate_multirate",
-           "MULTIRATE_STATUSES", "MAX_REJECTED_IN_A_ROW"]
+           "MULTIRATE_STATUSES", "MAX_REJECTED_IN_A_ROW", "VISION_MODES"]
 
 #: How a multi-rate run can end: every status of :data:`smcvs.sim.closed_loop.STATUSES`.
 MULTIRATE_STATUSES = STATUSES
@@ -86,6 +91,7 @@ MULTIRATE_STATUSES = STATUSES
 #: ``extra["rejected_frames"]``. More rejected frames in a row than this end the run with
 #: ``tracking-lost`` (the measurement would be older than this many vision periods).
 MAX_REJECTED_IN_A_ROW = 3
+
 
 
 def _ticks(name: str, period: float, server: float) -> int:
@@ -151,152 +157,6 @@ class Timing:
     def delay_ticks(self) -> int:
         """Processing delay in server ticks, ``delay / server`` rounded up (25 by default)."""
         return int(math.ceil(self.delay / self.server - 1e-9))
-
-
-@dataclass(frozen=True)
-class Vision:
-    """The camera, the target and the image model of the vision thread.
-
-    Parameters
-    ----------
-    camera : CameraParameters
-        Intrinsics and resolution of the simulated camera (e.g.
-        :meth:`CameraParameters.paper_experiment
-        <smcvs.vision.camera.CameraParameters.paper_experiment>`).
-    markers : MarkerTarget
-        The four-dot target seen by the camera (side and dot radius).
-    mode : {'image', 'exact'}, optional
-        Render, track and estimate (``'image'``, the default), or exact projections (inside
-        the image) and the true pose.
-    noise_sigma : float, optional
-        Standard deviation of the additive Gaussian pixel noise (grey levels), >= 0;
-        default 5.
-    blur_sigma : float, optional
-        Standard deviation of the Gaussian blur of the rendered image (pixels), >= 0;
-        default 1.
-    seed : int, optional
-        Seed of the image noise (runs are deterministic); default 0.
-    centroid_noise : float, optional
-        Standard deviation (px, >= 0) of i.i.d. Gaussian noise added to each dot's measured
-        pixel coordinates (beyond the paper: a direct model of centroid noise). In
-        ``'exact'`` mode with ``centroid_noise > 0`` the pose is then estimated from the noisy
-        exact projections (IPPE + LM, no centroid-bias correction) instead of taken as the
-        true one. Default 0.
-
-    Raises
-    ------
-    ParameterError
-        If ``mode`` is unknown, a sigma is negative, or ``camera`` / ``markers`` has the
-        wrong type.
-    """
-
-    camera: CameraParameters
-    markers: MarkerTarget
-    mode: str = "image"
-    noise_sigma: float = 5.0
-    blur_sigma: float = 1.0
-    seed: int = 0
-    centroid_noise: float = 0.0
-
-    def __post_init__(self):
-        choice("vision", self.mode, ("image", "exact"))
-        nonnegative("noise_sigma", self.noise_sigma)
-        nonnegative("centroid_noise", self.centroid_noise)
-        nonnegative("blur_sigma", self.blur_sigma)
-        if not isinstance(self.camera, CameraParameters):
-            raise ParameterError("camera", self.camera, "must be a CameraParameters")
-        if not isinstance(self.markers, MarkerTarget):
-            raise ParameterError("markers", self.markers, "must be a MarkerTarget")
-
-
-class VisionPipeline:
-    """Image -> dots -> pose (Sec. 2): ``observe(cMo_true) -> (uv, cMo_est)``.
-
-    The dot tracker is initialised on the first image with the dots' true image positions as
-    the guess (on the real set-up an operator clicks the dots, as ViSP's dot tracker needs); the
-    pose estimate starts from the previous frame's (:func:`~smcvs.vision.pose.estimate_pose`).
-
-    Parameters
-    ----------
-    vision : Vision
-        Camera, markers and image model; its ``seed`` seeds the pipeline's noise generator
-        and its ``blur_sigma`` sets the tracker's centroid margin (``ceil(3 sigma) + 2`` px).
-
-    Raises
-    ------
-    DetectionError, TrackingLost
-        When a dot is not found (left the image, too small, ...).
-    PoseEstimationError
-        When the pose cannot be computed.
-    """
-
-    def __init__(self, vision: Vision):
-        self.vision = vision
-        self.rng = np.random.default_rng(vision.seed)
-        margin = int(math.ceil(3 * vision.blur_sigma)) + 2
-        self.tracker = DotTracker(4, margin=margin)
-        self._cMo = None
-        self.frames = 0
-
-    def observe(self, cMo_true):
-        """One vision sample: the image at the true pose, its dots and the estimated pose.
-
-        Parameters
-        ----------
-        cMo_true : ndarray, shape (4, 4)
-            True pose of the object (marker) frame O in the camera frame C at the capture
-            instant.
-
-        Returns
-        -------
-        uv : ndarray, shape (4, 2)
-            Dot pixels in model order: tracked in the rendered image (``mode='image'``) or the
-            exact projections (``mode='exact'``).
-        cMo_est : ndarray, shape (4, 4)
-            The estimated pose (``cMo_true`` itself in ``'exact'`` mode).
-
-        Raises
-        ------
-        DetectionError, TrackingLost
-            When a dot is not found (in ``'exact'`` mode: a dot outside the image).
-        PoseEstimationError
-            When the pose cannot be computed.
-        """
-        v = self.vision
-        cam, mk = v.camera, v.markers
-        self.frames += 1
-        if v.mode == "exact":
-            uv = _project(cam, mk.points, cMo_true)
-            out = ~cam.contains(uv)
-            if np.any(out):
-                raise DetectionError(f"dot(s) {list(np.flatnonzero(out))} (0-based) outside the "
-                                     "image", found=int(4 - out.sum()), expected=4)
-            if v.centroid_noise == 0.0:
-                return uv, cMo_true
-            uv = uv + v.centroid_noise * self.rng.standard_normal(uv.shape)
-            self._cMo = estimate_pose(uv, cam, mk, guess=cMo_true if self._cMo is None
-                                      else self._cMo, centroid_correction=False)
-            return uv, self._cMo
-        img = render_image(cam, cMo_true, mk, blur_sigma=v.blur_sigma,
-                           noise_sigma=v.noise_sigma, rng=self.rng)
-        if self._cMo is None:
-            uv = self.tracker.initialize(img, guess=dot_centroids(cam, cMo_true, mk))
-        else:
-            uv = self.tracker.track(img)
-        if v.centroid_noise > 0.0:
-            uv = uv + v.centroid_noise * self.rng.standard_normal(uv.shape)
-        self._cMo = estimate_pose(uv, cam, mk, guess=self._cMo)
-        return uv, self._cMo
-
-
-def _project(cam: CameraParameters, points, cMo) -> np.ndarray:
-    """Pixels of object points at pose ``cMo`` (no input checks: the hot loop's version of
-    :meth:`CameraParameters.project_object`)."""
-    cP = points @ cMo[:3, :3].T + cMo[:3, 3]
-    if np.any(cP[:, 2] <= 0.0):
-        raise ParameterError("cMo", cMo, "a dot is behind the camera")
-    return np.column_stack((cam.u0 + cam.px * cP[:, 0] / cP[:, 2],
-                            cam.v0 + cam.py * cP[:, 1] / cP[:, 2]))
 
 
 @dataclass
@@ -470,7 +330,7 @@ class MultirateLoop(ClosedLoop):
         task, vision, cMo_true = self.task, self.vision, self._cMo_true
         try:
             uv, cMo_est = self.pipe.observe(cMo_true)
-            feat = task.feature(cMo_est, uv if vision.mode == "image" else None, vision.camera)
+            feat = task.feature(cMo_est, uv if vision.mode != "exact" else None, vision.camera)
         except PoseEstimationError as exc:  # rejected and counted; the control keeps its sample
             self.rejected[exc.reason] += 1
             self._in_a_row += 1
@@ -484,10 +344,10 @@ class MultirateLoop(ClosedLoop):
         self._e_meas = task.error(feat)
         self.pending.append((i + self.nd, _Sample(t, feat, self._e_meas, self.q.copy(), cMo_est,
                                                   self.qd.copy())))
-        if vision.mode == "image" or vision.centroid_noise > 0.0:
+        if vision.mode != "exact" or vision.centroid_noise > 0.0:
             self.vision_rec.append(t=t, uv=uv,
                                    uv_true=_project(vision.camera, vision.markers.points, cMo_true),
-                                   pose_error=pose_error(cMo_est, cMo_true))
+                                   pose_error=pose_error(cMo_est, cMo_true, check=False))
         else:
             self.vision_rec.append(t=t, uv=uv, uv_true=uv, pose_error=(0.0, 0.0))
         return None
@@ -549,6 +409,81 @@ class MultirateLoop(ClosedLoop):
                                        f"{abs(qd[j]):.3g} rad/s exceeds {self.speed_factor:g} "
                                        f"x its limit {self.qd_max[j]:.3g} rad/s")
         return None
+
+    def run(self) -> SimResult:
+        """Step until the run ends, then return :meth:`result`.
+
+        The server ticks between two events (a capture, a release of a vision sample, a
+        control step) only integrate the held command: they are taken as one batch
+        (:meth:`_serve_many`) that gives the same floats as one :meth:`step` a tick. A tick that
+        would stop the run is left to :meth:`step`, which reports it as usual. With
+        ``record_server`` every tick is stepped.
+
+        Returns
+        -------
+        SimResult
+            As :meth:`result`.
+        """
+        if self.server_rec is not None:
+            return super().run()
+        start = time.perf_counter()
+        while self.status == "running":
+            i = self.k
+            nxt = min(-(-i // self.nv) * self.nv, -(-i // self.nc) * self.nc, self.n_steps)
+            if self.pending:
+                nxt = min(nxt, self.pending[0][0])
+            if nxt - i > 1 and self._serve_many(i, nxt - i):
+                continue
+            self.step()
+        self.wall_time = time.perf_counter() - start
+        return self.result()
+
+    def _serve_many(self, i0: int, n: int) -> bool:
+        """``n`` event-free server ticks from tick ``i0``, as ``n`` calls of :meth:`_serve`.
+
+        The commanded chain is a running sum of a held command (``numpy.add.accumulate`` adds
+        in the loop's order), the axes' lag a short loop, the rates differences: the same
+        floating-point operations as the tick-by-tick loop. Returns False (after committing
+        the ticks before it) when a tick would stop the run (non-finite state or a joint
+        speed beyond the stop), so that :meth:`step` takes that tick and reports the stop."""
+        dt, u, nj = self.dt, self.u, self.n
+        du = np.broadcast_to(dt * u, (n, nj))
+        if self.order == "vel":
+            qd_c = np.broadcast_to(u, (n, nj))
+        elif self.order == "acc":
+            qd_c = np.add.accumulate(np.vstack((self.qd_c, du)), axis=0)[1:]
+        else:
+            qdd_c = np.add.accumulate(np.vstack((self.qdd_c, du)), axis=0)[1:]
+            qd_c = np.add.accumulate(np.vstack((self.qd_c, dt * qdd_c)), axis=0)[1:]
+        q_c = np.add.accumulate(np.vstack((self.q_c, dt * qd_c)), axis=0)[1:]
+        Q = np.empty((n + 1, nj))
+        Q[0] = self.q
+        alpha = self.alpha
+        for k in range(n):
+            Q[k + 1] = Q[k] + alpha * (q_c[k] - Q[k])
+        QD = np.empty((n + 1, nj))
+        QD[0] = self.qd
+        QD[1:] = (Q[1:] - Q[:-1]) / dt
+        bad = ~(np.isfinite(Q[1:]).all(axis=1) & np.isfinite(QD[1:]).all(axis=1))
+        if self.qd_stop is not None:
+            bad |= (np.abs(QD[1:]) > self.qd_stop).any(axis=1)
+        m = int(np.argmax(bad)) if bad.any() else n  # ticks committed
+        if m:
+            last = m - 1
+            self.q, self.qd = Q[m].copy(), QD[m].copy()
+            self.qdd = (QD[m] - QD[m - 1]) / dt
+            self.q_c, self.qd_c = q_c[last].copy(), np.array(qd_c[last])
+            if self.order == "acc":
+                self.qdd_c = u.copy()
+            elif self.order == "jerk":
+                self.qdd_c = qdd_c[last].copy()
+            if self._progress is not None:
+                for k in range(i0 + (-i0 % self._every), i0 + m, self._every):
+                    self._progress(k, self.n_steps)
+            self.k += m
+            if self.k >= self.n_steps:
+                self.status = "ok"
+        return m == n
 
     def result(self) -> SimResult:
         """The recorded run (see the module notes for ``extra``).

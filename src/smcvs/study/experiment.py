@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import write_text
+from .._validate import choice
 from ..errors import ParameterError
 from ..robot import KukaKR6R900
 from ..scenarios.experiment import build_experiment, experiment_from_dict, get_experiment
@@ -40,7 +41,7 @@ from .claims import jsonable
 from .metrics import summarize
 
 __all__ = ["run_experiment", "reproduce_experiments", "EXPERIMENT_RUNS", "QUICK_OVERRIDES",
-           "load_experiment_signals"]
+           "load_experiment_signals", "REPRODUCTION_VISION"]
 
 #: Shortened conditions of ``quick=True`` (the claims that need converged runs are not judged).
 QUICK_OVERRIDES = {
@@ -49,6 +50,11 @@ QUICK_OVERRIDES = {
     "ibvs-positioning": {"duration": 1.5},
     "eye-to-hand-positioning": {"duration": 1.5},
 }
+#: Vision mode of the reproduction's image runs: the fast twin (``'centroids'``: the dot
+#: centroids from the projected discs with the pixel noise's centroid noise, no image; see
+#: :class:`smcvs.sim.multirate.Vision`), checked against the image path in
+#: tests/test_fast_twin.py; ``'image'`` renders, tracks and estimates every frame.
+REPRODUCTION_VISION = "centroids"
 #: Steady-state window (s) at the end of a run for the "goal reached" figures.
 STEADY_WINDOW = 5.0
 JACOBIAN_ERROR = 0.3
@@ -494,7 +500,8 @@ def figures(out: Path, sig: dict, S: dict):
 
 
 def reproduce_experiments(out, quick: bool = False, workers: int | None = None,
-                          log=None, members: int | None = None) -> list:
+                          log=None, members: int | None = None,
+                          vision: str | None = None) -> list:
     """Run the twin's reproduction into ``out``; return the claims rows (Secs. 11.2-11.3).
 
     Writes ``out/runs/<scenario>/<controller>[+jacobian]/`` (one directory a run),
@@ -517,6 +524,9 @@ def reproduce_experiments(out, quick: bool = False, workers: int | None = None,
         repeated with pixel-noise seed ``k`` and q(0) perturbed at the 1e-9 rad level for
         member ``k`` (member 0 the nominal run, the only one stored); default
         :data:`~smcvs.study.claims.ENSEMBLE` (``QUICK_ENSEMBLE`` when ``quick``).
+    vision : {'centroids', 'image'}, optional
+        Vision mode of the runs whose scenario renders images (the Sec. 11 twin); default
+        :data:`REPRODUCTION_VISION`. The exact-vision runs (IBVS, eye-to-hand) keep theirs.
 
     Returns
     -------
@@ -530,6 +540,7 @@ def reproduce_experiments(out, quick: bool = False, workers: int | None = None,
     start = time.perf_counter()
     from .claims import ENSEMBLE, QUICK_ENSEMBLE, perturbations
     members = members or (QUICK_ENSEMBLE if quick else ENSEMBLE)
+    vision = choice("vision", vision or REPRODUCTION_VISION, ("centroids", "image"))
     deltas = perturbations(members)
     jobs = []
     for m in range(members):
@@ -537,6 +548,8 @@ def reproduce_experiments(out, quick: bool = False, workers: int | None = None,
             over = dict(over)
             if quick:
                 over.update(QUICK_OVERRIDES[scen])
+            if get_experiment(scen).vision == "image":
+                over["vision"] = vision
             if m:  # member 0 is the nominal run: seed 0, q(0) as given
                 q0 = np.array(get_experiment(scen).q0) + deltas[m]
                 over.update({"seed": m, "q0": tuple(float(x) for x in q0)})

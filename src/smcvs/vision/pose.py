@@ -39,6 +39,7 @@ from .._validate import as_matrix, as_transform
 from ..errors import ParameterError, SmcvsError
 from ..spatial import thetau, thetau_to_rotation, transform
 from .camera import CameraParameters
+from .disc_centroids import disc_images
 from .markers import MarkerTarget, dot_centroids
 
 __all__ = ["IPPE_ORDER", "REJECT_REASONS", "PoseEstimationError", "estimate_pose",
@@ -81,7 +82,7 @@ class PoseEstimationError(SmcvsError, RuntimeError):
 
 def estimate_pose(uv, camera: CameraParameters, target: MarkerTarget, *, guess=None,
                   refine: bool = True, centroid_correction: bool = True,
-                  iterations: int = 2) -> np.ndarray:
+                  iterations: int = 2, check: bool = True) -> np.ndarray:
     """Pose ``cMo`` (4x4) of the square target from the pixels of its four dots.
 
     Parameters
@@ -108,6 +109,11 @@ def estimate_pose(uv, camera: CameraParameters, target: MarkerTarget, *, guess=N
         :func:`~smcvs.vision.markers.detect_dots` does; turn off for exact point projections.
     iterations : int, optional
         Number of bias-correction steps (2 suffice: the bias varies slowly with the pose).
+    check : bool, optional
+        Validate ``uv``, ``guess`` and ``iterations`` (default True). ``False`` is for hot loops
+        that pass a finite float (4, 2) array and a transform: the steps are the same, the
+        centroid bias then comes from :func:`~smcvs.vision.disc_centroids.disc_images` (equal
+        to :func:`~smcvs.vision.markers.dot_centroids` to rounding, 1e-13 px).
 
     Returns
     -------
@@ -122,18 +128,26 @@ def estimate_pose(uv, camera: CameraParameters, target: MarkerTarget, *, guess=N
         If no closed-form solver gives a finite pose in front of the camera (collinear or
         coincident points); its ``reason`` is one of :data:`REJECT_REASONS`.
     """
-    uv = as_matrix("uv", uv, (4, 2))
+    if check:
+        uv = as_matrix("uv", uv, (4, 2))
+        if guess is not None:
+            guess = as_transform("guess", guess)
+        if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) \
+                or iterations < 0:
+            raise ParameterError("iterations", iterations, "must be an integer >= 0")
     if camera.has_distortion:
         uv = camera.undistort_pixels(uv)
-    if guess is not None:
-        guess = as_transform("guess", guess)
-    if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) \
-            or iterations < 0:
-        raise ParameterError("iterations", iterations, "must be an integer >= 0")
     cMo = _solve(uv, camera, target, guess, refine)
     if centroid_correction:
         for _ in range(int(iterations)):
-            bias = dot_centroids(camera, cMo, target) - camera.project_object(target.points, cMo)
+            if check:
+                bias = dot_centroids(camera, cMo, target) \
+                    - camera.project_object(target.points, cMo)
+            else:
+                cP = target.points @ cMo[:3, :3].T + cMo[:3, 3]
+                bias = disc_images(camera, cMo, target, check=False).centres - np.column_stack(
+                    (camera.u0 + camera.px * cP[:, 0] / cP[:, 2],
+                     camera.v0 + camera.py * cP[:, 1] / cP[:, 2]))
             cMo = _solve(uv - bias, camera, target, cMo, refine)
     return cMo
 
@@ -206,7 +220,7 @@ def _angle(Ra, Rb) -> float:
     return math.acos(min(1.0, max(-1.0, c)))
 
 
-def pose_error(cMo_est, cMo_true) -> tuple[float, float]:
+def pose_error(cMo_est, cMo_true, check: bool = True) -> tuple[float, float]:
     """Translation error (m) and rotation error (rad) of an estimated pose.
 
     Returns ``(|t_est - t_true|, |theta u(R_true^T R_est)|)``: the distance between the two
@@ -219,6 +233,8 @@ def pose_error(cMo_est, cMo_true) -> tuple[float, float]:
         :func:`estimate_pose`).
     cMo_true : array_like, shape (4, 4)
         True pose of O in C.
+    check : bool, optional
+        Validate both poses (default True; False for a hot loop that passes transforms).
 
     Returns
     -------
@@ -232,8 +248,8 @@ def pose_error(cMo_est, cMo_true) -> tuple[float, float]:
     ParameterError
         If either pose is not a homogeneous transform.
     """
-    A = as_transform("cMo_est", cMo_est)
-    B = as_transform("cMo_true", cMo_true)
+    A = as_transform("cMo_est", cMo_est) if check else cMo_est
+    B = as_transform("cMo_true", cMo_true) if check else cMo_true
     dt = float(np.linalg.norm(A[:3, 3] - B[:3, 3]))
     dr = float(np.linalg.norm(thetau(B[:3, :3].T @ A[:3, :3])))
     return dt, dr
