@@ -190,8 +190,19 @@ def test_noise_free_fast_twin_is_the_image_twin_to_the_rendering_error():
     assert b[3] < 1e-9 and b[4] < 1e-9  # exact centroids, exact pose
 
 
-def test_reproduction_uses_the_fast_twin():
+def test_reproduction_uses_the_fast_twin(tmp_path):
     assert REPRODUCTION_VISION == "centroids"
+    import json
+
+    from smcvs.study.experiment import reproduce_experiments
+    reproduce_experiments(tmp_path, quick=True, workers=2, log=lambda m: None, members=1)
+    runs = json.loads((tmp_path / "experiment_summaries.json").read_text())["runs"]
+    modes = {label: s["image"]["mode"] for label, s in runs.items()}
+    assert modes["experiment-tracking/smc-acc-pinv"] == "centroids"
+    assert modes["experiment-positioning/smc-acc-pinv-noise-free"] == "centroids"
+    assert modes["ibvs-positioning/smc-acc-pinv"] == "exact"  # exact runs keep their mode
+    with pytest.raises(Exception, match="vision"):
+        reproduce_experiments(tmp_path, quick=True, vision="exact")
 
 
 # --- batched server ticks ------------------------------------------------------------------------

@@ -273,7 +273,7 @@ def _twin(monkeypatch, fail_frames, duration=1.5):
     """The experiment's twin (rendered images) with the pose estimate failing on the frames
     ``fail_frames`` (0-based), each with a reason code."""
     from smcvs.scenarios.experiment import build_experiment, experiment_from_dict, get_experiment
-    from smcvs.sim import multirate
+    from smcvs.sim import multirate, vision_thread
     real, calls = estimate_pose, []
 
     def flaky(*args, **kw):
@@ -281,7 +281,7 @@ def _twin(monkeypatch, fail_frames, duration=1.5):
         if calls[-1] in fail_frames:
             raise PoseEstimationError("injected", fail_frames[calls[-1]])
         return real(*args, **kw)
-    monkeypatch.setattr(multirate, "estimate_pose", flaky)
+    monkeypatch.setattr(vision_thread, "estimate_pose", flaky)  # the vision thread's call
     sc = experiment_from_dict(get_experiment("experiment-positioning"), {"duration": duration})
     st = build_experiment(sc, "smc-acc-pinv")
     return multirate.simulate_multirate(st.controller, st.task, st.q0, sc.duration, st.timing,

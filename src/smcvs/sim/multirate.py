@@ -93,7 +93,6 @@ MULTIRATE_STATUSES = STATUSES
 MAX_REJECTED_IN_A_ROW = 3
 
 
-
 def _ticks(name: str, period: float, server: float) -> int:
     k = period / server
     n = int(round(k))

@@ -91,6 +91,7 @@ class VisionPipeline:
     The dot tracker is initialised on the first image with the dots' true image positions as
     the guess (on the real set-up an operator clicks the dots, as ViSP's dot tracker needs); the
     pose estimate starts from the previous frame's (:func:`~smcvs.vision.pose.estimate_pose`).
+    The ``'centroids'`` mode renders no image and needs no tracker: the model order is known.
 
     Parameters
     ----------
@@ -126,15 +127,17 @@ class VisionPipeline:
         Returns
         -------
         uv : ndarray, shape (4, 2)
-            Dot pixels in model order: tracked in the rendered image (``mode='image'``) or the
-            exact projections (``mode='exact'``).
+            Dot pixels in model order: tracked in the rendered image (``mode='image'``), the
+            projected discs' centroids with their noise (``mode='centroids'``), or the exact
+            projections (``mode='exact'``).
         cMo_est : ndarray, shape (4, 4)
             The estimated pose (``cMo_true`` itself in ``'exact'`` mode).
 
         Raises
         ------
         DetectionError, TrackingLost
-            When a dot is not found (in ``'exact'`` mode: a dot outside the image).
+            When a dot is not found (in ``'exact'`` mode: a dot outside the image; in
+            ``'centroids'`` mode: a dot whose blob would touch the border or be too small).
         PoseEstimationError
             When the pose cannot be computed.
         """
