@@ -27,16 +27,59 @@ def _first_pose(setup):
     return src.measure(q0, 0.0)
 
 
-#: At the paper's q(0) the Sec. 11.1 iv camera (710 px focal) sees two of the 0.17 m target's
-#: dots cut by the left image edge (centres at u = 9 and 18 px, radius 26 px): no pose. The
-#: Sec. 9.1 i camera (640 px) sees all four.
+#: A wider camera (Sec. 9.1 i, 640 px) for the runs that do not need the paper's.
 WIDER = CameraParameters.paper_simulation()
 
 
-def test_paper_camera_does_not_see_the_whole_target_at_q0():
+def test_at_the_papers_q0_all_four_dots_are_seen_and_the_pose_is_the_true_one():
+    """Issue 15: at q(0) of Sec. 11.1 viii the Sec. 11.1 iv camera sees the left dots' centres
+    9 and 18 px from the left edge (the twin's geometry, s(0) read as C*_M_C(0)); with the
+    twin's 4 mm dots all four are inside (the old default, side/10 = 17 mm = 26 px, cut them)."""
+    from smcvs.scenarios.experiment import build_task, get_experiment
+    from smcvs.sim.multirate import _project
+    from smcvs.vision.markers import detect_dots, dots_in_view, order_square
+    sc = get_experiment("experiment-positioning")
     setup = build_camera_setup("experiment-positioning", "smc-acc-pinv", start=False)
+    src = setup.pose_source
+    cam, target = src.estimator.camera, src.estimator.target
+    assert cam == sc.camera_parameters() == CameraParameters.paper_experiment()
+    assert target == sc.markers() and target.side == 0.17 and target.dot_radius == 0.004
+    q0 = np.array(setup.q_start)
+    twin = build_task(sc)                        # the Sec. 11 twin's true task
+    cMo_twin = twin.cMo(q0, 0.0)
+    src.measure(q0, 0.0)
+    frame = src.frames.read()
+    # the virtual camera renders the twin's state: the same cMo (cMe, q(0), target placement)
+    np.testing.assert_allclose(src.frames.last_cMo, cMo_twin, atol=1e-12)
+    uv_twin = _project(cam, target.points, cMo_twin)
+    assert 5 < uv_twin[:, 0].min() < 12 and dots_in_view(cam, cMo_twin, target).all()
+    found = order_square(detect_dots(frame.image))
+    assert found.shape == (4, 2)
+    assert np.abs(found - uv_twin).max() < 0.5  # dot centroids at the twin's projections
+    cMo = src.process(frame)
+    assert cMo is not None, src.stats()
+    dt, dr = pose_error(cMo, cMo_twin)
+    assert dt < 1e-3 and dr < 3e-3, (dt, dr)
+    src.close()
+
+
+def test_the_old_default_dots_are_cut_by_the_left_edge_at_q0():
+    from smcvs.vision.markers import MarkerTarget
+    setup = build_camera_setup("experiment-positioning", "smc-acc-pinv", start=False,
+                               target=MarkerTarget.paper_experiment())  # radius 17 mm
     assert _first_pose(setup) is None
     assert setup.pose_source.rejected == {"detection": 1}
+    setup.pose_source.close()
+
+
+def test_a_scenario_no_camera_can_see_is_refused():
+    # Sec. 9.1 v: the desired camera pose is the object's (C*_M_O = I)
+    with pytest.raises(ParameterError, match="no camera can see it"):
+        build_camera_setup("positioning", "smc-acc-pinv", start=False)
+    setup = build_camera_setup("tracking", "smc-acc-pinv", start=False)
+    assert setup.pose_source.estimator.camera == WIDER
+    assert _first_pose(setup) is not None
+    setup.pose_source.close()
 
 
 def test_virtual_camera_at_q0_measures_the_simulated_cameras_pose():

@@ -9,6 +9,11 @@ desired pose ``csMo``, filter and q(0)) and replaces its simulated camera with a
 * the controller's camera mounting ``cMe`` from ``smcvs calibrate hand-eye --eye-in-hand``
   (the scenario's ``cMe`` when none is given);
 * the target (dots or an ArUco marker) from a target file;
+* without files, the scenario's own camera and target: for the Sec. 11 scenarios those of the
+  twin (:meth:`~smcvs.scenarios.experiment.ExperimentScenario.camera_parameters` and
+  :meth:`~smcvs.scenarios.experiment.ExperimentScenario.markers`: the Sec. 11.1 iv camera and
+  the 0.17 m square of Sec. 11.1 v with the twin's 4 mm dots), for the Sec. 10 tracking task
+  the Sec. 9.1 i camera and the 0.1 m square of Sec. 9.1 iv;
 * the frames from a device, a video, a folder, or ``'virtual'``: a
   :class:`~smcvs.vision.virtual_camera.VirtualCamera` that renders the scenario's true target
   from the joints the runner last measured (``CameraPoseSource.last_q``, one vision period old
@@ -55,13 +60,14 @@ def build_camera_setup(scenario: str, controller: str, camera="virtual", *, intr
     camera : str, int or FrameSource, optional
         ``'virtual'`` (default), a device index, a video file, a URL, a folder, or a source.
     intrinsics : str, Path or CameraParameters, optional
-        The camera file (``smcvs calibrate camera --out``); default the paper's experimental
-        camera (Sec. 11.1 iv), for the virtual camera.
+        The camera file (``smcvs calibrate camera --out``); default the scenario's camera
+        (Sec. 11.1 iv for the Sec. 11 scenarios, Sec. 9.1 i for ``tracking``).
     hand_eye : str, Path or ndarray (4, 4), optional
         ``cMe``: a ``smcvs calibrate hand-eye --eye-in-hand`` file or the matrix; default the
         scenario's.
     target : str, Path, MarkerTarget or ArucoTarget, optional
-        The target file or object; default the paper's experimental dots (side 0.17 m).
+        The target file or object; default the scenario's (the twin's dots for the Sec. 11
+        scenarios: side 0.17 m, radius 4 mm).
     ts, overrides, vision_period : optional
         Passed to :func:`~smcvs.scenarios.servo.build_rsi_setup`.
     rate, noise_sigma, blur_sigma, latency : float, optional
@@ -84,14 +90,17 @@ def build_camera_setup(scenario: str, controller: str, camera="virtual", *, intr
     Raises
     ------
     ParameterError
-        If a file is missing or malformed, the hand-eye file is not eye-in-hand, or the
-        frame source cannot be opened (:class:`~smcvs.vision.frames.FrameSourceError`).
+        If a file is missing or malformed, the hand-eye file is not eye-in-hand, the
+        frame source cannot be opened (:class:`~smcvs.vision.frames.FrameSourceError`), or
+        the scenario's desired pose cannot be seen by a camera (``positioning``: Sec. 9.1 v
+        puts the desired camera at the object's origin, ``C*_M_O = I``).
     """
     setup = build_rsi_setup(scenario, controller, ts=ts, overrides=overrides,
                             vision_period=vision_period)
     truth = setup.pose_source  # SimulatedCamera: the scenario's true mounting and target
+    default_cam, default_target = _scenario_camera(scenario, overrides, setup.controller.csMo)
     if intrinsics is None:
-        cam = CameraParameters.paper_experiment()
+        cam = default_cam
     elif isinstance(intrinsics, CameraParameters):
         cam = intrinsics
     else:
@@ -105,7 +114,7 @@ def build_camera_setup(scenario: str, controller: str, camera="virtual", *, intr
     else:
         cMe = np.asarray(hand_eye, dtype=float)
     if target is None:
-        target = MarkerTarget.paper_experiment()
+        target = default_target
     elif not hasattr(target, "points"):
         target = load_target(target)
     ctrl = setup.controller
@@ -135,3 +144,26 @@ def build_camera_setup(scenario: str, controller: str, camera="virtual", *, intr
     if start:
         src.start()
     return setup
+
+
+def _scenario_camera(scenario: str, overrides, csMo):
+    """The camera and the target a scenario's twin sees (the defaults of the camera setup).
+
+    The Sec. 11 scenarios: the twin's (:class:`~smcvs.scenarios.experiment.ExperimentScenario`
+    with the same overrides). The paper gives no dot radius; the twin's is 4 mm because at the
+    paper's q(0) (Sec. 11.1 viii, s(0) read as C*_M_C(0)) the left dots' centres are 9 and
+    18 px from the image's left edge: ``MarkerTarget.paper_experiment()``'s default radius
+    (side / 10 = 17 mm, 26 px there) would cut them. The Sec. 9-10 scenarios: the Sec. 9.1 i
+    camera and the 0.1 m square of Sec. 9.1 iv.
+    """
+    from .experiment import EXPERIMENTS, experiment_from_dict, get_experiment
+    if scenario in EXPERIMENTS:
+        extra = {k: v for k, v in (overrides or {}).items() if k not in ("ts", "vision_period")}
+        sc = experiment_from_dict(get_experiment(scenario), extra)
+        return sc.camera_parameters(), sc.markers()
+    if float(np.asarray(csMo)[2, 3]) <= 0.0:
+        raise ParameterError("scenario", scenario,
+                             "its desired object pose C*_M_O puts the object at or behind the "
+                             "desired camera (Sec. 9.1 v: C*_M_O = I): no camera can see it; "
+                             "use experiment-positioning")
+    return CameraParameters.paper_simulation(), MarkerTarget.paper_simulation()
