@@ -164,3 +164,41 @@ def test_cli_options_build_the_camera_setup_and_format_the_counts():
                                 "camera_stopped": "end of stream"})
     assert "frames grabbed 10, poses estimated 8, frames missed 2" in text
     assert "jump 1, not-found 1" in text and "stale 3" in text and "stopped: end of stream" in text
+
+
+def test_the_camera_is_closed_when_the_runner_cannot_be_built(monkeypatch, tmp_path):
+    """Issue 15 item 4: ``smcvs servo --camera`` opens the camera before the runner; a runner
+    that fails (here its port is taken; also a bad option) must not leave the camera open."""
+    import argparse
+    import socket
+
+    from smcvs.cli import servo as cli_servo
+    from smcvs.rsi import default_config_path
+    from smcvs.scenarios import servo_camera
+
+    opened = []
+    real = servo_camera.build_camera_setup
+
+    def spy(*a, **kw):
+        setup = real(*a, **kw)
+        opened.append(setup.pose_source)
+        return setup
+
+    monkeypatch.setattr(servo_camera, "build_camera_setup", spy)
+    taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    taken.bind(("127.0.0.1", 0))
+    port = taken.getsockname()[1]
+    parser = argparse.ArgumentParser()
+    cli_servo.register(parser.add_subparsers(dest="cmd"))
+    base = ["servo", "--rsi-config", str(default_config_path()), "--scenario",
+            "experiment-positioning", "--controller", "smc-acc-pinv", "--camera", "virtual",
+            "--bind", "127.0.0.1"]
+    try:
+        args = parser.parse_args(base + ["--port", str(port)])
+        assert args.func(args) == 2  # "cannot bind UDP socket (Address already in use)"
+        assert len(opened) == 1 and opened[0].frames.closed
+        args = parser.parse_args(base + ["--port", "0", "--cycle-ms", "-1"])
+        status = args.func(args)
+        assert status == 2 and len(opened) == 2 and opened[1].frames.closed
+    finally:
+        taken.close()

@@ -207,6 +207,7 @@ def servo_command(args) -> int:
     from .servo_camera import camera_setup, format_camera_stats
 
     _logging(args.log_level)
+    setup = None
     try:
         config = load_config(args.rsi_config)
         setup = camera_setup(args, args.ts, args.vision_period, start=False)
@@ -228,8 +229,15 @@ def servo_command(args) -> int:
                 raise ParameterError("port", port, "must be 0..65535")
             bind = (args.bind or config.ip, port)
         runner = ServoRunner(config, setup, options, bind=bind)
-    except ParameterError as exc:
-        return _fail(exc)
+    except BaseException as exc:
+        # the camera is open from camera_setup on: close it when the runner is not built
+        # (bad options, a port in use, ...)
+        close = getattr(getattr(setup, "pose_source", None), "close", None)
+        if callable(close):
+            close()
+        if isinstance(exc, ParameterError):
+            return _fail(exc)
+        raise
     print(f"smcvs servo: listening on {runner.address[0]}:{runner.address[1]} "
           f"({setup.name or args.controller}, Ts = {setup.control_period:g} s, vision "
           f"{setup.vision_period:g} s); waiting for the robot, Ctrl-C to stop", flush=True)

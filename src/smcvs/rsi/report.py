@@ -97,6 +97,11 @@ class RunReport:
     control_compute : dict
         Wall-clock time of the controller's ``step`` calls (same format, late beyond one
         ``Ts``): the headroom of the control period on this machine.
+    control_held : dict
+        Control ticks on which the control thread held instead of using a command, by reason
+        (``"waiting for vision"``, ``"no pose"``, ``"vision stale"``, ``"controller error"``,
+        ...): every control tick taken is a step or a held tick, ``control_steps +
+        sum(control_held)``; the ticks skipped are the ``control_overruns``.
     """
 
     started: bool
@@ -124,6 +129,7 @@ class RunReport:
     lost_replies: int = 0
     hold_counts: dict = field(default_factory=dict)
     control_compute: dict = field(default_factory=dict)
+    control_held: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -170,6 +176,10 @@ class RunReport:
         if cc.get("count"):
             ctl += f", compute median {cc['median_ms']:.2f} ms (p99 {cc['p99_ms']:.2f} ms)"
         lines.append(ctl + f"; vision samples: {self.vision_samples} (errors {self.vision_errors})")
+        if self.control_held:
+            lines.append(f"control ticks held: {sum(self.control_held.values())} ("
+                         + ", ".join(f"{k} {v}" for k, v in sorted(self.control_held.items()))
+                         + ")")
         holds = sum(self.hold_counts.values())
         lines.append(f"overruns: control {self.control_overruns}, vision {self.vision_overruns}; "
                      f"holds: {holds} (stale control {self.hold_counts.get('control stale', 0)}); "

@@ -30,7 +30,8 @@ time too: a command older than ``stale_after`` makes the server hold.
 
 Safety: on the first valid datagram the runner adopts the robot's measured position (and, if
 the scenario says where the robot must start, refuses to start elsewhere); it holds (brakes
-to rest and keeps the position) whenever the control or vision values are stale, the
+to rest and keeps the position) whenever the control or vision values are stale (or, with
+``ServoSetup.hold_without_pose``, at the first control step after the pose source has no pose), the
 controller fails or returns NaN, or a robot datagram is implausible; it enforces joint limits
 and a maximum correction per cycle; it answers only the robot that started the session,
 only with increasing IPOCs; it stops cleanly (brake, then ``Stop`` if configured) on a stop
@@ -144,6 +145,7 @@ class ServoRunner:
         self._vision_stale = self.options.vision_stale_after or 3.0 * setup.vision_period
         self._timed = _accepts(setup.controller.step, "t_measurement")
         self.control_steps = 0
+        self.control_held: Counter = Counter()  # control ticks that held, by reason
         self.vision_samples = 0
         self.vision_errors = 0
         self.realtime: dict = {}
@@ -288,6 +290,8 @@ class ServoRunner:
                     sample = self._vision
                     if sample is None:
                         reason = "waiting for vision"
+                    elif sample.value is None:  # hold_without_pose: the source has no pose
+                        reason = "no pose"
                     elif snap.t - sample.stamp > self._vision_stale:
                         reason = "vision stale"
                 if reason is None:
@@ -311,7 +315,8 @@ class ServoRunner:
                         self.control_period.add(snap.t - t_last)
                     t_last = snap.t
                 else:
-                    if not reason.startswith("waiting"):
+                    self.control_held[reason.split(":")[0]] += 1
+                    if not reason.startswith(("waiting", "no pose")):
                         core.anomalies.note("control_fault", reason)
                     core.hold_request = reason
             finally:
@@ -338,6 +343,8 @@ class ServoRunner:
             if value is not None:
                 self._vision = _Sample(value, snap.t)
                 self.vision_samples += 1
+            elif self.setup.hold_without_pose and self._vision is not None:
+                self._vision = _Sample(None, snap.t)
 
     # ------------------------------------------------------------------ helpers
     def _install_signals(self):
@@ -385,4 +392,5 @@ class ServoRunner:
             robot_clock=clock.source, control_period=self.control_period.summary(),
             control_latency=core.control_latency.summary(),
             vision_overruns=core.vision_trigger.overruns, lost_replies=core.lost_replies,
-            hold_counts=dict(counts), control_compute=self.control_compute.summary())
+            hold_counts=dict(counts), control_compute=self.control_compute.summary(),
+            control_held=dict(self.control_held))

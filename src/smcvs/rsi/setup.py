@@ -106,8 +106,8 @@ class PoseSource(Protocol):
         object or None
             The measurement handed to ``ServoController.step`` (e.g. the pose ``cMo`` of the
             object in the camera frame), or None when nothing is seen: the previous sample
-            then ages and the runner holds once it is stale. An exception counts as a
-            ``vision_error``.
+            then ages and the runner holds once it is stale (at the next control step with
+            ``ServoSetup.hold_without_pose``). An exception counts as a ``vision_error``.
         """
         ...
 
@@ -144,6 +144,11 @@ class ServoSetup:
     name : str
         Label of the setup (scenario and controller) printed by ``smcvs servo``; default
         empty.
+    hold_without_pose : bool
+        Hold at the first control step after the pose source returned None (reason ``"no
+        pose"``) instead of keeping the previous sample until it is stale; for pose sources
+        that return None only when they have no valid current pose (a camera that lost the
+        target). Default False.
 
     Raises
     ------
@@ -161,6 +166,7 @@ class ServoSetup:
     start_tolerance: float = float(np.deg2rad(2.0))
     task_error: Callable | None = None
     name: str = ""
+    hold_without_pose: bool = False
 
     def __post_init__(self):
         if not callable(getattr(self.controller, "step", None)):

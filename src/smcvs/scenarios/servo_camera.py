@@ -50,7 +50,8 @@ def build_camera_setup(scenario: str, controller: str, camera="virtual", *, intr
                        overrides: dict | None = None, vision_period: float | None = None,
                        rate: float = 30.0, noise_sigma: float = 2.0, blur_sigma: float = 1.0,
                        latency: float = 0.0, max_age: float | None = None, max_jump=(0.05, 0.2),
-                       start: bool = True):
+                       start: bool = True, jitter_sigma: float = 0.0, hidden=(), frozen=(),
+                       joints=None, hold_on_reject: bool = True, clock=None, sleep=None):
     """The servo setup of a scenario with the pose measured by a camera.
 
     Parameters
@@ -77,6 +78,23 @@ def build_camera_setup(scenario: str, controller: str, camera="virtual", *, intr
         Oldest pose handed to the controller (s); default twice the vision period.
     max_jump : (float, float) or None, optional
         Largest accepted pose change between frames (m, rad).
+    jitter_sigma : float, optional
+        The virtual camera's random displacement of each dot's image (px); default 0.
+    hidden, frozen : sequence of (float, float), optional
+        The virtual camera's fault intervals (s since its first frame): target out of view,
+        no frames (:class:`~smcvs.vision.virtual_camera.VirtualCamera`). Default none.
+    joints : callable, optional
+        ``joints(t) -> q`` the virtual camera renders from (e.g. an emulator's arm at capture
+        time); default the joints the runner measured last (at most a vision period old).
+    clock, sleep : callable, optional
+        The virtual camera's and the pose source's clock (``clock() -> s``) and
+        ``sleep(s)``; default ``time.monotonic`` and ``time.sleep``. An emulated cell may run
+        them on the emulated robot's time, so that the camera, the target's motion and the
+        robot keep in step when the emulator runs slower than the wall clock.
+    hold_on_reject : bool, optional
+        The pose source returns no pose once a frame newer than its pose is rejected, and
+        the runner holds at its next control step (``ServoSetup.hold_without_pose``);
+        default True. False keeps the newest pose until ``max_age``.
     start : bool, optional
         Start the vision thread now (default True); call ``setup.pose_source.close()`` at the
         end.
@@ -126,21 +144,27 @@ def build_camera_setup(scenario: str, controller: str, camera="virtual", *, intr
     if isinstance(camera, FrameSource):
         frames = camera
     elif camera == "virtual":
-        def joints(t):
+        def measured_joints(t):
             src = holder.get("src")
             return q_start if src is None or src.last_q is None else src.last_q
 
-        clock = time.monotonic
-        t_origin = clock()
-        frames = VirtualCamera(cam, target, joints, truth.task.camera_pose,
-                               lambda t: truth.target.pose(t - t_origin), rate=rate,
+        # the target moves from the camera's first frame on (its t0, on the monotonic clock)
+        frames = VirtualCamera(cam, target, joints or measured_joints, truth.task.camera_pose,
+                               lambda t: truth.target.pose(t - frames.t0), rate=rate,
                                latency=latency, noise_sigma=noise_sigma, blur_sigma=blur_sigma,
-                               clock=clock)
+                               jitter_sigma=jitter_sigma, hidden=hidden, frozen=frozen,
+                               clock=clock or time.monotonic, sleep=sleep)
     else:
         frames = open_source(camera, rate=rate)
-    src = CameraPoseSource(frames, estimator, max_age=max_age, max_jump=max_jump)
+    try:
+        src = CameraPoseSource(frames, estimator, max_age=max_age, max_jump=max_jump,
+                               hold_on_reject=hold_on_reject, clock=clock)
+    except BaseException:
+        frames.close()
+        raise
     holder["src"] = src
     setup.pose_source = src
+    setup.hold_without_pose = bool(hold_on_reject)
     if start:
         src.start()
     return setup

@@ -16,7 +16,16 @@ new place is taken as the truth, counted in ``jumps_accepted``: a target moved w
 ``measure`` call gets None (counted in :attr:`CameraPoseSource.no_pose`) when the newest pose
 is older than ``max_age`` (``'stale'``: target lost, camera slow), when there is none yet
 (``'no-pose-yet'``), or when the camera stopped (``'camera-stopped'``: a
-:class:`~smcvs.vision.frames.FrameSourceError` or the end of the stream).
+:class:`~smcvs.vision.frames.FrameSourceError` or the end of the stream). With
+``hold_on_reject`` it also gets None (``'rejected'``) as soon as a frame newer than the newest
+accepted pose was rejected: the newest image says the target is not (reliably) seen, so the
+arm must not keep servoing on the older pose until it is ``max_age`` old.
+
+Accounting. Every frame taken from the source is counted in ``frames_grabbed`` before it is
+processed, and ends as exactly one of ``poses_estimated`` (accepted, including the jumps
+accepted after ``jump_resume``) or a rejection reason: ``frames_grabbed = poses_estimated +
+sum(rejected) + in_flight``, ``in_flight`` being 1 while the vision thread processes a frame
+and 0 once it is closed (:meth:`CameraPoseSource.stats`).
 """
 
 from __future__ import annotations
@@ -57,6 +66,9 @@ class CameraPoseSource:
         Jumps in a row after which the new pose is accepted (default 3).
     clock : callable, optional
         ``clock() -> s``, the clock of the frames' timestamps (default ``time.monotonic``).
+    hold_on_reject : bool, optional
+        Return None (reason ``'rejected'``) once a frame captured after the newest accepted
+        pose is rejected, instead of that pose until ``max_age`` (default False).
 
     Attributes
     ----------
@@ -73,7 +85,8 @@ class CameraPoseSource:
     """
 
     def __init__(self, frames: FrameSource, estimator: TargetPoseEstimator, *,
-                 max_age: float = 0.2, max_jump=(0.05, 0.2), jump_resume: int = 3, clock=None):
+                 max_age: float = 0.2, max_jump=(0.05, 0.2), jump_resume: int = 3, clock=None,
+                 hold_on_reject: bool = False):
         if not isinstance(frames, FrameSource):
             raise ParameterError("frames", frames, "must be a FrameSource")
         if not isinstance(estimator, TargetPoseEstimator):
@@ -100,7 +113,11 @@ class CameraPoseSource:
         self.no_pose: Counter = Counter()
         self.last_q = None
         self.stopped: str | None = None
+        self.hold_on_reject = bool(hold_on_reject)
+        self.process_time = 0.0  # longest processing of one frame (s, on clock)
         self._latest = None  # (cMo, t_capture)
+        self._rejected_t = None  # capture time of the newest rejected frame
+        self._in_flight = 0
         self._jumps = self._lost = 0
         self.jumps_accepted = 0
         self._lock = threading.Lock()
@@ -121,22 +138,31 @@ class CameraPoseSource:
         ndarray (4, 4) or None
             The accepted pose, or None when the frame was rejected (its reason counted).
         """
+        self._in_flight = 1
         self.frames_grabbed += 1
+        t_start = self.clock()
+        try:
+            return self._process(frame)
+        finally:
+            self._in_flight = 0
+            self.process_time = max(self.process_time, self.clock() - t_start)
+
+    def _process(self, frame: Frame):
         try:
             cMo = self.estimator.estimate(frame.image)
         except MarkerRejected as exc:
-            return self._reject(exc.reason)
+            return self._reject(exc.reason, frame)
         except TrackingLost:
             # the tracker picks lost dots up where they were; after 3 frames it starts afresh
             self._lost += 1
             if self._lost >= 3:
                 self.estimator.reset()
-            return self._reject("tracking-lost")
+            return self._reject("tracking-lost", frame)
         except DetectionError:
             self.estimator.reset()
-            return self._reject("detection")
+            return self._reject("detection", frame)
         except PoseEstimationError as exc:
-            return self._reject(exc.reason)
+            return self._reject(exc.reason, frame)
         self._lost = 0
         with self._lock:
             prev = None if self._latest is None else self._latest[0]
@@ -146,7 +172,7 @@ class CameraPoseSource:
                 self._jumps += 1
                 if self._jumps < self.jump_resume:
                     self.estimator.set_prior(prev)
-                    return self._reject("jump")
+                    return self._reject("jump", frame)
                 self.jumps_accepted += 1
         self._jumps = 0
         with self._lock:
@@ -154,8 +180,10 @@ class CameraPoseSource:
         self.poses_estimated += 1
         return cMo
 
-    def _reject(self, reason: str):
-        self.rejected[reason] += 1
+    def _reject(self, reason: str, frame: Frame):
+        with self._lock:
+            self.rejected[reason] += 1
+            self._rejected_t = float(frame.t)
         return None
 
     def start(self) -> "CameraPoseSource":
@@ -208,9 +236,11 @@ class CameraPoseSource:
         """
         self.last_q = np.array(q, dtype=float)
         with self._lock:
-            latest = self._latest
+            latest, rejected_t = self._latest, self._rejected_t
         if latest is None:
             reason = "camera-stopped" if self.stopped else "no-pose-yet"
+        elif self.hold_on_reject and rejected_t is not None and rejected_t > latest[1]:
+            reason = "rejected"
         elif self.clock() - latest[1] > self.max_age:
             reason = "camera-stopped" if self.stopped else "stale"
         else:
@@ -227,10 +257,16 @@ class CameraPoseSource:
             ``frames_grabbed``, ``poses_estimated``, ``poses_rejected`` (by reason),
             ``jumps_accepted``, ``frames_missed`` (a virtual camera's frames that passed
             while the thread was busy; 0 for other sources, whose drivers do not say),
-            ``measure_without_pose`` (by reason), ``camera_stopped`` (None or why).
+            ``measure_without_pose`` (by reason), ``camera_stopped`` (None or why),
+            ``frames_in_flight`` (1 while a frame is being processed, else 0; see the module
+            notes), ``process_time_max`` (s) and, from a virtual camera, ``frames_frozen``
+            and ``frames_hidden``.
         """
         return {"frames_grabbed": self.frames_grabbed, "poses_estimated": self.poses_estimated,
                 "poses_rejected": dict(self.rejected), "jumps_accepted": self.jumps_accepted,
                 "frames_missed": int(getattr(self.frames, "frames_missed", 0)),
                 "measure_without_pose": dict(self.no_pose),
-                "camera_stopped": self.stopped}
+                "camera_stopped": self.stopped, "frames_in_flight": self._in_flight,
+                "process_time_max": self.process_time,
+                **{k: int(getattr(self.frames, k)) for k in ("frames_frozen", "frames_hidden")
+                   if hasattr(self.frames, k)}}

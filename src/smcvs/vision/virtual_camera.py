@@ -20,6 +20,12 @@ their nominal times: ``Frame.t = t_k`` and ``Frame.t_available = t_k + latency``
 before returning the frame: a consumer that falls behind gets the next frame whose capture
 time has not passed, and the frames it missed are counted in :attr:`VirtualCamera.frames_missed`
 (a real camera's driver drops them the same way).
+
+Faults, for the servo's hold checks. ``hidden`` intervals (s since frame 0's capture) render
+the background only: the target has left the view (or is occluded), each frame of them is
+rejected by the detection. ``frozen`` intervals deliver no frame at all (a camera or driver
+that hangs): ``read`` skips the frames whose capture time falls inside (counted in
+:attr:`VirtualCamera.frames_frozen`) and, with a clock, blocks until the first one after.
 """
 
 from __future__ import annotations
@@ -89,6 +95,10 @@ class VirtualCamera(FrameSource):
         Capture time of frame 0 (s); default 0 (or the clock's first reading).
     n_frames : int, optional
         Stop after this many frames (default: never; close it).
+    hidden, frozen : sequence of (float, float), optional
+        Intervals ``[start, end)`` (s since frame 0's capture time) during which the target is
+        out of view (background-only images) or the camera delivers no frame (see the module
+        notes). Default none.
     clock, sleep : callable, optional
         Real-time mode (see the module notes): ``clock() -> s`` and ``sleep(s)`` (default
         ``time.sleep`` when a clock is given).
@@ -99,12 +109,15 @@ class VirtualCamera(FrameSource):
         Joints and true target pose of the last frame (for tests and logs).
     frames_missed : int
         Real-time mode: frames whose capture time passed while the consumer was busy.
+    frames_frozen, frames_hidden : int
+        Frames not delivered in a ``frozen`` interval; frames delivered without the target in
+        a ``hidden`` one.
     """
 
     def __init__(self, camera, target, joints, camera_pose, target_pose, *, rate: float = 30.0,
                  latency: float = 0.0, noise_sigma: float = 2.0, blur_sigma: float = 1.0,
                  jitter_sigma: float = 0.0, seed: int = 0, t0: float | None = None,
-                 n_frames: int | None = None, clock=None, sleep=None):
+                 n_frames: int | None = None, clock=None, sleep=None, hidden=(), frozen=()):
         super().__init__()
         if not isinstance(camera, CameraParameters):
             raise ParameterError("camera", camera, "must be a CameraParameters")
@@ -133,6 +146,9 @@ class VirtualCamera(FrameSource):
         self.rng = np.random.default_rng(seed)
         self.name = f"virtual camera {self.rate:g} Hz"
         self.frames_missed = 0
+        self.frames_frozen = self.frames_hidden = 0
+        self.hidden = _intervals("hidden", hidden)
+        self.frozen = _intervals("frozen", frozen)
         self._k = 0
         self.last_q = self.last_cMo = None
         if isinstance(target, ArucoTarget):
@@ -165,17 +181,40 @@ class VirtualCamera(FrameSource):
                     self.frames_missed += late
                     k += late
                     t = self.t0 + k / self.rate
+        for a, b in self.frozen:  # no frame captured in [t0 + a, t0 + b)
+            if self.t0 + a <= t < self.t0 + b:
+                k2 = int(math.ceil(b * self.rate - 1e-9))
+                self.frames_frozen += max(0, k2 - k)
+                k = max(k, k2)
+                t = self.t0 + k / self.rate
+        if self.clock is not None:
             self._wait(t)
         q = np.asarray(self.joints(t), dtype=float)
         cMo = inv(as_transform("camera_pose(q)", self.camera_pose(q))) @ as_transform(
             "target_pose(t)", self.target_pose(t))
-        image = self.render(cMo)
+        if any(self.t0 + a <= t < self.t0 + b for a, b in self.hidden):
+            self.frames_hidden += 1
+            image = self.background()
+        else:
+            image = self.render(cMo)
         t_avail = t + self.latency
         if self.clock is not None:
             self._wait(t_avail)
         self._k = k + 1
         self.last_q, self.last_cMo = q, cMo
         return Frame(image, t, self.frames_read, t_avail)
+
+    def background(self) -> np.ndarray:
+        """An image without the target (the scene's background, blur-free, with the noise).
+
+        Returns
+        -------
+        ndarray (H, W) uint8
+        """
+        bg = 255.0 if isinstance(self.target, ArucoTarget) else 220.0
+        h, w = self.camera.height, self.camera.width
+        img = np.full((h, w), bg) + self.noise_sigma * self.rng.standard_normal((h, w))
+        return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
     def render(self, cMo) -> np.ndarray:
         """The image of the target at pose ``cMo`` with this camera's image model.
@@ -198,3 +237,17 @@ class VirtualCamera(FrameSource):
         return render_planar(self.camera, cMo, tex, texel, origin, background=bg,
                              blur_sigma=self.blur_sigma, noise_sigma=self.noise_sigma,
                              rng=self.rng)
+
+
+def _intervals(name: str, value) -> tuple:
+    """``((start, end), ...)`` with finite 0 <= start < end (s)."""
+    out = []
+    try:
+        pairs = [tuple(float(x) for x in ab) for ab in value]
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, "must be a sequence of (start, end) pairs (s)") from None
+    for ab in pairs:
+        if len(ab) != 2 or not all(math.isfinite(x) for x in ab) or not 0.0 <= ab[0] < ab[1]:
+            raise ParameterError(name, value, "needs pairs 0 <= start < end (s)")
+        out.append(ab)
+    return tuple(out)
