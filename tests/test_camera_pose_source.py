@@ -106,3 +106,28 @@ def test_bad_arguments():
     with pytest.raises(ParameterError, match="max_age"):
         CameraPoseSource(cam, src.estimator, max_age=0)
     assert math.isfinite(src.max_age)
+
+
+def test_hidden_and_frozen_frames_and_hold_on_reject():
+    target = MarkerTarget.paper_experiment()
+    cam = VirtualCamera(CAM, target, lambda t: Q0, TASK.camera_pose, FMO, rate=30.0,
+                        hidden=[(0.1, 0.2)], frozen=[(0.3, 0.4)])
+    clock = Clock()
+    src = CameraPoseSource(cam, TargetPoseEstimator(CAM, target), max_age=1.0, clock=clock,
+                           hold_on_reject=True)
+    seen = []
+    for _ in range(12):
+        frame = cam.read()
+        clock.t = frame.t
+        seen.append((round(frame.t * 30), src.process(frame) is not None,
+                     src.measure(Q0, frame.t) is not None))
+    idx = [k for k, _, _ in seen]
+    assert 9 not in idx and 11 not in idx and 12 in idx      # frames 9-11 frozen (0.3-0.4 s)
+    assert cam.frames_frozen == 3 and cam.frames_hidden == 3   # frames 3-5 hidden (0.1-0.2 s)
+    for k, accepted, measured in seen:
+        assert accepted == measured == (k not in (3, 4, 5)), seen  # no pose at once when hidden
+    s = src.stats()
+    assert s["frames_grabbed"] == s["poses_estimated"] + sum(s["poses_rejected"].values()) == 12
+    assert src.no_pose["rejected"] == 3 and s["frames_in_flight"] == 0
+    with pytest.raises(ParameterError, match="hidden"):
+        VirtualCamera(CAM, target, lambda t: Q0, TASK.camera_pose, FMO, hidden=[(0.2, 0.1)])

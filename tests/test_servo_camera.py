@@ -149,12 +149,15 @@ def test_cli_options_build_the_camera_setup_and_format_the_counts():
     assert camera_setup(args) is None
     args = p.parse_args(["--scenario", "experiment-positioning", "--controller", "smc-acc-pinv",
                          "--camera", "virtual", "--camera-rate", "60", "--max-pose-jump",
-                         "0.02", "0.1"])
+                         "0.02", "0.1", "--camera-occlude", "1", "2", "--camera-occlude", "3",
+                         "4", "--camera-freeze", "5", "6", "--camera-jitter", "0.5"])
     setup = camera_setup(args)
     try:
         src = setup.pose_source
         assert isinstance(src, CameraPoseSource)
         assert src.frames.rate == 60.0 and src.max_jump == (0.02, 0.1)
+        assert src.frames.hidden == ((1.0, 2.0), (3.0, 4.0)) and src.frames.frozen == ((5.0, 6.0),)
+        assert src.frames.jitter_sigma == 0.5 and src.hold_on_reject and setup.hold_without_pose
     finally:
         setup.pose_source.close()
     text = format_camera_stats({"frames_grabbed": 10, "poses_estimated": 8,
@@ -162,7 +165,7 @@ def test_cli_options_build_the_camera_setup_and_format_the_counts():
                                 "jumps_accepted": 0, "frames_missed": 2,
                                 "measure_without_pose": {"stale": 3},
                                 "camera_stopped": "end of stream"})
-    assert "frames grabbed 10, poses estimated 8, frames missed 2" in text
+    assert "frames grabbed 10 = poses estimated 8 + rejected 2 + in flight 0; frames missed 2" in text
     assert "jump 1, not-found 1" in text and "stale 3" in text and "stopped: end of stream" in text
 
 

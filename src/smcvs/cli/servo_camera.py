@@ -5,13 +5,15 @@
 * :func:`add_camera_arguments` adds ``--camera SOURCE`` (``virtual``, a device index, a video
   file, a URL or a folder), ``--intrinsics FILE``, ``--hand-eye FILE``, ``--target FILE``,
   ``--camera-rate``, ``--camera-noise``, ``--camera-blur``, ``--camera-latency``,
-  ``--max-pose-age`` and ``--max-pose-jump`` to the ``servo`` parser;
+  ``--camera-jitter``, ``--camera-occlude``, ``--camera-freeze``, ``--max-pose-age`` and
+  ``--max-pose-jump`` to the ``servo`` parser;
 * :func:`camera_setup` builds the setup with
   :func:`smcvs.scenarios.servo_camera.build_camera_setup` when ``--camera`` is given (None
   otherwise: the simulated camera of ``build_rsi_setup`` stays);
-* :func:`format_camera_stats` is the block printed after the runner's report: frames grabbed,
-  poses estimated, poses rejected by reason, frames missed, vision calls without a pose by
-  reason, and whether the camera stopped.
+* :func:`format_camera_stats` is the block printed after the runner's report: frames grabbed
+  (= poses estimated + rejected + in flight), frames missed (and, from the virtual camera,
+  frozen and hidden), the longest processing, poses rejected by reason, vision calls without a
+  pose by reason, and whether the camera stopped.
 """
 
 from __future__ import annotations
@@ -43,6 +45,15 @@ def add_camera_arguments(parser) -> None:
     g.add_argument("--camera-blur", type=float, default=1.0, help="image blur (px)")
     g.add_argument("--camera-latency", type=float, default=0.0,
                    help="virtual camera latency (s)")
+    g.add_argument("--camera-jitter", type=float, default=0.0,
+                   help="virtual camera: random displacement of each dot's image (px)")
+    g.add_argument("--camera-occlude", type=float, nargs=2, action="append", default=[],
+                   metavar=("START", "END"),
+                   help="virtual camera: target out of view from START to END (s since the "
+                        "first frame); repeatable")
+    g.add_argument("--camera-freeze", type=float, nargs=2, action="append", default=[],
+                   metavar=("START", "END"),
+                   help="virtual camera: no frames from START to END (s); repeatable")
     g.add_argument("--max-pose-age", type=float, default=None,
                    help="oldest pose given to the controller (s; default 2 vision periods)")
     g.add_argument("--max-pose-jump", type=float, nargs=2, default=(0.05, 0.2),
@@ -75,7 +86,9 @@ def camera_setup(args, ts=None, vision_period=None, start=True):
                               rate=args.camera_rate, noise_sigma=args.camera_noise,
                               blur_sigma=args.camera_blur, latency=args.camera_latency,
                               max_age=args.max_pose_age, max_jump=tuple(args.max_pose_jump),
-                              start=start)
+                              start=start, jitter_sigma=getattr(args, "camera_jitter", 0.0),
+                              hidden=getattr(args, "camera_occlude", ()),
+                              frozen=getattr(args, "camera_freeze", ()))
 
 
 def format_camera_stats(stats: dict) -> str:
@@ -93,8 +106,15 @@ def format_camera_stats(stats: dict) -> str:
     def by_reason(d):
         return ", ".join(f"{k} {v}" for k, v in sorted(d.items())) or "none"
 
-    lines = [f"camera: frames grabbed {stats['frames_grabbed']}, poses estimated "
-             f"{stats['poses_estimated']}, frames missed {stats.get('frames_missed', 0)}",
+    rejected = sum(stats["poses_rejected"].values())
+    lines = [f"camera: frames grabbed {stats['frames_grabbed']} = poses estimated "
+             f"{stats['poses_estimated']} + rejected {rejected} + in flight "
+             f"{stats.get('frames_in_flight', 0)}; frames missed {stats.get('frames_missed', 0)}"
+             + "".join(f", {k.replace('_', ' ')} {stats[k]}" for k in ("frames_frozen",
+                                                                       "frames_hidden")
+                       if k in stats)
+             + (f"; longest processing {1e3 * stats['process_time_max']:.1f} ms"
+                if stats.get("process_time_max") else ""),
              f"camera: poses rejected: {by_reason(stats['poses_rejected'])}; jumps accepted "
              f"{stats.get('jumps_accepted', 0)}",
              f"camera: vision steps without a pose: {by_reason(stats['measure_without_pose'])}"]
