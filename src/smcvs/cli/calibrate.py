@@ -7,6 +7,10 @@ distortion and the overall RMS, and writes OpenCV's YAML (or XML) for ``cv2.File
 A ChArUco board is given as ``--board charuco:COLSxROWS:SQUARE:MARKER[:DICT]``
 (:func:`smcvs.vision.calibration.parse_board`).
 
+``smcvs calibrate hand-eye --capture DIR --eye-in-hand --rsi-config XML --camera SOURCE
+--intrinsics FILE --board SPEC`` first records the pairs over RSI (:mod:`smcvs.cli._capture`,
+:class:`smcvs.scenarios.handeye_capture.HandEyeCapture`), then calibrates them as below.
+
 ``smcvs calibrate hand-eye PAIRS --eye-in-hand|--eye-to-hand [--out hand_eye.json]`` reads
 the pairs (:func:`smcvs.vision.handeye.read_pairs`; pairs with images need ``--intrinsics``
 and ``--board``), runs every OpenCV method (or ``--method NAME``), prints each one's result
@@ -54,7 +58,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     cam.add_argument("--fix-k3", action="store_true",
                      help="keep k3 = 0 (narrow lenses, few views)")
     he = kinds.add_parser("hand-eye", help="cMe (eye-in-hand) or the camera pose (eye-to-hand)")
-    he.add_argument("pairs", help="pairs file (.json or .csv, see docs/real_cell.md)")
+    he.add_argument("pairs", nargs="?", default=None,
+                    help="pairs file (.json or .csv, see docs/real_cell.md); not with --capture")
     mode = he.add_mutually_exclusive_group(required=True)
     mode.add_argument("--eye-in-hand", dest="mode", action="store_const", const="eye-in-hand",
                       help="camera on the flange: gives cMe")
@@ -65,7 +70,29 @@ def register(subparsers) -> argparse.ArgumentParser:
                          "daniilidis (all are compared); default tsai")
     he.add_argument("--intrinsics", help="camera file, for pairs given by an image")
     he.add_argument("--board", help="board, for pairs given by an image")
-    he.add_argument("--out", help="output JSON file")
+    he.add_argument("--out", help="output JSON file (with --capture: default DIR/hand_eye.json)")
+    cap = he.add_argument_group("capture the pairs over RSI (then calibrate them)")
+    cap.add_argument("--capture", metavar="DIR", default=None,
+                     help="record pairs into DIR (pairNN.png, pairs.json) while smcvs moves the "
+                          "robot over RSI through --postures, or holds it (zero corrections) "
+                          "and captures every --every s while the robot's program moves it")
+    cap.add_argument("--rsi-config", metavar="XML", help="RSI EthernetConfig.xml")
+    cap.add_argument("--camera", default=None, metavar="SOURCE",
+                     help="'virtual' (a board 0.5 m in front of the camera at the start, "
+                          "the Sec. 11.1 iv mounting), a device index, a video or a folder")
+    cap.add_argument("--camera-rate", type=float, default=30.0, help="camera rate (Hz)")
+    cap.add_argument("--postures", default="auto",
+                     help="'auto' (turns of the wrist about three axes around the start "
+                          "posture) or 'none' (hold still, capture every --every s)")
+    cap.add_argument("--every", type=float, default=2.0, help="seconds between captures "
+                     "with --postures none")
+    cap.add_argument("--count", type=int, default=12, help="captures with --postures none")
+    cap.add_argument("--bind", default=None, metavar="IP", help="listen address")
+    cap.add_argument("--port", type=int, default=None, help="listen port")
+    cap.add_argument("--duration", type=float, default=120.0,
+                     help="give up after this long (s of robot time)")
+    cap.add_argument("--wait", type=float, default=None,
+                     help="give up waiting for the robot after (s)")
     p.set_defaults(func=run)
     return p
 
@@ -131,6 +158,14 @@ def _hand_eye(args) -> int:
     if args.method not in METHODS:
         raise ParameterError("--method", args.method, f"must be one of {', '.join(METHODS)}")
     pose_from_image = None
+    if getattr(args, "capture", None):
+        from ._capture import capture_pairs
+        if args.pairs is not None:
+            raise ParameterError("pairs", args.pairs, "not with --capture (the pairs are captured)")
+        args.pairs = capture_pairs(args)
+        args.out = args.out or str(Path(args.capture) / "hand_eye.json")
+    elif args.pairs is None:
+        raise ParameterError("pairs", None, "give a pairs file, or --capture DIR")
     if args.intrinsics or args.board:
         pose_from_image = _board_pose_reader(args)
     pairs = read_pairs(args.pairs, pose_from_image=pose_from_image)

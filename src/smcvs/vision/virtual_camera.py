@@ -40,6 +40,7 @@ from .._validate import as_transform, nonnegative, positive
 from ..errors import ParameterError
 from ..spatial import inv
 from .aruco import ArucoTarget
+from .calibration import Board, board_texture
 from .camera import CameraParameters
 from .frames import Frame, FrameSource
 from .markers import MarkerTarget, render_image
@@ -73,8 +74,8 @@ class VirtualCamera(FrameSource):
     ----------
     camera : CameraParameters
         Intrinsics, resolution and distortion of the simulated camera.
-    target : MarkerTarget or ArucoTarget
-        What is rendered.
+    target : MarkerTarget, ArucoTarget or Board
+        What is rendered (a calibration board: for the hand-eye capture).
     joints : callable
         ``joints(t) -> q`` (6,), the arm's joint positions at capture time ``t`` (s).
     camera_pose : callable
@@ -121,8 +122,9 @@ class VirtualCamera(FrameSource):
         super().__init__()
         if not isinstance(camera, CameraParameters):
             raise ParameterError("camera", camera, "must be a CameraParameters")
-        if not isinstance(target, (MarkerTarget, ArucoTarget)):
-            raise ParameterError("target", target, "must be a MarkerTarget or an ArucoTarget")
+        if not isinstance(target, (MarkerTarget, ArucoTarget, Board)):
+            raise ParameterError("target", target,
+                                 "must be a MarkerTarget, an ArucoTarget or a Board")
         for name, f in (("joints", joints), ("camera_pose", camera_pose)):
             if not callable(f):
                 raise ParameterError(name, f, "must be callable")
@@ -153,6 +155,8 @@ class VirtualCamera(FrameSource):
         self.last_q = self.last_cMo = None
         if isinstance(target, ArucoTarget):
             self._texture = target.texture()
+        elif isinstance(target, Board):
+            self._texture = board_texture(target)
         elif camera.has_distortion:
             self._texture = _dots_texture(target)
         else:
@@ -211,7 +215,7 @@ class VirtualCamera(FrameSource):
         -------
         ndarray (H, W) uint8
         """
-        bg = 255.0 if isinstance(self.target, ArucoTarget) else 220.0
+        bg = 220.0 if isinstance(self.target, MarkerTarget) else 255.0
         h, w = self.camera.height, self.camera.width
         img = np.full((h, w), bg) + self.noise_sigma * self.rng.standard_normal((h, w))
         return np.clip(np.rint(img), 0, 255).astype(np.uint8)
@@ -233,7 +237,7 @@ class VirtualCamera(FrameSource):
                                 noise_sigma=self.noise_sigma, jitter_sigma=self.jitter_sigma,
                                 rng=self.rng)
         tex, texel, origin = self._texture
-        bg = 255.0 if isinstance(self.target, ArucoTarget) else 220.0
+        bg = 220.0 if isinstance(self.target, MarkerTarget) else 255.0
         return render_planar(self.camera, cMo, tex, texel, origin, background=bg,
                              blur_sigma=self.blur_sigma, noise_sigma=self.noise_sigma,
                              rng=self.rng)
