@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import logging
 import sys
+import threading
 
 import numpy as np
 
@@ -242,11 +243,22 @@ def servo_command(args) -> int:
           f"({setup.name or args.controller}, Ts = {setup.control_period:g} s, vision "
           f"{setup.vision_period:g} s); waiting for the robot, Ctrl-C to stop", flush=True)
     camera = getattr(setup.pose_source, "stats", None) and setup.pose_source
+    ended = threading.Event()
     if camera:
-        camera.start()
+        # the camera starts when the robot connects: a virtual camera's time (its target's
+        # motion, --camera-occlude, --camera-freeze) then counts from the session's start
+        def start_camera():
+            while not runner.core.started.wait(0.05):
+                if ended.is_set() or runner.core.finished:
+                    return
+            if not ended.is_set():
+                camera.start()
+
+        threading.Thread(target=start_camera, name="smcvs-camera-start", daemon=True).start()
     try:
         report = runner.run()
     finally:
+        ended.set()
         if camera:
             camera.close()
     print(report.format(), flush=True)

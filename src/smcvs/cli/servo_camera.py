@@ -50,7 +50,7 @@ def add_camera_arguments(parser) -> None:
     g.add_argument("--camera-occlude", type=float, nargs=2, action="append", default=[],
                    metavar=("START", "END"),
                    help="virtual camera: target out of view from START to END (s since the "
-                        "first frame); repeatable")
+                        "camera's first frame, taken when the robot connects); repeatable")
     g.add_argument("--camera-freeze", type=float, nargs=2, action="append", default=[],
                    metavar=("START", "END"),
                    help="virtual camera: no frames from START to END (s); repeatable")
