@@ -17,7 +17,8 @@ jitter the twin reaches 17 mm / 7 mrad at 20 s and tracks within 4 mm / 1.3 mrad
   initial error (120 mm, 52 mrad), and the translation error at 15 s below half the initial.
 * Tracking (Sec. 11.1 ix, the target on its 8.5 cm circle) for 12 s: the error between 1 s and
   the first fault within the twin's largest + TRACK_TOL, and from 0.5 s after the last one
-  within that + the target's travel while the arm held (8.5 mm/s x the held time).
+  within that + the target's travel while the arm held and restarted from rest (8.5 mm/s x
+  (the held time + RESTART)).
 * Faults in the tracking run: the target out of view during [5, 6) s of camera time, the
   camera frozen (no frames) during [8, 9) s. The first occluded frame makes the arm hold at
   the runner's next control step: from that frame's capture to the first held control step
@@ -53,6 +54,7 @@ POS_CHECK = (5.0, 10.0, 15.0)
 TOL_T, TOL_R = 0.10, 0.10  # of the initial error (120 mm, 52 mrad), beyond the twin's range
 TRACK_T = 12.0
 TRACK_TOL = (0.005, 0.005)  # m, rad beyond the twin's range
+RESTART = 1.0  # s of the target's travel while the arm accelerates again after a hold
 HIDDEN, FROZEN = (5.0, 6.0), (8.0, 9.0)
 JITTER = 0.5
 TWIN_SEEDS = 12
@@ -187,12 +189,14 @@ def test_the_emulated_cell_positions_tracks_and_holds():
                        circle_stop=get_experiment("experiment-tracking").duration)
     bound = [max(float(tw[1 + k][tw[0] > 1.0].max()) for tw in twin) + TRACK_TOL[k]
              for k in (0, 1)]
-    # after the faults the target has moved on while the arm held: its circle speed times
-    # the time held (0.1 rad/s x 8.5 cm, Sec. 11.1 ix) is added to the translation bound
+    # after the faults the target has moved on while the arm held, and the arm restarts from
+    # rest: the target's travel (0.1 rad/s x 8.5 cm, Sec. 11.1 ix) over the time held plus
+    # RESTART is added to the translation bound
     held = TS * rr.control_held.get("no pose", 0)
     v_target = 0.1 * 0.085
     for name, w, extra in (("1 s to the occlusion", (t_target > 1.0) & (t_target < HIDDEN[0]), 0.0),
-                           ("after the faults", t_target > FROZEN[1] + 0.5, v_target * held)):
+                           ("after the faults", t_target > FROZEN[1] + 0.5,
+                            v_target * (held + RESTART))):
         got = (eT[w].max(), eR[w].max())
         print(f"tracking error {name}: max {1e3 * got[0]:.1f} mm, {1e3 * got[1]:.1f} mrad "
               f"(bound: the twin's max after 1 s + tolerance + {1e3 * extra:.1f} mm, "
