@@ -1,5 +1,5 @@
 """The whole chain without hardware (issue 15, item 6): the RSI emulator, the virtual camera
-(30 Hz, 0.5 px dot jitter, 2 grey levels of noise, blur 1 px) rendering the Sec. 11 target as
+(30 Hz, 2 grey levels of noise, blur 1 px, 0.5 px dot jitter for positioning) rendering the Sec. 11 target as
 seen from the emulated arm at each capture, the vision thread (detection, pose), and the servo
 with ``smc-acc-pinv`` at the paper's Ts = 100 ms, all in one process on loopback.
 
@@ -13,12 +13,15 @@ jitter the twin reaches 17 mm / 7 mrad at 20 s and tracks within 4 mm / 1.3 mrad
 < 5 mm / 2 mrad, Sec. 11.2, needs its whole run: the error's time constant is Ka = 10 s).
 
 * Positioning from the paper's q(0) (Sec. 11.1 viii) for 15 s (not the twin's 60 s, to keep
-  the test short): the error at 5, 10 and 15 s at most the twin's largest + TOL of the
-  initial error (120 mm, 52 mrad), and the translation error at 15 s below half the initial.
-* Tracking (Sec. 11.1 ix, the target on its 8.5 cm circle) for 12 s: the error between 1 s and
-  the first fault within the twin's largest + TRACK_TOL, and from 0.5 s after the last one
-  within that + the target's travel while the arm held and restarted from rest (8.5 mm/s x
-  (the held time + RESTART)).
+  the test short): the error at 5, 10 and 15 s after the first command at most the twin's
+  largest + TOL of the initial error (120 mm, 52 mrad), and the translation error at 15 s
+  below half the initial one.
+* Tracking (Sec. 11.1 ix, the target on its 8.5 cm circle) for 12 s, without the jitter (at
+  0.5 px the twin's tracking error is noise-bound, 16-30 mm): between 1 s and the first fault
+  the error within the twin's largest (exact vision: 4.0 mm, 1.4 mrad) + 3 mm / 3 mrad and
+  below the paper's 10 mm / 10 mrad (Sec. 11.2); from 0.5 s after the last fault below that +
+  the target's travel while the arm held and restarted from rest (8.5 mm/s x (the held time +
+  RESTART)), and coming down again.
 * Faults in the tracking run: the target out of view during [5, 6) s of camera time, the
   camera frozen (no frames) during [8, 9) s. The first occluded frame makes the arm hold at
   the runner's next control step: from that frame's capture to the first held control step
@@ -49,21 +52,22 @@ pytestmark = [pytest.mark.e2e, pytest.mark.realtime]
 
 CYCLE = 0.004
 TS = 0.1
-POS_T = 15.0
+POS_T = 15.5  # the checks at 5, 10, 15 s after the first command
 POS_CHECK = (5.0, 10.0, 15.0)
 TOL_T, TOL_R = 0.10, 0.10  # of the initial error (120 mm, 52 mrad), beyond the twin's range
 TRACK_T = 12.0
-TRACK_TOL = (0.005, 0.005)  # m, rad beyond the twin's range
+PAPER_TRACK = 0.010  # m and rad: "below 0.01 m or radians" (Sec. 11.2)
+TWIN_TRACK_TOL = 0.003  # m and rad beyond the twin's largest tracking error
 RESTART = 1.0  # s of the target's travel while the arm accelerates again after a hold
 HIDDEN, FROZEN = (5.0, 6.0), (8.0, 9.0)
 JITTER = 0.5
 TWIN_SEEDS = 12
 
 
-def twin_errors(name, duration, **extra):
+def twin_errors(name, duration, seeds=TWIN_SEEDS, **extra):
     """The Sec. 11 twin's true error norms (m, rad), one row per seed: t, |e_T|, |e_R|."""
     out = []
-    for seed in range(TWIN_SEEDS):
+    for seed in range(seeds):
         sc = experiment_from_dict(get_experiment(name), {
             "duration": duration, "vision": "exact", "centroid_noise": JITTER, "seed": seed,
             **extra})
@@ -94,7 +98,7 @@ class RobotTime:
             time.sleep(0.0005)
 
 
-def run_cell(scenario, duration, **camera):
+def run_cell(scenario, duration, jitter=JITTER, **camera):
     """Emulator + virtual camera + servo; returns what the test needs."""
     clock = RobotTime()
 
@@ -102,7 +106,7 @@ def run_cell(scenario, duration, **camera):
         return q_start if clock.emu is None else clock.emu.core.q
 
     setup = build_camera_setup(scenario, "smc-acc-pinv", rate=30.0, noise_sigma=2.0,
-                               blur_sigma=1.0, jitter_sigma=JITTER, joints=joints, start=False,
+                               blur_sigma=1.0, jitter_sigma=jitter, joints=joints, start=False,
                                clock=clock, sleep=clock.sleep, **camera)
     q_start = np.array(setup.q_start)
     src = setup.pose_source
@@ -158,15 +162,20 @@ def test_the_emulated_cell_positions_tracks_and_holds():
     err = np.array([cell["setup"].task_error(q) for q in cell["q"]])
     eT, eR = np.linalg.norm(err[:, :3], axis=1), np.linalg.norm(err[:, 3:], axis=1)
     e0 = (twin[0][1][0], twin[0][2][0])
+    # the twin's t = 0 is its first control step; the cell's first command comes after the
+    # robot clock's calibration (0.1 s) and the first pose: compare from there
+    t_first = next(t for t, r in rr.holds if r == "resumed")
+    assert t_first < 0.5, rr.holds
     rows = []
     for tc in POS_CHECK:
-        got = (np.interp(tc, cell["t"], eT), np.interp(tc, cell["t"], eR))
+        got = (np.interp(tc + t_first, cell["t"], eT), np.interp(tc + t_first, cell["t"], eR))
         tw = np.array([(np.interp(tc, t, a), np.interp(tc, t, b)) for t, a, b in twin])
         rows.append((tc, got, tw.min(axis=0), tw.max(axis=0)))
     report = "; ".join(f"t={tc:g}s cell {1e3 * g[0]:.1f} mm {1e3 * g[1]:.1f} mrad, twin "
                        f"{1e3 * lo[0]:.1f}-{1e3 * hi[0]:.1f} mm {1e3 * lo[1]:.1f}-{1e3 * hi[1]:.1f}"
                        " mrad" for tc, g, lo, hi in rows)
-    print(f"positioning ({cell['wall']:.1f} s of wall time):", report, "|", rr.format().replace("\n", " | "), "|", s)
+    print(f"positioning ({cell['wall']:.1f} s of wall time, first command at {t_first:.3f} s):",
+          report, "|", rr.format().replace("\n", " | "), "|", s)
     assert eT[0] == pytest.approx(e0[0], rel=0.02) and eR[0] == pytest.approx(e0[1], rel=0.05)
     for tc, got, lo, hi in rows:
         for k, tol in enumerate((TOL_T, TOL_R)):
@@ -176,7 +185,7 @@ def test_the_emulated_cell_positions_tracks_and_holds():
     assert rr.control_held.get("no pose", 0) == 0, rr.control_held
 
     # ---- tracking, with the target out of view and then the camera frozen
-    cell = run_cell("experiment-tracking", TRACK_T, hidden=[HIDDEN], frozen=[FROZEN])
+    cell = run_cell("experiment-tracking", TRACK_T, jitter=0.0, hidden=[HIDDEN], frozen=[FROZEN])
     _accounting(cell)
     rr, s, src = cell["rr"], cell["stats"], cell["src"]
     print(f"tracking ({cell['wall']:.1f} s of wall time):", rr.format().replace("\n", " | "), "|", s)
@@ -184,14 +193,16 @@ def test_the_emulated_cell_positions_tracks_and_holds():
     t_target = cell["t"] - cell["t0_camera"]
     err = np.array([task.error(task.feature(task.cMo(q, tt))) for q, tt in zip(cell["q"], t_target)])
     eT, eR = np.linalg.norm(err[:, :3], axis=1), np.linalg.norm(err[:, 3:], axis=1)
-    # the cell's target keeps the scenario's circle_stop (its 60 s run)
-    twin = twin_errors("experiment-tracking", TRACK_T,
+    # without the jitter (0.5 px makes the tracking error noise-bound: 16-30 mm in the twin)
+    # the twin tracks within 4 mm / 1.3 mrad: the cell must stay below the paper's 10 mm /
+    # 10 mrad (Sec. 11.2) before the faults; after them the target has moved on while the arm
+    # held and restarted from rest: its travel (0.1 rad/s x 8.5 cm, Sec. 11.1 ix) over the
+    # time held plus RESTART is added, and the error must come down again
+    twin = twin_errors("experiment-tracking", TRACK_T, seeds=1, centroid_noise=0.0,
                        circle_stop=get_experiment("experiment-tracking").duration)
-    bound = [max(float(tw[1 + k][tw[0] > 1.0].max()) for tw in twin) + TRACK_TOL[k]
-             for k in (0, 1)]
-    # after the faults the target has moved on while the arm held, and the arm restarts from
-    # rest: the target's travel (0.1 rad/s x 8.5 cm, Sec. 11.1 ix) over the time held plus
-    # RESTART is added to the translation bound
+    tw_t, tw_T, tw_R = twin[0]
+    print(f"twin tracking error after 1 s: max {1e3 * tw_T[tw_t > 1].max():.1f} mm, "
+          f"{1e3 * tw_R[tw_t > 1].max():.1f} mrad")
     held = TS * rr.control_held.get("no pose", 0)
     v_target = 0.1 * 0.085
     for name, w, extra in (("1 s to the occlusion", (t_target > 1.0) & (t_target < HIDDEN[0]), 0.0),
@@ -199,9 +210,14 @@ def test_the_emulated_cell_positions_tracks_and_holds():
                             v_target * (held + RESTART))):
         got = (eT[w].max(), eR[w].max())
         print(f"tracking error {name}: max {1e3 * got[0]:.1f} mm, {1e3 * got[1]:.1f} mrad "
-              f"(bound: the twin's max after 1 s + tolerance + {1e3 * extra:.1f} mm, "
-              f"{1e3 * (bound[0] + extra):.1f} mm, {1e3 * bound[1]:.1f} mrad)")
-        assert w.sum() > 100 and got[0] <= bound[0] + extra and got[1] <= bound[1]
+              f"(bound {1e3 * (PAPER_TRACK + extra):.1f} mm, {1e3 * PAPER_TRACK:.1f} mrad)")
+        assert w.sum() > 100 and got[0] <= PAPER_TRACK + extra and got[1] <= PAPER_TRACK
+        if not extra:  # and near the twin's own
+            assert got[0] <= tw_T[tw_t > 1].max() + TWIN_TRACK_TOL
+            assert got[1] <= tw_R[tw_t > 1].max() + TWIN_TRACK_TOL
+    last = t_target > t_target[-1] - 1.0
+    print(f"tracking error in the last second: max {1e3 * eT[last].max():.1f} mm")
+    assert eT[last].max() < eT[t_target > FROZEN[1] + 0.5].max()
 
     # every hidden frame is rejected, every other one accepted
     hidden = [(t, acc) for t, acc in cell["frames"]
