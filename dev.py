@@ -81,6 +81,19 @@ def ensure_env(kind):
         _stamp("run").write_text(_digest("run"))
 
 
+def byte_compile():
+    """Write the ``.pyc`` files of ``src/smcvs`` that are missing or stale (quietly, ~0.1 s).
+
+    An editable install leaves its modules uncompiled, and where ``PYTHONDONTWRITEBYTECODE``
+    is set (many CI images and containers) Python would then compile every imported module
+    of smcvs from source in each new process (0.2 s of a 2 s ``smcvs run``). ``compileall``
+    writes them whatever that variable says; Python checks them against the sources' times.
+    """
+    import compileall
+
+    compileall.compile_dir(str(ROOT / "src" / "smcvs"), quiet=2)
+
+
 def ensure_chromium():
     """Debian's ``chromium`` for the browser test (tests/_browser.py), installed once if missing.
 
@@ -165,6 +178,7 @@ def main(argv):
         return 2
     cmd, rest = argv[0], argv[1:]
     ensure_env(NEEDS[cmd])
+    byte_compile()
     py = str(BIN / "python")
     env = dict(os.environ)
     if cmd == "reproduce":
