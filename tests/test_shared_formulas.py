@@ -20,9 +20,11 @@ RNG = np.random.default_rng(7)
 
 
 def test_the_kernels_compile_the_reference_functions():
+    from smcvs.control import adaptive
     assert K.SHARED_FORMULAS == (spatial.sinc, spatial.rate_step, spatial.rate_points,
                                  targets.ellipsoidal_compact_pose, errors.signed_error,
-                                 errors.executed_command)
+                                 errors.executed_command, adaptive.plestan_rate,
+                                 adaptive.huang_rate, adaptive.next_gain)
     assert K.ellipsoidal_compact_pose.py_func is targets.ellipsoidal_compact_pose
     assert K.sinc.py_func is spatial.sinc
 

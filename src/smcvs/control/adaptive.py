@@ -58,7 +58,83 @@ from .._validate import as_vector, choice, nonnegative, positive
 from ..errors import ParameterError
 
 __all__ = ["AdaptiveGain", "PlestanGain", "HuangGain", "ADAPTIVE_GAINS", "make_adaptive_gain",
-           "attach"]
+           "attach", "plestan_rate", "huang_rate", "next_gain"]
+
+
+# The scalar formulas of one step, plain Python on floats: the gains below call them and the
+# compiled fast path (smcvs.sim._fast_adaptive) compiles them, one source for both paths.
+def plestan_rate(sigma: float, u_plus: float, eps: float, rate: float, mu: float) -> float:
+    """``du+/dt`` of Plestan et al. 2010, Algorithm 2: ``mu`` while ``u+ <= mu``, else
+    ``K_bar sigma sign(sigma - eps)`` (``sign`` as :func:`numpy.sign`, NaN kept).
+
+    Parameters
+    ----------
+    sigma : float
+        ``||phi||_inf`` at this step (units of ``phi``).
+    u_plus : float
+        Gain ``u+`` used at this step.
+    eps : float
+        Band ``eps`` of this step.
+    rate : float
+        Adaptation gain ``K_bar``.
+    mu : float
+        The law's floor.
+
+    Returns
+    -------
+    float
+        Rate of change of the gain (units of u+ per s).
+    """
+    if u_plus <= mu:
+        return mu
+    d = sigma - eps
+    sgn = 1.0 if d > 0.0 else (-1.0 if d < 0.0 else (0.0 if d == 0.0 else d))
+    return rate * sigma * sgn
+
+
+def huang_rate(sigma: float, eps: float, rate: float) -> float:
+    """``du+/dt`` of Huang et al. 2008 with the dead zone: ``K_bar sigma`` while
+    ``sigma > eps``, else 0.
+
+    Parameters
+    ----------
+    sigma : float
+        ``||phi||_inf`` at this step (units of ``phi``).
+    eps : float
+        Dead zone of this step.
+    rate : float
+        Adaptation gain ``K_bar``.
+
+    Returns
+    -------
+    float
+        Rate of change of the gain (units of u+ per s), >= 0.
+    """
+    return rate * sigma if sigma > eps else 0.0
+
+
+def next_gain(u_plus: float, ts: float, du: float, u_min: float, u_max: float) -> float:
+    """``clip(u+ + Ts du, u_min, u_max)`` (forward Euler; ``min(max(.))`` as Python's).
+
+    Parameters
+    ----------
+    u_plus : float
+        Gain used at this step.
+    ts : float
+        Control period (s).
+    du : float
+        ``du+/dt`` of the law at this step.
+    u_min, u_max : float
+        The clipping bounds.
+
+    Returns
+    -------
+    float
+        The gain of the next step.
+    """
+    nxt = u_plus + ts * du
+    lo = u_min if u_min > nxt else nxt
+    return u_max if u_max < lo else lo
 
 
 class AdaptiveGain:
@@ -173,8 +249,8 @@ class AdaptiveGain:
         eps = self.band(u)
         self._hist.append((u, sigma, eps))
         self.last = u
-        nxt = u + self.ts * self.derivative(sigma, u, eps)
-        self.value = min(max(nxt, self.u_min), self.u_max)
+        self.value = next_gain(u, self.ts, self.derivative(sigma, u, eps), self.u_min,
+                               self.u_max)
         return u
 
 
@@ -233,9 +309,7 @@ class PlestanGain(AdaptiveGain):
             Rate of change of the gain (units of u+ per s): positive while sliding is lost
             (``sigma > eps``), negative while it holds.
         """
-        if u_plus <= self.mu:
-            return self.mu
-        return self.rate * sigma * float(np.sign(sigma - eps))
+        return plestan_rate(sigma, u_plus, eps, self.rate, self.mu)
 
     def describe(self) -> dict:
         """Parameters as a JSON-friendly dict, with ``mu`` added to those of the base class.
@@ -290,7 +364,7 @@ class HuangGain(AdaptiveGain):
         float
             Rate of change of the gain (units of u+ per s), >= 0.
         """
-        return self.rate * sigma if sigma > eps else 0.0
+        return huang_rate(sigma, eps, self.rate)
 
 
 #: Names accepted by :func:`make_adaptive_gain`.

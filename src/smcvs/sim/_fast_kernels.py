@@ -51,12 +51,13 @@ import numpy as np
 from numba import njit
 
 from .. import spatial
-from . import _fast_blas, _fast_layout, _fast_linalg
+from . import _fast_adaptive, _fast_blas, _fast_layout, _fast_linalg
 from . import model_errors as _errors
 from . import targets as _targets
 from ._fast_cache import flush_stale_cache
 from ._fast_blas import dot6, fma, gemv6, gemv6_t, mm3, mm4, mm4h, mm6, square  # noqa: F401
 from ._fast_layout import *  # noqa: F403 (the slot constants, frozen into the kernels)
+from ._fast_adaptive import adaptive_gain
 from ._fast_linalg import inverse, singular_configuration
 
 # The scalar formulas the reference path also calls (plain Python there), compiled here: one
@@ -516,7 +517,8 @@ def control(ip, fp, M6, V):
             gemv6_t(M6, M6_JB, V, V_SGN, V_X)
         else:
             gemv6(M6, M6_JINV, V, V_SGN, V_X)
-        coef = -(fp[F_UPLUS] / fp[F_LG])
+        gain = fp[F_UPLUS] if ip[I_ADAPT] == ADAPT_NONE else adaptive_gain(ip, fp, V, V_PHI)
+        coef = -(gain / fp[F_LG])
         for i in range(6):
             V[V_U, i] = coef * V[V_X, i]
         return True
@@ -616,6 +618,9 @@ def step(k, ip, fp, DH, M3, M4, M6, V, rec):
         rec[k, R_E + i] = V[V_S, i]
         rec[k, R_PHI + i] = V[V_PHI, i]
         rec[k, R_EDOT + i] = V[V_X, i] + V[V_DEDT, i]
+    adapt = ip[I_ADAPT] != ADAPT_NONE
+    rec[k, R_UPLUS] = V[V_ADAPT, 1] if adapt else fp[F_UPLUS]
+    rec[k, R_EPS] = V[V_ADAPT, 3] if adapt else np.nan
     for i in range(3):
         rec[k, R_CAM + i] = M4[M4_FMC, i, 3]
         rec[k, R_TGT + i] = M4[M4_FMCS, i, 3]  # F_M_C*(t), as the oracle evaluated it
@@ -640,6 +645,7 @@ def run_one(ip, fp, DH, mats, cve, vecs, jepp, n_steps, rec, out):
     true and believed ``J_s`` of the last evaluated sample (for the stop message) and the number
     of exact SVDs of the singularity check. Returns ``(status, k)``."""
     M3, M4, M6, V = new_workspace(mats, cve, jepp, vecs)
+    V[V_ADAPT, 0] = fp[F_U0]
     status = ST_OK
     k = 0
     while k < n_steps:
@@ -655,6 +661,7 @@ def run_one(ip, fp, DH, mats, cve, vecs, jepp, n_steps, rec, out):
             out[18 + 6 * i + j] = M6[M6_J, i, j]
             out[54 + 6 * i + j] = M6[M6_JB, i, j]
     out[90] = V[V_CHECK, 3]
+    out[92] = V[V_ADAPT, 0]
     return status, k
 
 
@@ -664,9 +671,9 @@ def run_one(ip, fp, DH, mats, cve, vecs, jepp, n_steps, rec, out):
 #: The reference's functions compiled into the kernels (see the module notes).
 SHARED_FORMULAS = (spatial.sinc, spatial.rate_step, spatial.rate_points,
                    _targets.ellipsoidal_compact_pose, _errors.signed_error,
-                   _errors.executed_command)
+                   _errors.executed_command) + _fast_adaptive.SHARED_FORMULAS
 #: The modules of the kernels; a kernel compiled from one of them inlines or links the others.
-_MODULES = (_fast_layout, _fast_blas, _fast_linalg)
+_MODULES = (_fast_layout, _fast_blas, _fast_linalg, _fast_adaptive)
 
 
 # Numba keys a cached kernel on its own source file only: see smcvs.sim._fast_cache.

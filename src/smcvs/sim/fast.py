@@ -16,7 +16,10 @@ What the fast path covers: the eight controllers of :data:`smcvs.control.laws.PA
 with :class:`~smcvs.sim.targets.StaticTarget` or :class:`~smcvs.sim.targets.EllipsoidalTarget`,
 :class:`~smcvs.sim.loop.IdealBelief` or :class:`~smcvs.sim.model_errors.ModelBelief` (every error of
 Sec. 10.3) and the plant's low-level hook of :meth:`~smcvs.sim.model_errors.ModelErrors.lowlevel`.
-Anything else (another inverse, an adaptive ``u+``, the higher-order laws of
+An adaptive ``u+`` (:class:`~smcvs.control.adaptive.PlestanGain`,
+:class:`~smcvs.control.adaptive.HuangGain`, ``smcvs.sim._fast_adaptive``) runs compiled too,
+and the gain object is left as the reference loop leaves it (its history and state).
+Anything else (another inverse, a user gain schedule, the higher-order laws of
 :mod:`smcvs.control.hosm`, a user controller, target or belief) raises
 :class:`Unsupported`; :func:`supported` says why, and callers fall back to the reference loop.
 
@@ -125,6 +128,60 @@ class FastModel:
         return float(self.fp[K.F_RCOND])
 
 
+def _adaptive_params(gain, ip: np.ndarray, fp: np.ndarray) -> None:
+    """Write an adaptive gain's law, parameters and current value into ``ip``/``fp``
+    (``I_ADAPT``, ``F_RATE`` .. ``F_U0``); nothing for None.
+
+    Raises
+    ------
+    Unsupported
+        For a schedule other than :class:`~smcvs.control.adaptive.PlestanGain` or
+        :class:`~smcvs.control.adaptive.HuangGain` (e.g. a user callable).
+    """
+    from ..control.adaptive import HuangGain, PlestanGain
+
+    if gain is None:
+        return
+    if type(gain) not in (PlestanGain, HuangGain):
+        raise Unsupported("an adaptive switching gain (u_plus_schedule) other than "
+                          "PlestanGain or HuangGain")
+    ip[K.I_ADAPT] = K.ADAPT_PLESTAN if type(gain) is PlestanGain else K.ADAPT_HUANG
+    fp[K.F_RATE], fp[K.F_BANDF] = gain.rate, gain.band_factor
+    fp[K.F_EPS] = math.nan if gain.epsilon is None else gain.epsilon
+    fp[K.F_UMIN], fp[K.F_UMAX] = gain.u_min, gain.u_max
+    fp[K.F_MU] = getattr(gain, "mu", 0.0)
+    fp[K.F_U0] = gain.value
+    if gain.ts != fp[K.F_TS]:
+        raise Unsupported(f"an adaptive gain of period {gain.ts} in a run of period "
+                          f"{fp[K.F_TS]}")
+
+
+def record_gain(gain, rec: np.ndarray, k: int, out: np.ndarray) -> None:
+    """Leave an adaptive gain as the reference loop would: its history extended by the ``k``
+    recorded steps (gain used, ``sigma = ||phi||_inf``, ``eps``) and its state at the
+    kernel's final value. Nothing for a fixed gain.
+
+    Parameters
+    ----------
+    gain : AdaptiveGain or None
+        The controller's ``u_plus_schedule``.
+    rec : ndarray (n_steps, N_REC)
+        The kernel's record (rows ``0..k-1`` valid).
+    k : int
+        Number of recorded samples.
+    out : ndarray (N_OUT,)
+        The kernel's output (``out[92]``: the gain's next value).
+    """
+    if gain is None or k == 0:
+        return
+    phi = rec[:k, K.R_PHI:K.R_PHI + 6]
+    sigma = np.abs(phi).max(axis=1)
+    gain._hist.extend(zip(rec[:k, K.R_UPLUS].tolist(), sigma.tolist(),
+                          rec[:k, K.R_EPS].tolist()))
+    gain.last = float(rec[k - 1, K.R_UPLUS])
+    gain.value = float(out[92])
+
+
 def _dh_table(robot) -> np.ndarray:
     """``[d, a, offset, cos alpha, sin alpha]`` per joint, read from the robot object (the
     cosines with ``math.cos`` as in ``DHRobot.link_transform``)."""
@@ -176,13 +233,13 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
     ctrl, oracle, plant = setup.controller, setup.oracle, setup.plant
     ip = np.zeros(K.N_IP, dtype=np.int64)
     fp = np.zeros(K.N_FP)
+    fp[K.F_TS] = ts
     # --- controller
     if type(ctrl) is SlidingModeVS:
         kind = ctrl.inverse_option.kind
         if kind not in ("pinv", "transpose"):
             raise Unsupported(f"inverse {kind!r} (the fast path has pinv and transpose)")
-        if ctrl.u_plus_schedule is not None:
-            raise Unsupported("an adaptive switching gain (u_plus_schedule)")
+        _adaptive_params(ctrl.u_plus_schedule, ip, fp)
         ip[K.I_FAMILY] = K.SMC
         ip[K.I_INVERSE] = K.PINV if kind == "pinv" else K.TRANSPOSE
         fp[K.F_UPLUS] = ctrl.u_plus
@@ -295,8 +352,9 @@ def supported(setup) -> tuple[bool, str]:
         The message of the :class:`Unsupported` raised by :func:`fast_model`; empty when
         ``ok``.
     """
+    scenario = getattr(setup, "scenario", None)
     try:
-        fast_model(setup, 1e-3)
+        fast_model(setup, getattr(scenario, "ts", 1e-3))
     except Unsupported as exc:
         return False, str(exc)
     return True, ""
@@ -381,6 +439,8 @@ def simulate_fast(setup, ts: float | None = None, duration: float | None = None,
     code, k = K.run_one(model.ip, model.fp, model.dh, model.mats, model.cve, model.vecs,
                         model.jepp, n_steps, rec, out)
     wall = time.perf_counter() - start
+    record_gain(getattr(setup.controller, "u_plus_schedule", None), rec,
+                int(k) if code else n_steps, out)
     if progress is not None:
         progress(n_steps, n_steps)
     return _result(model, rec, n_steps, int(code), int(k), out, wall, pinv)
@@ -409,7 +469,7 @@ def simulate_batch(setups, ts=None, duration=None, *, reduce=None, threads: int 
         Parallel runs (default: Numba's thread count, one per core).
     max_rows : int, optional
         Recorded samples (over all runs) held at once; larger batches run in chunks (51
-        floats, 408 bytes, per sample). Default 2 000 000.
+        floats, 424 bytes, per sample). Default 2 000 000.
     min_sigma_ratio, speed_factor : float, optional
         The stop rules of :func:`~smcvs.sim.loop.simulate`, for every run (defaults 1e-6
         and 2).
@@ -465,8 +525,10 @@ def simulate_batch(setups, ts=None, duration=None, *, reduce=None, threads: int 
         out = np.zeros(K.N_OUT)
         start = time.perf_counter()
         code, k = K.run_one(m.ip, m.fp, m.dh, m.mats, m.cve, m.vecs, m.jepp, steps[r], rec, out)
-        return _result(m, rec, steps[r], int(code), int(k), out, time.perf_counter() - start,
-                       pinv)
+        res = _result(m, rec, steps[r], int(code), int(k), out, time.perf_counter() - start,
+                      pinv)
+        res.extra["_out"] = out
+        return res
 
     with ThreadPoolExecutor(max_workers=threads) as pool:
         while todo:
@@ -477,7 +539,9 @@ def simulate_batch(setups, ts=None, duration=None, *, reduce=None, threads: int 
             buf = np.empty((rows, K.N_REC))
             offsets = np.concatenate(([0], np.cumsum([steps[r] for r in chunk])))
             jobs = [(r, buf[offsets[i]:offsets[i + 1]]) for i, r in enumerate(chunk)]
-            for r, sim in zip(chunk, pool.map(one, jobs)):
+            for (r, rec), sim in zip(jobs, pool.map(one, jobs)):
+                record_gain(getattr(setups[r].controller, "u_plus_schedule", None), rec,
+                            len(sim.t), sim.extra.pop("_out"))
                 results[r] = sim if reduce is None else reduce(sim, setups[r])
             del buf, jobs
     return results

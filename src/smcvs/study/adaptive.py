@@ -35,13 +35,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .._validate import choice
 from ..control.adaptive import AdaptiveGain, attach, make_adaptive_gain
 from ..robot import KukaKR6R900
 from ..scenarios.paper import Scenario, build_run, get_scenario, scenario_from_dict
 from ..sim.loop import simulate
 from .metrics import summarize
 from .._io import write_text
-from .runner import save_run
+from .runner import ENGINES, save_run
 
 __all__ = ["ADAPTIVE_PARAMS", "ADAPTIVE_CONTROLLERS", "SETTLE", "needed_gain", "gain_metrics",
            "run_adaptive", "adaptive_study", "QUICK_DURATION"]
@@ -149,8 +150,10 @@ def gain_metrics(t, phi, u_plus, ts: float, settle: float = SETTLE, eps=None) ->
 
 
 def run_adaptive(scenario: Scenario, controller: str, gain: AdaptiveGain | str | None = "plestan2010",
-                 out=None, errors=None, robot=None, progress=None, **params):
-    """One kinematic run (:func:`smcvs.sim.loop.simulate`) with an adaptive switching gain.
+                 out=None, errors=None, robot=None, progress=None, engine: str = "fast",
+                 **params):
+    """One kinematic run with an adaptive switching gain: on the compiled fast path
+    (:func:`smcvs.sim.fast.simulate_fast`) by default, else :func:`smcvs.sim.loop.simulate`.
 
     Parameters
     ----------
@@ -172,7 +175,12 @@ def run_adaptive(scenario: Scenario, controller: str, gain: AdaptiveGain | str |
     robot : KukaKR6R900, optional
         The true robot; default a new :class:`smcvs.robot.KukaKR6R900`.
     progress : callable, optional
-        ``progress(k, n)``, passed to :func:`smcvs.sim.loop.simulate`.
+        ``progress(k, n)``, passed to the loop.
+    engine : {'fast', 'reference'}
+        ``'fast'`` (default): the compiled loop (:mod:`smcvs.sim.fast`, the gain compiled by
+        ``smcvs.sim._fast_adaptive``), falling back to the reference loop when the setup is
+        not supported; ``'reference'``: :func:`smcvs.sim.loop.simulate`. The summary's
+        ``engine`` says which ran.
     **params
         Adaptation parameters overriding :data:`ADAPTIVE_PARAMS` when ``gain`` is a name
         (``rate``, ``band_factor``, ``epsilon``, ``u_min``, ``u_max``, ``mu``; see
@@ -203,9 +211,17 @@ def run_adaptive(scenario: Scenario, controller: str, gain: AdaptiveGain | str |
                                   **{**ADAPTIVE_PARAMS, **params})
     if gain is not None:
         attach(setup.controller, gain)
-    result = simulate(setup.controller, setup.oracle, setup.plant, scenario.ts,
-                      scenario.duration, belief=setup.belief, progress=progress)
+    used = "reference"
+    if choice("engine", engine, ENGINES) == "fast":
+        from ..sim.fast import simulate_fast, supported
+        if supported(setup)[0]:
+            result = simulate_fast(setup, scenario.ts, scenario.duration, progress=progress)
+            used = "fast"
+    if used == "reference":
+        result = simulate(setup.controller, setup.oracle, setup.plant, scenario.ts,
+                          scenario.duration, belief=setup.belief, progress=progress)
     summary = summarize(result, setup, robot)
+    summary["engine"] = used
     n = len(result.t)
     if gain is not None:
         h = gain.history

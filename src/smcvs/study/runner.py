@@ -25,7 +25,7 @@ __all__ = ["run", "save_run", "load_signals", "load_summary", "load_run", "parse
 #: Simulation engines of :func:`run`.
 ENGINES = ("fast", "reference")
 #: Estimated peak memory of one recorded sample of a kinematic or torque run (bytes): the
-#: loop's record (51 floats), the :class:`~smcvs.sim.loop.SimResult` arrays (52 floats) and
+#: loop's record (53 floats), the :class:`~smcvs.sim.loop.SimResult` arrays (52 floats) and
 #: their copies while saving; measured peaks are 0.5-0.85 kB (``tracemalloc``, 3 s runs).
 BYTES_PER_STEP = 1024
 #: The same for the multi-rate loop of Sec. 11, per *server* tick (4 ms): its lists of
