@@ -29,11 +29,15 @@ def sources_digest(kernels) -> str:
 
 def flush_stale_cache(kernels) -> None:
     """Empty the cache indexes of every compiled function of ``kernels`` and of its
-    ``_MODULES`` when :func:`sources_digest` differs from the one stored beside the cache."""
-    dispatchers = [f for m in kernels._MODULES + (kernels,) for f in vars(m).values()]
+    ``_MODULES`` (of its ``_FLUSH`` modules when it names them: the modules whose cached
+    kernels a change of the others can leave stale) when :func:`sources_digest` differs from
+    the one stored beside the cache (``<module>.sources.sha256``)."""
+    own = getattr(kernels, "_FLUSH", kernels._MODULES + (kernels,))
+    dispatchers = [f for m in own for f in vars(m).values()]
     dispatchers = [f for f in dispatchers if hasattr(f, "_cache") and hasattr(f, "py_func")]
     try:
-        stamp = Path(kernels.run_one._cache.cache_path) / "_fast_kernels.sources.sha256"
+        name = kernels.__name__.rsplit(".", 1)[-1]
+        stamp = Path(kernels.run_one._cache.cache_path) / f"{name}.sources.sha256"
         digest = sources_digest(kernels)
         if stamp.exists() and stamp.read_text() == digest:
             return

@@ -56,7 +56,7 @@ from .adaptive import ADAPTIVE_PARAMS, needed_gain
 from .metrics import summarize
 from .._io import write_text
 from .claims import jsonable
-from .runner import save_run
+from .runner import ENGINES, save_run
 
 __all__ = ["TORQUE_CONTROLLERS", "TORQUE_GAINS", "PLANT_FRICTION", "TorqueSetup",
            "build_torque_run", "run_torque", "torque_metrics", "sliding_metrics", "torque_study",
@@ -351,7 +351,8 @@ def sliding_metrics(t, phi, u_plus, ts: float, gamma: float | None = 1.0) -> dic
 
 
 def run_torque(scenario: Scenario, controller: str, errors: ModelErrors | None = None,
-               mass_error: float = 0.0, out=None, progress=None, **options):
+               mass_error: float = 0.0, out=None, progress=None, engine: str = "fast",
+               **options):
     """Simulate a torque-level controller on ``scenario``; return ``(summary, result)``.
 
     Parameters
@@ -370,6 +371,12 @@ def run_torque(scenario: Scenario, controller: str, errors: ModelErrors | None =
     progress : callable, optional
         ``progress(k, n)``, passed to :func:`smcvs.sim.dynamic_loop.simulate_dynamic` (every
         500 steps).
+    engine : {'fast', 'reference'}
+        ``'fast'`` (default): the compiled loop
+        (:func:`smcvs.sim.fast_dynamic.simulate_dynamic_fast`), falling back to the reference
+        when the run is not supported; ``'reference'``:
+        :func:`smcvs.sim.dynamic_loop.simulate_dynamic`. The summary's ``engine`` says which
+        ran (and ``engine_note`` why the fast one did not).
     **options
         Of :func:`build_torque_run` (``pattern``, ``nle``, ``payload_known``,
         ``plant_friction``, ``tau0``, ``u_plus``, ``adaptive``, ``substeps``).
@@ -384,11 +391,22 @@ def run_torque(scenario: Scenario, controller: str, errors: ModelErrors | None =
     """
     setup = build_torque_run(scenario, controller, errors=errors, mass_error=mass_error,
                              **options)
-    result = simulate_dynamic(setup.law, setup.oracle, setup.plant, scenario.ts,
-                              scenario.duration, dynamics_belief=setup.dynamics_belief,
-                              belief=setup.belief, qdd0=setup.qdd0, progress=progress)
+    run = simulate_dynamic
+    used, note = "reference", ""
+    if choice("engine", engine, ENGINES) == "fast":
+        from ..sim.fast_dynamic import simulate_dynamic_fast, supported_dynamic
+        ok, note = supported_dynamic(setup.law, setup.oracle, setup.plant,
+                                     setup.dynamics_belief, setup.belief)
+        if ok:
+            run, used = simulate_dynamic_fast, "fast"
+    result = run(setup.law, setup.oracle, setup.plant, scenario.ts, scenario.duration,
+                 dynamics_belief=setup.dynamics_belief, belief=setup.belief, qdd0=setup.qdd0,
+                 progress=progress)
     robot = setup.oracle.task.robot
     summary = summarize(result, setup, robot)
+    summary["engine"] = used
+    if note:
+        summary["engine_note"] = f"fast path not supported: {note}"
     summary["chattering_band_eq41"] = scenario.ts * setup.parameters["u_plus"] * (setup.gamma or 1.0)
     summary["torque"] = torque_metrics(result.extra["tau"], scenario.ts)
     summary["sliding"] = sliding_metrics(result.t, result.phi, result.extra["u_plus"],
