@@ -196,3 +196,20 @@ def test_unsupported_runs_fall_back_to_the_reference():
         F.simulate_dynamic_fast(s.law, s.oracle, rk4, sc.ts, sc.duration)
     s2, _ = run_torque(sc, "smc-torque-pinv", engine="reference")
     assert s2["engine"] == "reference" and "engine_note" not in s2
+
+
+def test_summary_limit_flags_see_a_single_sample_outside():
+    """summarize checks the joint and speed limits over all rows in one call (the per-row loop
+    cost as much as the compiled torque loop); one sample outside must still turn them False."""
+    from smcvs.study.metrics import summarize
+    sc = scenario_from_dict(get_scenario("tracking"), {"duration": 0.05})
+    s = build_torque_run(sc, "smc-torque-pinv")
+    r = F.simulate_dynamic_fast(s.law, s.oracle, s.plant, sc.ts, sc.duration,
+                                dynamics_belief=s.dynamics_belief)
+    robot = s.oracle.task.robot
+    ok = summarize(r, s, robot)
+    assert ok["joint_limits_respected"] and ok["joint_speed_limits_respected"]
+    r.q[17, 2] = robot.qlim[1][2] + 1e-9
+    r.qd[23, 4] = -1.000001 * robot.qd_max[4]
+    bad = summarize(r, s, robot)
+    assert not bad["joint_limits_respected"] and not bad["joint_speed_limits_respected"]

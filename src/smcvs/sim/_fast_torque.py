@@ -94,11 +94,14 @@ def _gemv(A, X, src, dst):
 def _period(D, qv, qdv, tau, n_sub, h, Wd, MS, X):
     """Hold ``tau`` over the period: ``n_sub`` semi-implicit sub-steps of eq. 50 on the true
     model ``D[0]`` (``DynamicPlant._semi_implicit``); ``X[X_QDD]`` is the last sub-step's
-    acceleration. False when the state becomes non-finite."""
-    for _ in range(n_sub):
-        frames(D, 0, qv, Wd)
-        crba(D, 0, Wd, MS)
-        bias(D, 0, qdv, Wd, True, X[X_B])
+    acceleration. ``MS`` and ``X[X_B]`` hold ``M`` and ``H q' + G`` at the period's start
+    state on entry (the sample's, same state: not evaluated again). False when the state
+    becomes non-finite."""
+    for sub in range(n_sub):
+        if sub > 0:
+            frames(D, 0, qv, Wd)
+            crba(D, 0, Wd, MS)
+            bias(D, 0, qdv, Wd, True, X[X_B])
         for i in range(6):
             X[X_RHS, i] = h * (((tau[i] - X[X_B, i]) - friction(D, 0, qdv, i)) - 0.0)
             MS[i, i] += h * friction_slope(D, 0, qdv, i)
@@ -196,6 +199,7 @@ def step(k, ip, fp, DH, M3, M4, M6, V, D, tip, tfp, tvec, Wd, MT, MB, MH, X, rec
         if not np.isfinite(X[X_TAU, i]):
             return ST_NONFINITE_CMD
     # record: the state, q'' that tau produces (forward dynamics of the true arm), tau, u+
+    # (MT and X_B, the true M and H q' + G at the sample, stay for the plant's first sub-step)
     for i in range(6):
         X[X_RHS, i] = ((X[X_TAU, i] - friction(D, 0, qd, i)) - 0.0) - X[X_B, i]
     for i in range(6):

@@ -80,8 +80,10 @@ def summarize(result, setup, robot) -> dict:
     e = result.e
     en = np.linalg.norm(e, axis=1)
     quarter = max(1, len(result.t) // 4)
-    q_ok = bool(all(robot.within_limits(q) for q in result.q)) if len(result.q) else True
-    qd_ok = bool(all(robot.within_speed_limits(qd) for qd in result.qd)) if len(result.qd) else True
+    # the limit checks broadcast over the rows (one NumPy call, not one a sample: on a 15 s
+    # run the per-row loop cost as much as the compiled loop itself)
+    q_ok = bool(robot.within_limits(result.q)) if len(result.q) else True
+    qd_ok = bool(robot.within_speed_limits(result.qd)) if len(result.qd) else True
     out = {
         "controller": setup.controller_name,
         "scenario": sc.name,
