@@ -36,7 +36,8 @@ because every view costs a reference count (about 10 ns) and a step makes hundre
 The parts: :mod:`smcvs.sim._fast_layout` (the model's and workspace's slots),
 :mod:`smcvs.sim._fast_blas` (FMA and the products in the rounding of NumPy's BLAS, which
 :func:`smcvs.sim.fast.blas_compatible` checks), :mod:`smcvs.sim._fast_linalg` (singular values,
-the law's inverse, the singularity check) and this module (everything else, and the loop).
+the law's inverse, the singularity check), :mod:`smcvs.sim._fast_adaptive` (the adaptive gains of
+:mod:`smcvs.control.adaptive`) and this module (everything else, and the loop).
 Everything keeps the reference's order of operations (no fast-math: LLVM neither reorders nor
 contracts). ``x ** 2`` on a NumPy scalar is libm's ``pow`` (not always correctly rounded):
 :func:`thetau` calls ``pow`` with a run-time exponent (``fp[F_TWO]``) so that LLVM keeps the call.
