@@ -77,3 +77,71 @@ def test_robustness_rows_apply_the_x3_rule():
     rows = {r["case"]: r for r in robustness_rows(res)}
     assert rows["dh"]["holds"] and not rows["joint"]["holds"] and not rows["camera"]["holds"]
     assert rows["joint"]["ratio"] == pytest.approx(3.1)
+
+
+def _fake_result(quick=False):
+    """A beyond_study result with known numbers: only qc2-acc-pinv + model meets the claims."""
+    from smcvs.study.beyond import TWIN_LAWS, twin_key
+    ests, n = ["backward-euler", "model"], 2
+    twin = {}
+
+    def entry(eTi, eRi, tv, tilt=5e-3, status="ok"):
+        vals = {"e_T": [eTi] * n, "e_R": [eRi] * n, "e_Ti": [eTi] * n, "e_Ri": [eRi] * n,
+                "e_Ti_all": [eTi] * n, "e_Ri_all": [eRi] * n, "e_Ti_meas": [2 * eTi] * n,
+                "e_Ri_meas": [2 * eRi] * n, "tv_per_s": [tv] * n, "tilt_noise": [tilt] * n,
+                "pose_rotation_std": [0.7 * tilt] * n}
+        return {"values": vals, "status_each": [status] * n, "statuses": [status],
+                **{k: [v[0], v[0], v[0]] for k, v in vals.items()}}
+    for scen in ("experiment-tracking", "experiment-positioning"):
+        for s in (0.25, 0.5):
+            for law in TWIN_LAWS:
+                for est in ests:
+                    good = law == "qc2-acc-pinv" and est == "model" and s == 0.25
+                    e = 1e-3 if good else 0.03
+                    twin[twin_key(scen, law, est, s)] = entry(e, e, 0.1 if good else 2.0)
+                    if scen == "experiment-tracking" and s == 0.25:
+                        twin[twin_key(scen, law, est, s, True)] = entry(e, e, 2.0)
+    sec = lambda tv, eT: {"values": {"tv_per_s": [tv] * n, "e_T_all": [eT] * n},
+                          "status_each": ["ok"] * n}
+    return {"quick": quick, "seeds": n, "estimators": ests, "noise_px": [0.25, 0.5],
+            "twin_scenarios": ["experiment-tracking", "experiment-positioning"],
+            "pairs": [["sta-acc-pinv", "smc-acc-pinv"], ["qc2-acc-pinv", "smc-acc-pinv"]],
+            "sec10": {"sta-acc-pinv": sec(10.0, 1e-4), "smc-acc-pinv": sec(1000.0, 1e-4),
+                      "qc2-acc-pinv": sec(300.0, 1e-5)},
+            "twin": twin, "conditions": {"sec10": "x"},
+            "robustness": [{"law": "sta-acc-pinv", "case": "dh", "ratio": 1.2,
+                            "max_error_norm": 1.2e-5, "ideal": 1e-5, "holds": True}]}
+
+
+def test_beyond_claims_judge_each_must_hold_case_per_member():
+    from smcvs.study.beyond_claims import beyond_claims
+    rows = {c.id: c for c in beyond_claims(_fake_result())}
+    assert rows["beyond-tilt-noise-0.25px"].verdict == "holds"          # 5 mrad against 5
+    assert rows["beyond-tilt-noise-0.5px"].verdict == "does not"        # 5 mrad against 11
+    for task in ("11.2-positioning", "11.2-tracking", "11.3-jacobian"):
+        assert rows[f"beyond-{task}-qc2-acc-pinv-model"].verdict == "holds"
+        assert rows[f"beyond-{task}-smc-acc-pinv-backward-euler"].verdict == "does not"
+    one = rows["beyond-0.25px-one-configuration"]
+    assert one.verdict == "holds" and "qc2-acc-pinv + model" in one.numbers[0].name
+    assert "smc-acc-pinv + backward-euler 0/2" in one.note
+    assert rows["beyond-degrade-0.5px-qc2-acc-pinv-model"].verdict == "does not"
+    tv = rows["beyond-tv-sec10-sta-acc-pinv"]
+    assert tv.verdict == "holds" and tv.numbers[0].values == [100.0, 100.0]
+    assert rows["beyond-tv-sec10-qc2-acc-pinv"].verdict == "does not"   # x3.3 only
+    assert rows["beyond-tv-twin-tracking-qc2-acc-pinv-model"].verdict == "holds"  # x20, e 1/30
+    assert rows["beyond-tv-twin-tracking-sta-acc-pinv-model"].verdict == "does not"
+    assert rows["beyond-robust-sta-acc-pinv-dh"].verdict == "holds"
+    for c in rows.values():  # one pass per member, as the committed references require
+        assert c.passes is None or len(c.passes) == c.members
+    quick = {c.id: c for c in beyond_claims(_fake_result(quick=True))}
+    assert quick["beyond-11.2-positioning-qc2-acc-pinv-model"].verdict == "reported"
+    assert quick["beyond-tv-twin-positioning-qc2-acc-pinv-model"].verdict == "reported"
+    assert "beyond-0.25px-one-configuration" not in quick
+
+
+def test_noise_figures_are_drawn_from_the_stored_table(tmp_path):
+    from smcvs.plots.beyond import noise_chattering_figure, noise_error_figure
+    twin = _fake_result()["twin"]
+    for fn, name in ((noise_error_figure, "e.png"), (noise_chattering_figure, "c.png")):
+        p = fn(twin, tmp_path / name)
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000

@@ -61,7 +61,7 @@ def test_quick_reproduction_ends_with_the_report(quick_reproduction):
 def test_every_claim_is_tagged_with_its_part(quick_reproduction):
     rows = _stored(quick_reproduction)["claims"]
     parts = {r["part"] for r in rows}
-    assert parts == {"simulation", "robustness", "experiment", "torque", "adaptive"}
+    assert parts == {"simulation", "robustness", "experiment", "torque", "adaptive", "beyond"}
     assert {r["id"] for r in rows if r["part"] == "robustness"} >= {"10.3-ts-smc-smc-jerk-pinv"}
     assert all(r["verdict"] in ("holds", "does not", "mixed", "reported") for r in rows)
 
@@ -84,6 +84,10 @@ def test_figures_follow_the_paper_numbers():
         "fig04_positioning_smc-jerk-pinv.png"]
     assert f("6.1-ibvs-converges") == ["ibvs_positioning_paths.png"]
     assert f("9.2-x", "9.2 / Fig. 7") == []  # a figure that was not stored is not linked
+    beyond = ["beyond_noise_errors.png", "beyond_noise_chattering.png"]
+    g = lambda cid: figure_files({"id": cid, "section": "beyond / 11.2 (0.25 px)"}, beyond)
+    assert g("beyond-tv-sec10-sta-acc-pinv") == ["beyond_noise_chattering.png"]
+    assert g("beyond-11.2-tracking-sta-acc-pinv-model") == ["beyond_noise_errors.png"]
 
 
 def test_report_of_a_partial_reproduction_lists_what_was_not_run(tmp_path):
@@ -95,7 +99,7 @@ def test_report_of_a_partial_reproduction_lists_what_was_not_run(tmp_path):
     page = write_report(tmp_path).read_text()
     assert "a &lt;b&gt;" in page and "1 &amp; 2" in page  # text is escaped
     assert "smcvs reproduce --parts robustness --quick --out" in page
-    assert f'<td class="uncovered">{len(NOT_COVERED) + 4}</td>' in page  # four parts not run
+    assert f'<td class="uncovered">{len(NOT_COVERED) + 5}</td>' in page  # five parts not run
     assert "records no environment" in page
 
 

@@ -36,7 +36,7 @@ def test_quick_reproduction_writes_figures_and_claims(quick):
     assert (runs / "summary.json").exists() and (runs / "signals.npz").exists()
     timing = json.loads((quick / "timing.json").read_text())
     assert timing["wall_time"] > 0 and set(timing["part_times"]) == {
-        "simulation", "robustness", "experiment", "torque", "adaptive"}
+        "simulation", "robustness", "experiment", "torque", "adaptive", "beyond"}
 
 
 def test_quick_reproduction_holds_the_issue_lines(quick):

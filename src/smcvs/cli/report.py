@@ -31,6 +31,11 @@ def register(subparsers):
     rr.add_argument("--markdown", default=None, metavar="FILE",
                     help="write DIR's claims table as a Markdown page to FILE instead of "
                     "DIR/report.html (docs/results.md is made so from docs/reference/full)")
+    rr.add_argument("--merge-into", default=None, metavar="REF",
+                    help="put the claims of the parts DIR ran into the reference folder REF "
+                    "(its claims.json and timing.json; the other parts' rows are kept), e.g. "
+                    "after 'smcvs reproduce --parts beyond --quick --out DIR' into "
+                    "docs/reference/quick")
     rr.set_defaults(func=command)
     return rr
 
@@ -53,6 +58,8 @@ def command(args) -> int:
     from ..study.report import results_markdown, write_report
     from .reproduce import compare_and_print
     ref = load_claims(args.compare) if args.compare is not None else None
+    if args.merge_into is not None:
+        return _merge(Path(args.dir), Path(args.merge_into))
     if args.markdown is not None:  # the Markdown claims page only, no report.html
         stored = load_claims(args.dir, name="DIR")
         page = write_text(Path(args.markdown), results_markdown(stored, _display(args.dir)))
@@ -71,3 +78,30 @@ def _display(path) -> str:
         return p.resolve().relative_to(Path.cwd().resolve()).as_posix()
     except ValueError:
         return p.as_posix()
+
+
+def _merge(src: Path, dest: Path) -> int:
+    """``--merge-into``: ``src``'s parts into the reference folder ``dest`` (claims, timing)."""
+    import json
+
+    from .._io import write_text
+    from ..study.claims import count_verdicts, load_claims, merge_claims
+    new = load_claims(src, name="DIR")
+    merged = merge_claims(load_claims(dest, name="--merge-into"), new)
+    write_text(dest / "claims.json", json.dumps(merged, indent=2) + "\n")
+    timing = {}
+    for folder in (dest, src):
+        try:
+            timing.setdefault("list", []).append(json.loads(
+                (folder / "timing.json").read_text(encoding="utf-8")))
+        except (OSError, ValueError):
+            timing.setdefault("list", []).append({})
+    old, got = timing["list"]
+    part_times = {**old.get("part_times", {}), **got.get("part_times", {})}
+    out = {**old, "wall_time": sum(part_times.values()), "part_times": part_times}
+    write_text(dest / "timing.json", json.dumps(out, indent=2) + "\n")
+    n = count_verdicts(merged["claims"])
+    print(f"merged the parts {', '.join(new['meta']['parts'])} of {src} into {dest}: "
+          f"{len(merged['claims'])} claims (" + ", ".join(f"{v} {k}" for k, v in n.items())
+          + ")")
+    return 0

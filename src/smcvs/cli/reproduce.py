@@ -1,5 +1,6 @@
 """The ``smcvs reproduce`` subcommand: the paper's simulations (Secs. 9-10), the robustness
-study, the digital twin, the torque and adaptive studies, and the claims table."""
+study, the digital twin, the torque and adaptive studies, the study beyond the paper, and the
+claims table."""
 
 from __future__ import annotations
 
@@ -32,7 +33,8 @@ def register(subparsers):
     rp.add_argument("--workers", type=int, default=None, help="parallel processes")
     rp.add_argument("--parts", default=None, metavar="A,B",
                     help="comma-separated subset of: simulation (Secs. 9-10.2), robustness "
-                    "(10.3), experiment (11), torque (7.4), adaptive (7.3); default all")
+                    "(10.3), experiment (11), torque (7.4), adaptive (7.3), beyond (beyond the paper: "
+                    "higher-order sliding modes and derivative estimators); default all")
     rp.add_argument("--compare", default=None, metavar="REF",
                     help="compare the claims with a reference claims.json (or a folder holding "
                     "one, e.g. docs/reference/quick): print every number that moved beyond its "

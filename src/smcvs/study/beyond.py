@@ -2,17 +2,21 @@
 
 ``beyond_study(out, quick=False)`` measures, for each law x estimator,
 
-* on the **Sec. 10 tracking task** (reference loop, exact measurements: the estimator plays no
-  part there), the paper's sign laws ``smc-vel-*``, ``smc-acc-*`` against the higher-order laws
-  of :mod:`smcvs.control.hosm` of the same command order (``sta-vel-*``; ``sta-acc-*``,
-  ``qc2-acc-*``), with ``J^+`` and ``J^T``;
+* on the **Secs. 9-10 tasks** (reference loop, exact measurements: the estimator plays no part
+  there), the paper's sign laws ``smc-vel-*``, ``smc-acc-*`` against the higher-order laws of
+  :mod:`smcvs.control.hosm` of the same command order (``sta-vel-*``; ``sta-acc-*``,
+  ``qc2-acc-*``), with ``J^+`` and ``J^T`` (:data:`SEC10_PAIRS`): the Sec. 10 tracking task
+  on an ensemble of ``members`` runs (``q(0)`` perturbed at the 1e-9 rad level,
+  :func:`smcvs.study.claims.perturbations`), the Sec. 9 positioning task on the nominal run;
 * on the **Sec. 11 twin** (``experiment-tracking`` and ``experiment-positioning``,
-  :data:`TWIN_SCENARIOS`; the multi-rate loop at the paper's camera
-  and rates, exact dot projections plus i.i.d. Gaussian centroid noise of sigma px, the pose by
-  IPPE + LM), the acceleration laws ``smc-acc-pinv`` (the paper's), ``sta-acc-pinv`` and
-  ``qc2-acc-pinv`` x the estimators ``backward-euler`` (the paper's, IIR pole 0.4), ``levant``,
-  ``kalman``, ``model`` (:mod:`smcvs.control.estimators`), for sigma in ``NOISE_PX``, over
-  ``seeds`` noise seeds (one run for sigma = 0, which is deterministic);
+  :data:`TWIN_SCENARIOS`; the multi-rate loop at the paper's camera and rates, exact dot
+  projections plus i.i.d. Gaussian centroid noise of sigma px, the pose by IPPE + LM), the
+  acceleration laws of :data:`TWIN_LAWS` (the paper's ``smc-acc-pinv``, ``sta-acc-pinv``,
+  ``qc2-acc-pinv``) x the estimators of :data:`ESTIMATOR_NAMES` (``backward-euler``: the
+  paper's, IIR pole 0.4; ``levant``, ``kalman``, ``model``: :mod:`smcvs.control.estimators`),
+  for sigma in :data:`NOISE_PX`, over ``members`` noise seeds (one run for sigma = 0, which is
+  deterministic); on the tracking twin also with the 30 % Jacobian error of Sec. 11.3
+  (:data:`JACOBIAN_NOISE`);
 
 the metrics of one run (:func:`run_metrics`):
 
@@ -21,30 +25,35 @@ the metrics of one run (:func:`run_metrics`):
   (:data:`STEADY_FROM`: 10 s on the tracking twin, after its reaching phase; the last 5 s of
   the positioning twin, whose error decays with ``Ka`` = 10 s, as
   :data:`smcvs.study.experiment.STEADY_WINDOW`; 2 s on Sec. 10, whose runs start on the
-  surface), and the same over the whole run (``e_T_all``, ``e_R_all``); on the
-  twin also the measured (filtered) error's ``e_T_meas``, ``e_R_meas``;
+  surface), ``e_Ti``, ``e_Ri``: the same for the largest component ``|e_i|`` (the paper's
+  Sec. 11 statements are per component), and over the whole run (``e_T_all``, ``e_R_all``,
+  ``e_Ti_all``, ``e_Ri_all``); on the twin also the measured (filtered) error's
+  ``e_Ti_meas``, ``e_Ri_meas``;
 * ``tv_per_s``: the command's total variation per second, ``sum_k ||u_k - u_{k-1}||_1 / T``
-  (the chattering measure; rad/s^2 per s for an acceleration command);
+  (the chattering measure; rad/s^2 per s for an acceleration command, rad/s per s for a
+  velocity one: a pair is always compared at the same command order);
 * ``reaching_time``: the first time after which the true ``||e||`` stays below
-  ``1.2 x`` its steady-window maximum (s).
+  ``1.2 x`` its steady-window maximum (s);
+* on the twin, ``tilt_noise``: the per-frame noise of the estimated pose's rotation, the RMS
+  of the rotation angle of the pose-estimation error over ``sqrt(2)`` (the per-axis standard
+  deviation of the two tilt axes that dominate it);
 
 and, on the Sec. 10 task, the robustness of every higher-order law (:func:`robustness_rows`):
 its max ``||e||`` under each modelling error of Sec. 10.3 alone at the paper's magnitudes
 (:data:`smcvs.study.robustness.CASES`) against its error-free run, the issue-16 must-hold
 "within x3".
 
-An ensemble is summarised per metric as ``[median, min, max]`` over the seeds. The issue-16
-must-hold "a higher-order law reduces the command's total variation at least tenfold against
-the paper's sign law of the same order at equal or better accuracy (max e_T within 1.5x)" is
-checked for every pair, estimator and noise (:func:`must_hold_rows`), with the numbers; nothing
-is tuned toward it. The result is ``out/beyond.json`` (written atomically).
-
-Not yet wired into ``smcvs reproduce`` (the lead wires it).
+An ensemble is summarised per metric as ``[median, min, max]`` and kept member by member
+(``values``). The claims of the part (:func:`smcvs.study.beyond_claims.beyond_claims`) are
+judged on those ensembles; nothing is tuned toward them. The result is ``out/beyond.json``
+(written atomically); ``smcvs reproduce --parts beyond`` runs it, draws its figures and adds
+its claims.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -54,13 +63,13 @@ import numpy as np
 from .._io import write_json
 
 __all__ = ["beyond_study", "run_metrics", "must_hold_rows", "robustness_rows", "NOISE_PX",
-           "TWIN_SCENARIOS", "TWIN_LAWS",
-           "SEC10_PAIRS", "ESTIMATOR_NAMES", "STEADY_FROM"]
+           "TWIN_SCENARIOS", "TWIN_LAWS", "QUICK", "JACOBIAN_ERROR", "JACOBIAN_NOISE",
+           "SEC10_PAIRS", "ESTIMATOR_NAMES", "STEADY_FROM", "twin_key"]
 
 #: The twin's scenarios (Sec. 11.1 ix tracking, viii positioning).
 TWIN_SCENARIOS = ("experiment-tracking", "experiment-positioning")
 #: Centroid noise levels of the twin (px).
-NOISE_PX = (0.0, 0.25, 0.5)
+NOISE_PX = (0.0, 0.1, 0.25, 0.5, 1.0)
 #: The twin's laws: the paper's acceleration SMC and the higher-order laws of the same order.
 TWIN_LAWS = ("smc-acc-pinv", "sta-acc-pinv", "qc2-acc-pinv")
 #: The estimators compared on the twin.
@@ -70,9 +79,38 @@ SEC10_PAIRS = (("sta-vel-pinv", "smc-vel-pinv"), ("sta-vel-transpose", "smc-vel-
                ("sta-acc-pinv", "smc-acc-pinv"), ("sta-acc-transpose", "smc-acc-transpose"),
                ("qc2-acc-pinv", "smc-acc-pinv"), ("qc2-acc-transpose", "smc-acc-transpose"))
 #: Start of the steady window (s) by task; a negative value counts from the run's end.
-STEADY_FROM = {"experiment-tracking": 10.0, "experiment-positioning": -5.0, "sec10": 2.0}
+STEADY_FROM = {"experiment-tracking": 10.0, "experiment-positioning": -5.0, "sec10": 2.0,
+               "sec9": -5.0}
+#: The Jacobian error of Sec. 11.3 (30 %, signed pattern of :mod:`smcvs.study.experiment`).
+JACOBIAN_ERROR = 0.3
+#: Centroid noise (px) of the twin runs with the Jacobian error (the paper's claim's setting).
+JACOBIAN_NOISE = (0.25,)
 #: The must-hold's factors.
 TV_FACTOR, ACCURACY_FACTOR = 10.0, 1.5
+#: ``--quick``: run lengths (s), noise levels, estimators, the Sec. 10 pairs (J+ only).
+QUICK = {"sec10": 1.5, "twin": 15.0, "noise": (0.0, 0.25),
+         "estimators": ("backward-euler", "model"), "inverses": ("pinv",),
+         "twin_scenarios": ("experiment-tracking",)}
+
+
+def twin_key(scenario: str, law: str, estimator: str, sigma: float,
+             jacobian: bool = False) -> str:
+    """The key of a twin ensemble in ``beyond.json``: ``"scenario[+jacobian]|law|est|sigma"``.
+
+    Parameters
+    ----------
+    scenario, law, estimator : str
+        Twin scenario, control law, derivative estimator.
+    sigma : float
+        Centroid noise (px).
+    jacobian : bool
+        With the 30 % Jacobian error.
+
+    Returns
+    -------
+    str
+    """
+    return f"{scenario}{'+jacobian' if jacobian else ''}|{law}|{estimator}|{float(sigma):g}"
 
 
 def run_metrics(t, e_true, command, steady_from: float, e_meas=None) -> dict:
@@ -95,73 +133,99 @@ def run_metrics(t, e_true, command, steady_from: float, e_meas=None) -> dict:
     Returns
     -------
     dict
-        ``e_T``, ``e_R``, ``e_T_all``, ``e_R_all``, ``tv_per_s``, ``reaching_time`` (and
-        ``e_T_meas``, ``e_R_meas`` with ``e_meas``).
+        ``e_T``, ``e_R``, ``e_Ti``, ``e_Ri`` (steady window), ``e_T_all``, ``e_R_all``,
+        ``e_Ti_all``, ``e_Ri_all`` (whole run), ``tv_per_s``, ``reaching_time`` (and
+        ``e_T_meas``, ``e_R_meas``, ``e_Ti_meas``, ``e_Ri_meas`` with ``e_meas``).
     """
     t = np.asarray(t, dtype=float)
     if len(t) < 2:
-        return {k: math.nan for k in ("e_T", "e_R", "e_T_all", "e_R_all", "tv_per_s",
-                                      "reaching_time")}
+        return {k: math.nan for k in ("e_T", "e_R", "e_Ti", "e_Ri", "e_T_all", "e_R_all",
+                                      "e_Ti_all", "e_Ri_all", "tv_per_s", "reaching_time")}
     if steady_from < 0:
         steady_from = t[-1] + steady_from
     start = steady_from if t[0] < steady_from < t[-1] else 0.5 * (t[0] + t[-1])
     sel = t >= start
+    e_true = np.asarray(e_true, dtype=float)
     eT, eR = np.linalg.norm(e_true[:, :3], axis=1), np.linalg.norm(e_true[:, 3:], axis=1)
+    cT, cR = np.abs(e_true[:, :3]).max(axis=1), np.abs(e_true[:, 3:]).max(axis=1)
     en = np.linalg.norm(e_true, axis=1)
     tv = float(np.abs(np.diff(command, axis=0)).sum() / (t[-1] - t[0]))
     level = 1.2 * en[sel].max()
     above = np.flatnonzero(en > level)
     reach = float(t[0] if not above.size else t[min(above[-1] + 1, len(t) - 1)])
     out = {"e_T": float(eT[sel].max()), "e_R": float(eR[sel].max()),
-           "e_T_all": float(eT.max()), "e_R_all": float(eR.max()), "tv_per_s": tv,
+           "e_Ti": float(cT[sel].max()), "e_Ri": float(cR[sel].max()),
+           "e_T_all": float(eT.max()), "e_R_all": float(eR.max()),
+           "e_Ti_all": float(cT.max()), "e_Ri_all": float(cR.max()), "tv_per_s": tv,
            "reaching_time": reach}
     if e_meas is not None:
+        e_meas = np.asarray(e_meas, dtype=float)
         out["e_T_meas"] = float(np.linalg.norm(e_meas[sel, :3], axis=1).max())
         out["e_R_meas"] = float(np.linalg.norm(e_meas[sel, 3:], axis=1).max())
+        out["e_Ti_meas"] = float(np.abs(e_meas[sel, :3]).max())
+        out["e_Ri_meas"] = float(np.abs(e_meas[sel, 3:]).max())
     return out
 
 
-def _sec10_job(job) -> dict:
+def _paper_job(job) -> dict:
+    """One run of a Sec. 9 / Sec. 10 task (reference loop or fast path), with its metrics."""
     from ..scenarios.paper import get_scenario, scenario_from_dict
+    from ..sim.model_errors import ModelErrors
+    from .claims import perturbations
+    from .reproduce import member_scenario
     from .runner import run
     over = {} if job["duration"] is None else {"duration": job["duration"]}
-    sc = scenario_from_dict(get_scenario("tracking"), over)
-    summary, res = run(sc, job["law"])
-    m = run_metrics(res.t, res.e, res.command, STEADY_FROM["sec10"])
-    return {**job, **m, "status": summary["status"], "engine": summary["engine"]}
+    sc = scenario_from_dict(get_scenario(job["task"]), over)
+    if job.get("member", 0):
+        sc = member_scenario(sc, perturbations(job["member"] + 1)[job["member"]])
+    errors = ModelErrors.from_mapping(job["errors"]) if job.get("errors") else None
+    summary, res = run(sc, job["law"], errors=errors)
+    m = run_metrics(res.t, res.e, res.command,
+                    STEADY_FROM["sec9" if job["task"] == "positioning" else "sec10"])
+    return {**job, **m, "status": summary["status"], "engine": summary["engine"],
+            "max_error_norm": summary["max_error_norm"]}
 
 
 def _twin_job(job) -> dict:
+    """One twin run (:func:`smcvs.study.experiment.run_experiment`), with its metrics."""
     from .experiment import run_experiment
     over = {"vision": "exact", "centroid_noise": job["sigma"], "seed": job["seed"],
             "derivative": job["estimator"]}
     if job["duration"] is not None:
         over["duration"] = job["duration"]
-    summary, res = run_experiment(job["scenario"], job["law"], overrides=over)
+    errors = {"jacobian": JACOBIAN_ERROR} if job["jacobian"] else None
+    summary, res = run_experiment(job["scenario"], job["law"], errors=errors, overrides=over)
     m = run_metrics(res.t, res.extra["e_true"], res.command, STEADY_FROM[job["scenario"]], res.e)
-    return {**job, **m, "status": summary["status"],
-            "pose_rotation_noise": summary["pose_estimation_error"]["rotation_std"]}
+    pe = np.asarray(res.extra["pose_error"], dtype=float)
+    tilt = float(np.sqrt(np.mean(pe[:, 1] ** 2) / 2.0)) if len(pe) and job["sigma"] else 0.0
+    return {**job, **m, "status": summary["status"], "tilt_noise": tilt,
+            "pose_rotation_std": summary["pose_estimation_error"]["rotation_std"]}
 
 
 def _summarise(rows, keys) -> dict:
-    out = {}
+    out = {"values": {}}
     for k in keys:
-        v = np.array([r[k] for r in rows], dtype=float)
+        v = np.array([r.get(k, math.nan) for r in rows], dtype=float)
         out[k] = [float(np.median(v)), float(v.min()), float(v.max())]
-    out["seeds"] = len(rows)
+        out["values"][k] = [float(x) for x in v]
+    out["seeds"] = [r.get("seed", r.get("member", 0)) for r in rows]
     out["statuses"] = sorted({r["status"] for r in rows})
+    out["status_each"] = [r["status"] for r in rows]
     return out
 
 
 def must_hold_rows(sec10: dict, twin: dict) -> list[dict]:
-    """The must-hold, judged per pair, estimator and noise, with its numbers.
+    """The TV must-hold, judged per pair, estimator and noise on the medians, with its numbers.
+
+    The claims (:mod:`smcvs.study.beyond_claims`) judge it member by member; these rows are
+    the study's own summary in ``beyond.json``.
 
     Parameters
     ----------
     sec10 : dict
-        ``{law: metrics}`` of the Sec. 10 runs.
+        ``{law: metrics}`` of the Sec. 10 runs (medians, or one run's numbers).
     twin : dict
-        ``{"scenario|law|estimator|sigma": summary}`` of the twin ensembles.
+        ``{twin_key: summary}`` of the twin ensembles.
 
     Returns
     -------
@@ -170,17 +234,20 @@ def must_hold_rows(sec10: dict, twin: dict) -> list[dict]:
         ``tv_ratio`` (sign law's TV over the law's), ``eT_ratio`` (law's e_T over the sign
         law's; medians on the twin), ``holds``.
     """
+    med = lambda x: x[0] if isinstance(x, list) else x
     rows = []
     for hosm, sign in SEC10_PAIRS:
         a, b = sec10.get(hosm), sec10.get(sign)
         if a is None or b is None:
             continue
-        tv_ratio = b["tv_per_s"] / a["tv_per_s"] if a["tv_per_s"] > 0 else math.inf
-        e_ratio = a["e_T_all"] / b["e_T_all"] if b["e_T_all"] > 0 else math.inf
+        tva, tvb = med(a["tv_per_s"]), med(b["tv_per_s"])
+        ea, eb = med(a["e_T_all"]), med(b["e_T_all"])
+        tv_ratio = tvb / tva if tva > 0 else math.inf
+        e_ratio = ea / eb if eb > 0 else math.inf
+        ok = all(x.get("statuses", [x.get("status")]) == ["ok"] for x in (a, b))
         rows.append({"task": "sec10-tracking", "law": hosm, "sign_law": sign, "estimator": "exact",
                      "sigma": 0.0, "tv_ratio": tv_ratio, "eT_ratio": e_ratio,
-                     "holds": bool(a["status"] == b["status"] == "ok" and tv_ratio >= TV_FACTOR
-                                   and e_ratio <= ACCURACY_FACTOR)})
+                     "holds": bool(ok and tv_ratio >= TV_FACTOR and e_ratio <= ACCURACY_FACTOR)})
     for key, s in twin.items():
         scen, law, est, sigma = key.split("|")
         if law == "smc-acc-pinv":
@@ -199,23 +266,13 @@ def must_hold_rows(sec10: dict, twin: dict) -> list[dict]:
     return rows
 
 
-def _robust_job(job) -> dict:
-    from ..scenarios.paper import get_scenario, scenario_from_dict
-    from ..sim.model_errors import ModelErrors
-    from .runner import run
-    over = {} if job["duration"] is None else {"duration": job["duration"]}
-    sc = scenario_from_dict(get_scenario("tracking"), over)
-    summary, _ = run(sc, job["law"], errors=ModelErrors.from_mapping(job["errors"]))
-    return {**job, "status": summary["status"], "max_error_norm": summary["max_error_norm"]}
-
-
 def robustness_rows(results) -> list[dict]:
     """Max ``||e||`` under each Sec. 10.3 error against the law's error-free run (x3 rule).
 
     Parameters
     ----------
     results : list of dict
-        ``_robust_job`` outputs: ``law``, ``case``, ``status``, ``max_error_norm``.
+        ``_paper_job`` outputs: ``law``, ``case``, ``status``, ``max_error_norm``.
 
     Returns
     -------
@@ -231,13 +288,28 @@ def robustness_rows(results) -> list[dict]:
         i = ideal[r["law"]]
         ratio = r["max_error_norm"] / i["max_error_norm"] if i["max_error_norm"] > 0 else math.inf
         rows.append({"law": r["law"], "case": r["case"], "max_error_norm": r["max_error_norm"],
-                     "ideal": i["max_error_norm"], "ratio": ratio,
+                     "ideal": i["max_error_norm"], "ratio": ratio, "status": r["status"],
                      "holds": bool(r["status"] == i["status"] == "ok" and ratio <= 3.0)})
     return rows
 
 
-def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
-                 noise=NOISE_PX, log=None, robustness: bool = True,
+def _map(fn, jobs, workers, log, label):
+    if workers > 1 and len(jobs) > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            out = list(pool.map(fn, jobs, chunksize=max(1, len(jobs) // (8 * workers))))
+        if log:
+            log(f"beyond: {label}: {len(jobs)} runs done")
+        return out
+    out = []
+    for i, j in enumerate(jobs):
+        out.append(fn(j))
+        if log and (i + 1) % 20 == 0:
+            log(f"beyond: {label} {i + 1}/{len(jobs)}")
+    return out
+
+
+def beyond_study(out, quick: bool = False, seeds: int | None = None,
+                 workers: int | None = None, noise=NOISE_PX, log=None, robustness: bool = True,
                  twin_scenarios=TWIN_SCENARIOS) -> dict:
     """Run the study and write ``out/beyond.json`` (see the module notes).
 
@@ -246,13 +318,17 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
     out : str or Path
         Output directory (created); ``beyond.json`` is written there atomically.
     quick : bool
-        Shortened runs (Sec. 10: 3 s; twin: 20 s, 2 seeds, sigma <= 0.25 px), for CI.
-    seeds : int
-        Noise seeds per twin ensemble with sigma > 0 (>= 1; default 8).
-    workers : int
-        Parallel processes (default 1: the machine is shared).
+        Shortened runs (:data:`QUICK`: Sec. 10 1.5 s, no Sec. 9; the tracking twin only,
+        15 s, sigma in {0, 0.25} px, the estimators ``backward-euler`` and ``model``; the J+
+        pairs only), for CI.
+    seeds : int, optional
+        Members of each ensemble: noise seeds ``0..seeds-1`` of the twin with sigma > 0, and
+        ``q(0)`` perturbations of the Sec. 10 runs (>= 1; default
+        :data:`smcvs.study.claims.ENSEMBLE`, or ``QUICK_ENSEMBLE`` with ``quick``).
+    workers : int, optional
+        Parallel processes (default one a core).
     noise : sequence of float
-        Centroid noise levels (px).
+        Centroid noise levels (px, >= 0).
     log : callable, optional
         ``log(message)`` for progress.
     robustness : bool
@@ -263,88 +339,105 @@ def beyond_study(out, quick: bool = False, seeds: int = 8, workers: int = 1,
     Returns
     -------
     dict
-        ``sec10`` (law -> metrics), ``twin`` ("scenario|law|estimator|sigma" ->
-        ``[median, min, max]``
-        per metric), ``must_hold`` (:func:`must_hold_rows`), ``holds_somewhere`` and the
-        conditions.
+        ``sec10`` (law -> ensemble summary), ``sec9`` (law -> metrics), ``twin``
+        (:func:`twin_key` -> ``[median, min, max]`` per metric and ``values`` member by
+        member), ``robustness`` (:func:`robustness_rows`), ``must_hold``
+        (:func:`must_hold_rows`), the conditions and the wall time.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        For ``seeds`` or ``workers`` < 1, a negative noise level or an unknown scenario.
     """
     from .._validate import positive
     from ..errors import ParameterError
+    from .claims import ENSEMBLE, QUICK_ENSEMBLE
+    if seeds is None:
+        seeds = QUICK_ENSEMBLE if quick else ENSEMBLE
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ParameterError("seeds", seeds, "must be an integer >= 1")
+    if workers is None:
+        workers = os.cpu_count() or 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError("workers", workers, "must be an integer >= 1")
     noise = tuple(float(x) if x == 0 else positive("noise", x) for x in noise)
-    if quick:
-        seeds, noise = min(seeds, 2), tuple(x for x in noise if x <= 0.25)
-    d10, dtw = (3.0, 20.0) if quick else (None, None)
-    t0 = time.perf_counter()
-    laws10 = sorted({x for pair in SEC10_PAIRS for x in pair})
-    jobs10 = [{"law": law, "duration": d10} for law in laws10]
-    from .robustness import CASES
-    hosm_laws = [p[0] for p in SEC10_PAIRS]
-    jobs_rb = [{"law": law, "case": case, "errors": errs, "duration": d10}
-               for law in hosm_laws for case, errs in CASES.items()] if robustness else []
     for scen in twin_scenarios:
         if scen not in TWIN_SCENARIOS:
             raise ParameterError("twin_scenarios", scen, f"must be in {TWIN_SCENARIOS}")
+    ests = ESTIMATOR_NAMES
+    pairs = SEC10_PAIRS
+    d10 = d9 = dtw = None
+    if quick:
+        noise = tuple(x for x in noise if x in QUICK["noise"])
+        ests = QUICK["estimators"]
+        pairs = tuple(p for p in SEC10_PAIRS if p[0].rsplit("-", 1)[1] in QUICK["inverses"])
+        d10, dtw = QUICK["sec10"], QUICK["twin"]
+        twin_scenarios = tuple(x for x in twin_scenarios if x in QUICK["twin_scenarios"])
+    t0 = time.perf_counter()
+    laws10 = sorted({x for pair in pairs for x in pair})
+    hosm_laws = [p[0] for p in pairs]
+    from .robustness import CASES
+    jobs = [{"kind": "sec10", "task": "tracking", "law": law, "member": k, "duration": d10,
+             "case": "ideal", "errors": {}} for law in laws10 for k in range(seeds)]
+    if not quick:
+        jobs += [{"kind": "sec9", "task": "positioning", "law": law, "member": 0,
+                  "duration": d9, "case": "ideal", "errors": {}} for law in laws10]
+    if robustness:
+        jobs += [{"kind": "robust", "task": "tracking", "law": law, "member": 0,
+                  "duration": d10, "case": case, "errors": errs}
+                 for law in hosm_laws for case, errs in CASES.items() if case != "ideal"]
     jobs_tw = [{"scenario": scen, "law": law, "estimator": est, "sigma": s, "seed": seed,
-                "duration": dtw}
-               for scen in twin_scenarios for s in noise for law in TWIN_LAWS
-               for est in ESTIMATOR_NAMES
+                "duration": dtw, "jacobian": jac}
+               for scen in twin_scenarios for jac in (False, True) for s in noise
+               if not jac or (scen == "experiment-tracking" and s in JACOBIAN_NOISE)
+               for law in TWIN_LAWS for est in ests
                for seed in (range(1) if s == 0.0 else range(seeds))]
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            r10 = list(pool.map(_sec10_job, jobs10))
-            rtw = list(pool.map(_twin_job, jobs_tw, chunksize=4))
-            rrb = list(pool.map(_robust_job, jobs_rb))
-    else:
-        r10 = []
-        for j in jobs10:
-            r10.append(_sec10_job(j))
-            if log:
-                log(f"sec10 {j['law']}: done")
-        rtw = []
-        for i, j in enumerate(jobs_tw):
-            rtw.append(_twin_job(j))
-            if log and i % 10 == 0:
-                log(f"twin {i + 1}/{len(jobs_tw)}")
-        rrb = []
-        for i, j in enumerate(jobs_rb):
-            rrb.append(_robust_job(j))
-            if log and i % 10 == 0:
-                log(f"robustness {i + 1}/{len(jobs_rb)}")
-    sec10 = {r["law"]: r for r in r10}
+    # the slowest first (reference-loop HOSM runs), so that the pool's tail is short
+    order = sorted(range(len(jobs)), key=lambda i: jobs[i]["law"].startswith("smc"))
+    done = _map(_paper_job, [jobs[i] for i in order], workers, log, "Secs. 9-10")
+    r_paper = [None] * len(jobs)
+    for i, r in zip(order, done):
+        r_paper[i] = r
+    rtw = _map(_twin_job, jobs_tw, workers, log, "twin")
+    keys10 = ("e_T", "e_R", "e_T_all", "e_R_all", "tv_per_s", "reaching_time",
+              "max_error_norm")
+    g10: dict = {}
+    for r in r_paper:
+        if r["kind"] == "sec10":
+            g10.setdefault(r["law"], []).append(r)
+    sec10 = {law: _summarise(v, keys10) for law, v in g10.items()}
+    sec9 = {r["law"]: {k: r[k] for k in (*keys10, "status")} for r in r_paper
+            if r["kind"] == "sec9"}
+    robust = robustness_rows(
+        [{**r, "case": "ideal"} for r in r_paper if r["kind"] == "sec10" and r["member"] == 0
+         and r["law"] in hosm_laws] + [r for r in r_paper if r["kind"] == "robust"])
     groups: dict = {}
     for r in rtw:
-        groups.setdefault(f"{r['scenario']}|{r['law']}|{r['estimator']}|{r['sigma']:g}",
-                          []).append(r)
-    keys = ("e_T", "e_R", "e_T_all", "e_R_all", "e_T_meas", "e_R_meas", "tv_per_s",
-            "reaching_time", "pose_rotation_noise")
+        groups.setdefault(twin_key(r["scenario"], r["law"], r["estimator"], r["sigma"],
+                                   r["jacobian"]), []).append(r)
+    keys = ("e_T", "e_R", "e_Ti", "e_Ri", "e_T_all", "e_R_all", "e_Ti_all", "e_Ri_all",
+            "e_T_meas", "e_R_meas", "e_Ti_meas", "e_Ri_meas", "tv_per_s", "reaching_time",
+            "tilt_noise", "pose_rotation_std")
     twin = {k: _summarise(v, keys) for k, v in groups.items()}
-    rows = must_hold_rows(sec10, twin)
-    robust = robustness_rows(rrb)
     result = {
         "what": "issue 16: higher-order sliding modes and derivative estimators vs the sign law",
-        "quick": quick, "seeds": seeds, "noise_px": list(noise),
-        "conditions": {"sec10": "tracking scenario (Sec. 10.1), reference loop, exact "
-                                "measurements" + (f", {d10} s" if d10 else ""),
-                       "twin": ", ".join(twin_scenarios) + " (Sec. 11.1), exact dot projections + "
-                               "Gaussian centroid noise, IPPE + LM pose" +
-                               (f", {dtw} s" if dtw else ", 60 s"),
+        "quick": quick, "seeds": seeds, "noise_px": list(noise), "estimators": list(ests),
+        "twin_laws": list(TWIN_LAWS), "pairs": [list(p) for p in pairs],
+        "twin_scenarios": list(twin_scenarios), "jacobian_noise_px": list(JACOBIAN_NOISE),
+        "conditions": {"sec10": "tracking scenario (Sec. 10.1), exact measurements, "
+                                f"{seeds} runs with q(0) perturbed at the 1e-9 rad level"
+                                + (f", {d10:g} s" if d10 else ", 15 s"),
+                       "sec9": "positioning scenario (Sec. 9.1), nominal run, 30 s"
+                               if not quick else "not run (--quick)",
+                       "twin": ", ".join(twin_scenarios) + " (Sec. 11.1), exact dot projections"
+                               " + Gaussian centroid noise, IPPE + LM pose, noise seeds "
+                               f"0-{seeds - 1}" + (f", {dtw:g} s" if dtw else ", 60 s"),
                        "steady_from_s": STEADY_FROM,
-                       "summary": "[median, min, max] over the seeds"},
-        "sec10": sec10, "twin": twin, "must_hold": rows,
-        "must_hold_statement": "a higher-order law reduces the command's total variation at "
-                               f"least {TV_FACTOR:g}x against the paper's sign law of the same "
-                               f"order at equal or better accuracy (max e_T within "
-                               f"{ACCURACY_FACTOR:g}x)",
+                       "summary": "[median, min, max] over the members"},
+        "sec10": sec10, "sec9": sec9, "twin": twin,
+        "must_hold": must_hold_rows(sec10, {k: v for k, v in twin.items()
+                                            if "+jacobian" not in k}),
         "robustness": robust,
-        "robustness_holds": {law: all(r["holds"] for r in robust if r["law"] == law)
-                             for law in hosm_laws} if robust else {},
-        "holds_somewhere": {task: any(r["holds"] for r in rows if r["task"] == task)
-                            for task in ("sec10-tracking", "twin-tracking",
-                                         "twin-positioning")},
         "wall_time": time.perf_counter() - t0,
     }
     out = Path(out)

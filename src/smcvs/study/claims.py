@@ -20,7 +20,8 @@ verdict (:func:`judge`) is
 A deterministic claim (no switching, no noise: e.g. a continuous law, or the initial state)
 is an ensemble of one. :func:`compare` sets a claims table against a reference one (the
 committed ``docs/reference/*/claims.json``): every number that moved beyond its tolerance and
-every verdict that changed.
+every verdict that changed; :func:`merge_claims` puts the rows of the parts of one
+reproduction into a reference (a part added or re-run without re-running the others).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from ..errors import ParameterError
 
 __all__ = ["VERDICTS", "ENSEMBLE", "QUICK_ENSEMBLE", "Q0_PERTURBATION", "Number", "Claim",
            "judge", "perturbations", "jsonable", "count_verdicts", "load_claims", "compare",
-           "format_comparison", "verdict_of", "number_ok"]
+           "format_comparison", "verdict_of", "number_ok", "merge_claims"]
 
 #: The four verdicts of a claim, in the order the summaries count them.
 VERDICTS = ("holds", "does not", "mixed", "reported")
@@ -433,3 +434,43 @@ def format_comparison(result: dict, ref_name: str) -> list[str]:
     lines += [f"  number moved: {cid}: {name}: median {g(a)} -> {g(b)} (tolerance "
               f"{rt:g} x |ref| + {at:g})" for cid, name, a, b, rt, at in result["numbers"]]
     return lines
+
+
+def merge_claims(ref: dict, new: dict) -> dict:
+    """A claims table with ``new``'s parts put into ``ref`` (a reference updated part by part).
+
+    The rows of ``ref`` produced by a part that ``new`` ran are replaced by ``new``'s; the
+    other parts' rows are kept as they are. So a committed reference gains a new part, or one
+    part is re-run, without re-running the others (``smcvs report DIR --merge-into REF``).
+
+    Parameters
+    ----------
+    ref, new : dict
+        Parsed ``claims.json`` contents (``{"meta", "claims"}``, :func:`load_claims`), both
+        quick or both full.
+
+    Returns
+    -------
+    dict
+        ``{"meta", "claims"}``: ``ref``'s meta with ``parts`` the union (``ref``'s order, then
+        ``new``'s other parts), the rows grouped by part in that order.
+
+    Raises
+    ------
+    ParameterError
+        If one is quick and the other full, or ``new`` names no parts.
+    """
+    rm, nm = ref.get("meta", {}), new.get("meta", {})
+    if bool(rm.get("quick")) != bool(nm.get("quick")):
+        raise ParameterError("--merge-into", "quick" if rm.get("quick") else "full",
+                             "cannot take the rows of a "
+                             + ("quick" if nm.get("quick") else "full") + " reproduction")
+    nparts = list(nm.get("parts") or [])
+    if not nparts:
+        raise ParameterError("DIR", nparts, "names no parts in its claims.json meta")
+    parts = list(rm.get("parts") or []) + [p for p in nparts if p not in (rm.get("parts") or [])]
+    kept = [r for r in ref["claims"] if r.get("part", "") not in nparts]
+    rows = kept + [r for r in new["claims"] if r.get("part", "") in nparts]
+    order = {p: i for i, p in enumerate(parts)}
+    rows = sorted(rows, key=lambda r: order.get(r.get("part", ""), -1))  # stable in a part
+    return {"meta": {**rm, "parts": parts}, "claims": rows}

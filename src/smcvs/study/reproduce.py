@@ -357,8 +357,9 @@ def _tagged(rows: list, part: str) -> list[dict]:
     return out
 
 
-#: Parts of the reproduction, in order: Secs. 9-10.2, Sec. 10.3, Sec. 11, Sec. 7.4, Sec. 7.3.
-PARTS = ("simulation", "robustness", "experiment", "torque", "adaptive")
+#: Parts of the reproduction, in order: Secs. 9-10.2, Sec. 10.3, Sec. 11, Sec. 7.4, Sec. 7.3,
+#: and beyond the paper (issue 16: higher-order sliding modes and derivative estimators).
+PARTS = ("simulation", "robustness", "experiment", "torque", "adaptive", "beyond")
 
 
 def reproduce(out, quick: bool = False, workers: int | None = None, log=None,
@@ -385,7 +386,7 @@ def reproduce(out, quick: bool = False, workers: int | None = None, log=None,
     parts : sequence of str
         Which parts run, among :data:`PARTS` (``"simulation"``: Secs. 9-10.2,
         ``"robustness"``: Sec. 10.3, ``"experiment"``: Sec. 11, ``"torque"``: Sec. 7.4,
-        ``"adaptive"``: Sec. 7.3); default all.
+        ``"adaptive"``: Sec. 7.3, ``"beyond"``: beyond the paper, issue 16); default all.
 
     Returns
     -------
@@ -459,6 +460,10 @@ def reproduce(out, quick: bool = False, workers: int | None = None, log=None,
         from .adaptive import adaptive_study
         rows += _tagged(timed("adaptive", lambda: adaptive_study(
             out, quick=quick, workers=workers, log=log)), "adaptive")
+    if "beyond" in parts:
+        from .beyond_claims import reproduce_beyond
+        rows += _tagged(timed("beyond", lambda: reproduce_beyond(
+            out, quick=quick, workers=workers, log=log)), "beyond")
     from .report import environment, write_report
     env = environment()
     members = QUICK_ENSEMBLE if quick else ENSEMBLE

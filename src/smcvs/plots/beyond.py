@@ -1,0 +1,128 @@
+"""Figures of the "beyond the paper" study (issue 16): error and chattering against noise.
+
+Nothing here simulates: each function takes the ``twin`` table of a stored ``beyond.json``
+(:func:`smcvs.study.beyond.beyond_study`: ``"scenario[+jacobian]|law|estimator|sigma"`` ->
+``[median, min, max]`` per metric) and writes a PNG with one line per law x estimator (colour:
+the law, line style: the estimator), the median over the noise seeds, against the centroid
+noise sigma (px). Figures are :class:`matplotlib.figure.Figure` objects on an Agg canvas.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from .._io import save_figure
+
+__all__ = ["noise_error_figure", "noise_chattering_figure"]
+
+_COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange")
+_STYLES = ("-", "--", ":", "-.")
+
+
+def _lines(twin: dict, scenario: str, metric: str):
+    """``{(law, estimator): ([sigma], [median])}`` of one scenario, sorted by sigma."""
+    out: dict = {}
+    for key, s in twin.items():
+        scen, law, est, sigma = key.split("|")
+        if scen != scenario or metric not in s:
+            continue
+        out.setdefault((law, est), []).append((float(sigma), float(s[metric][0])))
+    return {k: tuple(zip(*sorted(v))) for k, v in sorted(out.items())}
+
+
+def _panel(ax, twin, scenario, metric, scale, ylabel, title, laws, ests):
+    for (law, est), (x, y) in _lines(twin, scenario, metric).items():
+        ax.plot(x, [v * scale for v in y], _STYLES[ests.index(est) % len(_STYLES)],
+                color=_COLOURS[laws.index(law) % len(_COLOURS)], marker="o", markersize=3,
+                label=f"{law} + {est}")
+    ax.set_yscale("log")
+    ax.set_xlabel("centroid noise sigma (px)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, linestyle="--", linewidth=0.6, alpha=0.4)
+
+
+def _figure(nrows, ncols, size):
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, squeeze=False)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.16, top=0.90, hspace=0.45, wspace=0.28)
+    return fig, axes
+
+
+def _names(twin):
+    laws, ests = [], []
+    for key in twin:
+        _, law, est, _ = key.split("|")
+        laws += [law] if law not in laws else []
+        ests += [est] if est not in ests else []
+    return laws, ests
+
+
+def _save(fig, axes, path) -> Path:
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=7, frameon=False)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_figure(fig, path, dpi=110)
+    return path
+
+
+def noise_error_figure(twin: dict, path, scenarios=("experiment-tracking",
+                                                    "experiment-positioning")) -> Path:
+    """Steady max of the true ``||e_T||`` and ``||e_R||`` against the centroid noise.
+
+    Parameters
+    ----------
+    twin : dict
+        ``beyond.json``'s ``twin`` table.
+    path : str or Path
+        The PNG to write.
+    scenarios : sequence of str
+        One row of panels each (those absent from ``twin`` are skipped).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    laws, ests = _names(twin)
+    scen = [s for s in scenarios if any(k.startswith(s + "|") for k in twin)] or [scenarios[0]]
+    fig, axes = _figure(len(scen), 2, (11, 3.6 * len(scen) + 1.4))
+    for i, s in enumerate(scen):
+        _panel(axes[i][0], twin, s, "e_T", 1e3, "steady max ||e_T|| (mm)", f"{s}: translation",
+               laws, ests)
+        _panel(axes[i][1], twin, s, "e_R", 1e3, "steady max ||e_R|| (mrad)", f"{s}: rotation",
+               laws, ests)
+    fig.suptitle("Beyond the paper: true error against centroid noise (median over the seeds)")
+    return _save(fig, axes, path)
+
+
+def noise_chattering_figure(twin: dict, path, scenarios=("experiment-tracking",
+                                                         "experiment-positioning")) -> Path:
+    """The command's total variation per second against the centroid noise.
+
+    Parameters
+    ----------
+    twin : dict
+        ``beyond.json``'s ``twin`` table.
+    path : str or Path
+        The PNG to write.
+    scenarios : sequence of str
+        One panel each (those absent from ``twin`` are skipped).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    laws, ests = _names(twin)
+    scen = [s for s in scenarios if any(k.startswith(s + "|") for k in twin)] or [scenarios[0]]
+    fig, axes = _figure(1, len(scen), (5.5 * len(scen), 4.6))
+    for i, s in enumerate(scen):
+        _panel(axes[0][i], twin, s, "tv_per_s", 1.0, "command TV (rad/s^2 per s)", s, laws, ests)
+    fig.suptitle("Beyond the paper: chattering (total variation of q''_c) against centroid noise")
+    return _save(fig, axes, path)
