@@ -7,8 +7,7 @@ judged member by member (noise seeds on the twin, ``q(0)`` perturbations on Sec.
 ``beyond-tilt-noise-<sigma>px``
     the physics first: the per-frame tilt noise of the IPPE + LM pose against the issue's
     estimate (about 2, 5 and 11 mrad at 0.1, 0.25 and 0.5 px; within x1.5 either way);
-``beyond-11.2-positioning-<law>-<estimator>``, ``beyond-11.2-tracking-...``,
-``beyond-11.3-jacobian-...``
+``beyond-11.2-positioning-<configuration>``, ``beyond-11.2-tracking-*``, ``beyond-11.3-jacobian-*``
     the paper's three experimental claims (Secs. 11.2-11.3) at 0.25 px centroid noise, on the
     **true** error (the measured one beside it), for every law x estimator on the twin, the
     paper's configuration (``smc-acc-pinv`` + ``backward-euler``, IIR pole 0.4) among them;
