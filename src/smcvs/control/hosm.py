@@ -42,6 +42,32 @@ scalar of ``L_g phi = c J_s``: 1 for ``phi_v = e``, ``Ka`` for ``phi_a = e + Ka 
 The laws keep state (``v`` of H1; none for H2) and need the sampling time ``ts`` of their
 calls; ``reset()`` clears it. Names and gains: :data:`HOSM_CONTROLLERS`,
 :func:`make_hosm_controller`.
+
+**Gain choices, and why** (issue 16; measured by :mod:`smcvs.study.beyond`, never per seed).
+The defaults follow the rule of the paper's switching gain: the paper takes ``u+`` as the
+bound of the perturbation ``||L_f phi||`` (Sec. 3, eqs. 13, 22), so the super-twisting law
+takes ``L = u+`` and Levant's *sufficient* condition with equality (``k2 = 2L``,
+``k1 = sqrt(12 L)``), and the quasi-continuous law the authority of the paper's
+acceleration law, ``alpha = u+/Ka``. Two alternatives were measured and not adopted:
+
+* Levant's *recommended* ``k1 = 1.5 sqrt(L)``, ``k2 = 1.1 L`` (outside the sufficient
+  condition) halves the noisy twin's total variation (0.25 px, tracking, 6 seeds, 30 s:
+  8.9 -> 3.9 per s with the backward-Euler derivative, 2.1 -> 0.8 with the model one) but on
+  the Sec. 10 task loses the x3 robustness under the camera error of Sec. 10.3
+  (``sta-vel-pinv`` x3.9, ``sta-vel-transpose`` x3.3, 4 s runs) -- as the theory warns;
+* ``alpha = 2 u+/Ka`` (Levant's necessary ``alpha > C + beta^2/2`` with ``beta^2 = alpha`` and
+  ``C <= u+/Ka`` from the paper's bound) doubles the Sec. 10 total variation
+  (1.15e4 -> 2.31e4 per s) and leaves the camera error at x86 (x94 before): that failure is
+  not a gain margin.
+
+On the noisy twin no gain rule gives the x10 smaller total variation: per vision frame the
+sign law's command moves by at most ``2 u+/Ka`` (times ``J_s^+``) while the super-twisting
+term moves by about ``k1 sqrt(sigma_phi)/Ka``, with ``sigma_phi`` the noise of ``phi_a``: at
+least the pose noise itself (about 5 mrad at 0.25 px). A tenfold smaller variation would need
+``sigma_phi < (u+ / (5 k1))^2``, about 3e-4 with ``u+ = 0.1``: the noise of a pose estimate
+at 0.02 px. The quasi-continuous law is discontinuous at ``e = e' = 0``, where the steady
+state lives, so there its sampled command switches with amplitude ``alpha`` as the sign law's
+does (x1.4 to x3 smaller variation only).
 """
 
 from __future__ import annotations
