@@ -64,8 +64,9 @@ def test_bad_input(kwargs, param, tmp_path):
 def test_quick_study_writes_its_json(tmp_path):
     res = beyond_study(tmp_path, quick=True)
     saved = json.loads((tmp_path / "beyond.json").read_text())
-    assert saved["holds_somewhere"] == res["holds_somewhere"]
-    assert {"sec10", "twin", "must_hold"} <= set(saved)
+    assert saved["must_hold"] == json.loads(json.dumps(res["must_hold"]))
+    assert {"sec10", "sec9", "twin", "must_hold", "robustness"} <= set(saved)
+    assert all(len(v["values"]["e_T"]) == len(v["seeds"]) for v in saved["twin"].values())
 
 
 def test_robustness_rows_apply_the_x3_rule():
@@ -109,6 +110,8 @@ def _fake_result(quick=False):
             "sec10": {"sta-acc-pinv": sec(10.0, 1e-4), "smc-acc-pinv": sec(1000.0, 1e-4),
                       "qc2-acc-pinv": sec(300.0, 1e-5)},
             "twin": twin, "conditions": {"sec10": "x"},
+            "sec9": {law: {"tv_per_s": tv, "reaching_time": 3.0, "e_T": 1e-4, "status": "ok"}
+                     for law, tv in (("sta-acc-pinv", 2.0), ("smc-acc-pinv", 50.0))},
             "robustness": [{"law": "sta-acc-pinv", "case": "dh", "ratio": 1.2,
                             "max_error_norm": 1.2e-5, "ideal": 1e-5, "holds": True}]}
 
@@ -131,6 +134,9 @@ def test_beyond_claims_judge_each_must_hold_case_per_member():
     assert rows["beyond-tv-twin-tracking-qc2-acc-pinv-model"].verdict == "holds"  # x20, e 1/30
     assert rows["beyond-tv-twin-tracking-sta-acc-pinv-model"].verdict == "does not"
     assert rows["beyond-robust-sta-acc-pinv-dh"].verdict == "holds"
+    sec9 = rows["beyond-tv-sec9-sta-acc-pinv"]
+    assert sec9.verdict == "reported" and sec9.numbers[0].values == [25.0]
+    assert "beyond-tv-sec9-qc2-acc-pinv" not in rows  # no Sec. 9 run of it
     for c in rows.values():  # one pass per member, as the committed references require
         assert c.passes is None or len(c.passes) == c.members
     quick = {c.id: c for c in beyond_claims(_fake_result(quick=True))}

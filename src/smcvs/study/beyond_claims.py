@@ -19,7 +19,8 @@ judged member by member (noise seeds on the twin, ``q(0)`` perturbations on Sec.
 ``beyond-tv-sec10-<law>``, ``beyond-tv-twin-<task>-<law>-<estimator>``
     a higher-order law cuts the command's total variation at least x10 against the paper's
     sign law of the same order, with max ``||e_T||`` within x1.5 (Sec. 10 tracking; the twin
-    at 0.25 px, same seed, same estimator);
+    at 0.25 px, same seed, same estimator); ``beyond-tv-sec9-<law>`` reports the same numbers
+    and the reaching times on the Sec. 9 positioning task (no criterion);
 ``beyond-robust-<law>-<case>``
     under each Sec. 10.3 error the law's max ``||e||`` stays within x3 of its error-free run.
 
@@ -235,6 +236,23 @@ def beyond_claims(res: dict) -> list:
             [g and t >= TV_FACTOR and e <= ACCURACY_FACTOR for g, t, e in zip(good, tv, er)],
             "TV = sum_k ||u_k - u_(k-1)||_1 / T of the command (same order for both laws); "
             f"ensemble of {len(tv)} runs (q(0) perturbed at the 1e-9 rad level)."))
+    for hosm, sign in res["pairs"]:
+        a, b = res.get("sec9", {}).get(hosm), res.get("sec9", {}).get(sign)
+        if a is None or b is None:
+            continue
+        out.append(Claim(
+            f"beyond-tv-sec9-{hosm}", "beyond / 9.2 (positioning, exact measurements)",
+            f"(not a must-hold: the Sec. 9 positioning task) {hosm} against {sign}",
+            [Number(f"TV {sign} / TV {hosm}", [_ratio(b["tv_per_s"], a["tv_per_s"])],
+                    fmt=".3g"),
+             Number(f"TV {hosm}", [a["tv_per_s"]], "per s", fmt=".3g"),
+             Number(f"TV {sign}", [b["tv_per_s"]], "per s", fmt=".3g"),
+             Number(f"reaching time {hosm}", [a["reaching_time"]], "s", fmt=".2f"),
+             Number(f"reaching time {sign}", [b["reaching_time"]], "s", fmt=".2f"),
+             Number(f"steady max ||e_T|| {hosm}", [a["e_T"]], "mm", 1e3, ".4f"),
+             Number(f"steady max ||e_T|| {sign}", [b["e_T"]], "mm", 1e3, ".4f")], "", None,
+            "reported; nominal run; steady = the last 5 s of the 30 s run; reaching time = "
+            "the first time after which ||e|| stays below 1.2 x its steady maximum."))
     for scen in scens:
         for law in TWIN_LAWS[1:]:
             for est in ests:
