@@ -45,11 +45,13 @@ def _panel(ax, twin, scenario, metric, scale, ylabel, title, laws, ests):
     ax.grid(True, linestyle="--", linewidth=0.6, alpha=0.4)
 
 
-def _figure(nrows, ncols, size):
+def _figure(nrows, ncols, size, legend_height: float = 1.1):
+    # fixed margins; the legend (three rows of four) takes ``legend_height`` inches at the bottom
     fig = Figure(figsize=size)
     FigureCanvasAgg(fig)
     axes = fig.subplots(nrows, ncols, squeeze=False)
-    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.16, top=0.90, hspace=0.45, wspace=0.28)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=(legend_height + 0.5) / size[1],
+                        top=1.0 - 0.8 / size[1], hspace=0.45, wspace=0.28)
     return fig, axes
 
 
@@ -91,7 +93,7 @@ def noise_error_figure(twin: dict, path, scenarios=("experiment-tracking",
     """
     laws, ests = _names(twin)
     scen = [s for s in scenarios if any(k.startswith(s + "|") for k in twin)] or [scenarios[0]]
-    fig, axes = _figure(len(scen), 2, (11, 3.6 * len(scen) + 1.4))
+    fig, axes = _figure(len(scen), 2, (11, 3.6 * len(scen) + 1.6))
     for i, s in enumerate(scen):
         _panel(axes[i][0], twin, s, "e_T", 1e3, "steady max ||e_T|| (mm)", f"{s}: translation",
                laws, ests)
@@ -121,7 +123,7 @@ def noise_chattering_figure(twin: dict, path, scenarios=("experiment-tracking",
     """
     laws, ests = _names(twin)
     scen = [s for s in scenarios if any(k.startswith(s + "|") for k in twin)] or [scenarios[0]]
-    fig, axes = _figure(1, len(scen), (5.5 * len(scen), 4.6))
+    fig, axes = _figure(1, len(scen), (max(5.5 * len(scen), 8.0), 5.2))
     for i, s in enumerate(scen):
         _panel(axes[0][i], twin, s, "tv_per_s", 1.0, "command TV (rad/s^2 per s)", s, laws, ests)
     fig.suptitle("Beyond the paper: chattering (total variation of q''_c) against centroid noise")
