@@ -33,7 +33,8 @@ def flush_stale_cache(kernels) -> None:
     dispatchers = [f for m in kernels._MODULES + (kernels,) for f in vars(m).values()]
     dispatchers = [f for f in dispatchers if hasattr(f, "_cache") and hasattr(f, "py_func")]
     try:
-        stamp = Path(kernels.run_one._cache.cache_path) / "_fast_kernels.sources.sha256"
+        name = kernels.__name__.rsplit(".", 1)[-1]  # one stamp a kernel module
+        stamp = Path(kernels.run_one._cache.cache_path) / f"{name}.sources.sha256"
         digest = sources_digest(kernels)
         if stamp.exists() and stamp.read_text() == digest:
             return

@@ -36,6 +36,7 @@ from ..errors import ParameterError
 from ..robot import KukaKR6R900
 from ..scenarios.experiment import build_experiment, experiment_from_dict, get_experiment
 from ..sim.model_errors import ModelErrors
+from ..sim.fast_multirate import multirate_supported, simulate_multirate_fast
 from ..sim.multirate import simulate_multirate
 from .claims import jsonable
 from .metrics import summarize
@@ -43,6 +44,8 @@ from .metrics import summarize
 __all__ = ["run_experiment", "reproduce_experiments", "EXPERIMENT_RUNS", "QUICK_OVERRIDES",
            "load_experiment_signals", "REPRODUCTION_VISION"]
 
+#: Engines of :func:`run_experiment`.
+ENGINES = ("fast", "reference")
 #: Shortened conditions of ``quick=True`` (the claims that need converged runs are not judged).
 QUICK_OVERRIDES = {
     "experiment-positioning": {"duration": 3.0},
@@ -147,7 +150,8 @@ def _border_distance(uv, cam) -> float:
 
 
 def run_experiment(name: str, controller: str, errors=None, overrides: dict | None = None,
-                   out=None, progress=None, robot=None, figures: bool = True):
+                   out=None, progress=None, robot=None, figures: bool = True,
+                   engine: str = "fast"):
     """Run one scenario of the twin; return ``(summary, result)``.
 
     Parameters
@@ -174,6 +178,12 @@ def run_experiment(name: str, controller: str, errors=None, overrides: dict | No
     figures : bool
         With ``out``, also draw the run's figures (``run.png``: errors, ``phi`` and the
         commands; ``paths.png``: image-plane and camera paths); default True.
+    engine : {'fast', 'reference'}
+        ``'fast'`` (default): the compiled path of :mod:`smcvs.sim.fast_multirate` when it
+        covers the run (the exact-vision 1 kHz runs), else the reference loop with the reason
+        in the summary's ``engine_note``; ``'reference'``:
+        :func:`smcvs.sim.multirate.simulate_multirate` always. The summary's ``engine`` says
+        which ran.
 
     Returns
     -------
@@ -194,11 +204,19 @@ def run_experiment(name: str, controller: str, errors=None, overrides: dict | No
     robot = robot or KukaKR6R900()
     sc = experiment_from_dict(get_experiment(name), overrides)
     setup = build_experiment(sc, controller, robot=robot, errors=_errors(errors))
-    result = simulate_multirate(setup.controller, setup.task, setup.q0, sc.duration,
-                                setup.timing, setup.vision, setup.errors, sc.filter_pole,
-                                progress=progress, qd0=setup.qd0, derivative=sc.derivative,
-                                derivative_options=sc.derivative_kwargs())
+    choice("engine", engine, ENGINES)
+    args = (setup.controller, setup.task, setup.q0, sc.duration, setup.timing, setup.vision,
+            setup.errors, sc.filter_pole)
+    kw = dict(qd0=setup.qd0, derivative=sc.derivative, derivative_options=sc.derivative_kwargs())
+    ok, note = multirate_supported(*args, **kw) if engine == "fast" else (False, None)
+    if ok:
+        result = simulate_multirate_fast(*args, progress=progress, **kw)
+    else:
+        result = simulate_multirate(*args, progress=progress, **kw)
+        result.extra["engine"] = "reference"
     summary = summarize_experiment(result, setup, robot)
+    if note:
+        summary["engine_note"] = f"compiled path not supported: {note}"
     if out is not None:
         def draw(folder):  # into the run folder's staging area: committed with the run
             from ..plots import experiment as P  # plots read recorded arrays only
