@@ -20,7 +20,8 @@ import pytest
 
 from smcvs.scenarios.experiment import build_experiment, experiment_from_dict, get_experiment
 from smcvs.sim import _fast_camera_tasks as K
-from smcvs.sim.fast_multirate import multirate_model, multirate_supported, simulate_multirate_fast
+from smcvs.sim.fast_multirate import (multirate_model, multirate_supported,
+                                     simulate_multirate_fast)
 from smcvs.sim.model_errors import ModelErrors
 from smcvs.sim.multirate import simulate_multirate
 from smcvs.spatial import jacobian_rate
@@ -110,10 +111,11 @@ def test_whole_runs_agree_with_the_reference_loop(name, ctrl):
     f = simulate_multirate_fast(*args, **kw)
     r = simulate_multirate(*args, **kw)
     assert (f.status, f.reason, f.message) == (r.status, r.reason, r.message)
-    assert f.extra["engine"] == "fast" and len(f.t) == len(r.t)  # some stop (joint-speed)
+    assert f.extra["engine"] == "fast"
+    assert len(f.t) == len(r.t)  # 1500, or a stop at the same step (ibvs smc-vel-transpose)
     np.testing.assert_array_equal(f.t, r.t)
     k = _first_flip(f, r)
-    # relative to the signal's range; measured up to 5e-9 (q, IBVS smc-acc-pinv: J_s has a
+    # relative to the signal's range; measured up to 2e-10 (q, IBVS smc-acc-pinv: J_s has a
     # condition number ~1500 and the 8 features chatter from the start), 4e-7 (q', command)
     for key, tol in (("q", 1e-7), ("camera", 1e-7), ("e", 1e-7), ("qd", 1e-5),
                      ("command", 1e-5)):
@@ -167,3 +169,17 @@ def test_the_reproduction_records_the_compiled_engine():
                                 overrides={"duration": 0.3, "vision": "centroids"})
     assert summary["engine"] == "reference"
     assert "vision mode 'centroids'" in summary["engine_note"]
+
+
+@pytest.mark.parametrize("m", [6, 8])
+def test_jacobi_svd_and_pseudoinverse_match_lapack(m):
+    rng = np.random.default_rng(m)
+    for k in range(20):
+        J = rng.standard_normal((m, 6)) @ np.diag(np.logspace(0, -3 * (k % 4), 6))
+        V0 = np.linalg.qr(rng.standard_normal((6, 6)))[0] if k % 2 else np.eye(6)
+        W, S, V = K.svd_jacobi(J, V0)
+        S_ref = np.linalg.svd(J, compute_uv=False)
+        np.testing.assert_allclose(np.sort(S)[::-1], S_ref, rtol=0, atol=1e-14 * S_ref[0])
+        P = np.linalg.pinv(J)  # both to rounding times the condition number
+        tol = 100 * np.finfo(float).eps * (S_ref[0] / S_ref[-1]) * np.abs(P).max()
+        np.testing.assert_allclose(K.pinv_from_jacobi(W, S, V), P, rtol=0, atol=tol)

@@ -250,7 +250,8 @@ def _message(model, code: int, i: int, out: np.ndarray) -> str:
     if reason == "singular-configuration":
         return f"singular J_s at t = {t:.3f} s"
     if reason == "singular-jacobian":
-        return f"t = {t:.3f} s: {singular_message(out[12:18], model.fp[K.F_RCOND])}"
+        S = np.sort(out[12:18])[::-1]  # largest first
+        return f"t = {t:.3f} s: {singular_message(S, model.fp[K.F_RCOND])}"
     if reason == "non-finite-command":
         return f"non-finite command at t = {t:.3f} s"
     if reason == "non-finite-state":
