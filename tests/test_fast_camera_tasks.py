@@ -5,11 +5,12 @@ against the Python reference (:mod:`smcvs.sim.camera_tasks`, :mod:`smcvs.sim.mul
   classes' at random joint states (1e-10), and ``J_s`` is the finite-difference derivative of
   the error along the joints (the exact vision's feature is a function of ``q``);
 * whole 1.5 s runs (the reproduction's quick length) of the IBVS and eye-to-hand scenarios,
-  several laws: the trajectories agree to 1e-7 of their range (q', the command 1e-5) up to the first step where ``sign(phi)``
-  differs (rounding differences flip a sign once ``phi`` is at rounding level), and the claim
+  five laws: the trajectories agree to 1e-7 of their range (q' and the command 1e-5) up to the
+  first step where ``sign(phi)`` differs (rounding differences flip a sign once ``phi`` is at rounding level), and the claim
   metrics (max / final ``||e||``, the ``phi`` band) within 3 %; same statuses, lengths and
   ``extra`` fields;
 * a run that stops (joint speed) stops at the same step with the same status and message;
+* the Jacobi SVD of ``J_s`` against LAPACK's singular values and pseudoinverse;
 * what the compiled path does not cover falls back (``multirate_supported`` gives the reason)
   and ``run_experiment`` records the engine that ran (``'fast'`` for the two exact-vision
   scenarios of the reproduction, ``'reference'`` with an ``engine_note`` otherwise).
@@ -183,3 +184,16 @@ def test_jacobi_svd_and_pseudoinverse_match_lapack(m):
         P = np.linalg.pinv(J)  # both to rounding times the condition number
         tol = 100 * np.finfo(float).eps * (S_ref[0] / S_ref[-1]) * np.abs(P).max()
         np.testing.assert_allclose(K.pinv_from_jacobi(W, S, V), P, rtol=0, atol=tol)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_full_length_claim_metrics_agree(name):
+    # 30 s: the SMC's phi reaches rounding level and the two paths pick other signs; the
+    # claim metrics stay (measured: final ||e|| within 0.9 %, the phi band within 3.7 %)
+    f, _ = run_experiment(name, "smc-acc-pinv", figures=False)
+    r, _ = run_experiment(name, "smc-acc-pinv", figures=False, engine="reference")
+    assert (f["engine"], r["engine"], f["status"], r["status"]) == ("fast", "reference", "ok", "ok")
+    for key in ("max_error_norm", "final_error_norm", "phi_band"):
+        assert abs(f[key] - r[key]) <= 0.05 * abs(r[key]), key
+    assert f["final_error_norm"] / f["initial_error_norm"] < 1e-2

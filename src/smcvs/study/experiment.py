@@ -7,6 +7,9 @@ the measured and filtered one, as the paper's figures show) plus the twin's own 
 true error, per-component steady errors, pose-estimation noise, timing). With ``out`` it writes
 ``summary.json``, ``signals.npz`` (the :class:`~smcvs.sim.loop.SimResult` arrays plus the twin's
 extra arrays) and the run's figures.
+The exact-vision 1 kHz runs (IBVS, eye-to-hand) run on the compiled path of
+:mod:`smcvs.sim.fast_multirate` (``engine='fast'``, the default); the summary's ``engine`` says
+which loop ran, and ``engine_note`` why the compiled one did not.
 
 ``reproduce_experiments(out, quick=False)`` runs positioning and tracking x {smc-acc-pinv,
 continuous-vel} x {no error, jacobian=0.3}, the continuous law also with the feed-forward of the
