@@ -9,7 +9,8 @@ against the Python reference (:mod:`smcvs.sim.camera_tasks`, :mod:`smcvs.sim.mul
   first step where ``sign(phi)`` differs (rounding differences flip a sign once ``phi`` is at rounding level), and the claim
   metrics (max / final ``||e||``, the ``phi`` band) within 3 %; same statuses, lengths and
   ``extra`` fields;
-* a run that stops (joint speed) stops at the same step with the same status and message;
+* a run that stops (joint speed; dots outside the image) stops at the same step with the same
+  status and message;
 * the Jacobi SVD of ``J_s`` against LAPACK's singular values and pseudoinverse;
 * what the compiled path does not cover falls back (``multirate_supported`` gives the reason)
   and ``run_experiment`` records the engine that ran (``'fast'`` for the two exact-vision
@@ -197,3 +198,15 @@ def test_full_length_claim_metrics_agree(name):
     for key in ("max_error_norm", "final_error_norm", "phi_band"):
         assert abs(f[key] - r[key]) <= 0.05 * abs(r[key]), key
     assert f["final_error_norm"] / f["initial_error_norm"] < 1e-2
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_a_lost_dot_stops_as_the_reference(name):
+    # a 200 x 200 image: dots outside it at the first capture (no control row, one frame)
+    s, args, kw = _args(name, duration=0.5, camera=(640.0, 480.0, 100.0, 100.0, 200, 200))
+    f = simulate_multirate_fast(*args, **kw)
+    r = simulate_multirate(*args, **kw)
+    assert r.status == "tracking-lost" and r.extra["frames"] == 1
+    assert (f.status, f.reason, f.message) == (r.status, r.reason, r.message)
+    assert len(f.t) == len(r.t) and f.extra["frames"] == r.extra["frames"]
+    assert f.extra["uv"].shape == r.extra["uv"].shape
