@@ -6,9 +6,10 @@ against the Python reference (:mod:`smcvs.sim.camera_tasks`, :mod:`smcvs.sim.mul
   the error along the joints (the exact vision's feature is a function of ``q``);
 * whole 1.5 s runs (the reproduction's quick length) of the IBVS and eye-to-hand scenarios,
   five laws: the trajectories agree to 1e-7 of their range (q' and the command 1e-5) up to the
-  first step where ``sign(phi)`` differs (rounding differences flip a sign once ``phi`` is at rounding level), and the claim
-  metrics (max / final ``||e||``, the ``phi`` band) within 3 %; same statuses, lengths and
-  ``extra`` fields;
+  first step where ``sign(phi)`` differs (rounding differences flip a sign once ``phi`` is at
+  rounding level; none does within 1.5 s), and the claim metrics (max / final ``||e||``, the
+  ``phi`` band) within 3 %; same statuses, lengths and ``extra`` fields; at the full 30 s
+  (``slow``) the claim metrics within 5 %;
 * a run that stops (joint speed; dots outside the image) stops at the same step with the same
   status and message;
 * the Jacobi SVD of ``J_s`` against LAPACK's singular values and pseudoinverse;

@@ -19,6 +19,8 @@ Sec. 10.3) and the plant's low-level hook of :meth:`~smcvs.sim.model_errors.Mode
 Anything else (another inverse, an adaptive ``u+``, the higher-order laws of
 :mod:`smcvs.control.hosm`, a user controller, target or belief) raises
 :class:`Unsupported`; :func:`supported` says why, and callers fall back to the reference loop.
+The exact-vision multi-rate runs of the camera tasks (IBVS points, eye-to-hand PBVS) have their
+own compiled path, :mod:`smcvs.sim.fast_multirate`.
 
 Agreement with the reference: the kernels round like NumPy's OpenBLAS products (see
 ``smcvs.sim._fast_kernels``; :func:`blas_compatible` checks it on this machine), so the
