@@ -22,6 +22,8 @@ and the gain object is left as the reference loop leaves it (its history and sta
 Anything else (another inverse, a user gain schedule, the higher-order laws of
 :mod:`smcvs.control.hosm`, a user controller, target or belief) raises
 :class:`Unsupported`; :func:`supported` says why, and callers fall back to the reference loop.
+The exact-vision multi-rate runs of the camera tasks (IBVS points, eye-to-hand PBVS) have their
+own compiled path, :mod:`smcvs.sim.fast_multirate`.
 
 Agreement with the reference: the kernels round like NumPy's OpenBLAS products (see
 ``smcvs.sim._fast_kernels``; :func:`blas_compatible` checks it on this machine), so the
