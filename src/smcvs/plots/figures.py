@@ -22,10 +22,16 @@ __all__ = ["run_figure", "path_figure", "difference_figure", "error_norm_figure"
 _AXES = ("x", "y", "z")
 
 
-def _save(fig, path) -> Path:
+#: fixed margins of the run figures (10 x 6.5 in; tight_layout's text measurement took 0.3 s
+#: of a 2 s `smcvs run`)
+_RUN_MARGINS = dict(left=0.075, right=0.985, bottom=0.085, top=0.9, wspace=0.3, hspace=0.32)
+
+
+def _save(fig, path, tight: bool = True) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    if tight:
+        fig.tight_layout()
     save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
@@ -88,7 +94,8 @@ def run_figure(sig: dict, title: str, path, order: str = "acc",
         bottom.plot(tp, yp)
         bottom.set(title=r"constraint function $\phi$", xlabel="t (s)")
         fig.suptitle(title)
-        return _save(fig, path)
+        fig.subplots_adjust(**_RUN_MARGINS)
+        return _save(fig, path, tight=False)
     if layout != "positioning":
         from ..errors import ParameterError
         raise ParameterError("layout", layout, "must be 'positioning' or 'tracking'")
@@ -105,7 +112,8 @@ def run_figure(sig: dict, title: str, path, order: str = "acc",
     ax[1, 1].plot(tp, yp)
     ax[1, 1].set(title=r"constraint function $\phi$", xlabel="t (s)")
     fig.suptitle(title)
-    return _save(fig, path)
+    fig.subplots_adjust(**_RUN_MARGINS)
+    return _save(fig, path, tight=False)
 
 
 def path_figure(paths: dict, title: str, path, target=None) -> Path:
