@@ -5,8 +5,9 @@
   accuracy is second order (``|phi| ~ Ts^2``: halving Ts divides the band by about 4), and its
   command's total variation is far below the sign law's; the quasi-continuous law brings a
   perturbed double integrator to ``e = e' = 0`` in finite time.
-* The paper's tasks through the ordinary run path (reference loop; the fast path refuses the
-  laws and says why): positioning converges, tracking is at least as accurate as the paper's
+* The paper's tasks through the ordinary run path (the compiled fast path, which runs the laws
+  since issue 17; tests/test_fast_hosm.py compares it with the reference loop): positioning
+  converges, tracking is at least as accurate as the paper's
   sign law of the same order with a command whose total variation is >= 10x smaller.
 * Bad gains are typed errors naming the parameter; every law has an entry in the "beyond the
   paper" table of docs/equations.toml whose objects resolve and cite it.
@@ -108,8 +109,8 @@ def _run(scenario, controller, duration):
                                         "qc2-acc-pinv"])
 def test_positioning_converges(controller):
     summary, res = _run("positioning", controller, 9.0 if controller.startswith("qc2") else 4.0)
-    assert summary["status"] == "ok" and summary["engine"] == "reference"
-    assert "not supported" in summary["engine_note"]
+    assert summary["status"] == "ok" and summary["engine"] == "fast"
+    assert "engine_note" not in summary
     e = np.linalg.norm(res.e, axis=1)
     if controller.startswith("sta-vel"):                  # phi_v = e: finite-time reaching
         assert e[-1] < 1e-3 * e[0]

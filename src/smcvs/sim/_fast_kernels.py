@@ -37,7 +37,8 @@ The parts: :mod:`smcvs.sim._fast_layout` (the model's and workspace's slots),
 :mod:`smcvs.sim._fast_blas` (FMA and the products in the rounding of NumPy's BLAS, which
 :func:`smcvs.sim.fast.blas_compatible` checks), :mod:`smcvs.sim._fast_linalg` (singular values,
 the law's inverse, the singularity check), :mod:`smcvs.sim._fast_adaptive` (the adaptive gains of
-:mod:`smcvs.control.adaptive`) and this module (everything else, and the loop).
+:mod:`smcvs.control.adaptive`), :mod:`smcvs.sim._fast_hosm` (the higher-order laws of
+:mod:`smcvs.control.hosm`, eqs. H1-H2) and this module (everything else, and the loop).
 Everything keeps the reference's order of operations (no fast-math: LLVM neither reorders nor
 contracts). ``x ** 2`` on a NumPy scalar is libm's ``pow`` (not always correctly rounded):
 :func:`thetau` calls ``pow`` with a run-time exponent (``fp[F_TWO]``) so that LLVM keeps the call.
@@ -52,13 +53,14 @@ import numpy as np
 from numba import njit
 
 from .. import spatial
-from . import _fast_adaptive, _fast_blas, _fast_layout, _fast_linalg
+from . import _fast_adaptive, _fast_blas, _fast_hosm, _fast_layout, _fast_linalg
 from . import model_errors as _errors
 from . import targets as _targets
 from ._fast_cache import flush_stale_cache
 from ._fast_blas import dot6, fma, gemv6, gemv6_t, mm3, mm4, mm4h, mm6, square  # noqa: F401
 from ._fast_layout import *  # noqa: F403 (the slot constants, frozen into the kernels)
 from ._fast_adaptive import adaptive_gain
+from ._fast_hosm import hosm_control
 from ._fast_linalg import inverse, singular_configuration
 
 # The scalar formulas the reference path also calls (plain Python there), compiled here: one
@@ -496,7 +498,8 @@ def control(ip, fp, M6, V):
     ``phi`` = ``e``, ``e + Ka e'`` or ``e + Kj1 e' + Kj2 e''`` (eqs. 23, 29, 35). SMC: ``u =
     -(u+ / c) J_s^# sign(phi)``, ``c`` = 1, Ka, Kj2 (eqs. 27-28, 33-34, 39-40). Continuous:
     ``-J_s^+ (e / Ka + de/dt)`` (eq. 43), ``-J_s^+ (e / Kj2 + (Kj1 / Kj2) e' + J_s' q' + de'/dt)``
-    (eq. 46), the target-motion terms given or estimated by eqs. 44 and 47.
+    (eq. 46), the target-motion terms given or estimated by eqs. 44 and 47. Super-twisting
+    and quasi-continuous (eqs. H1, H2): :func:`smcvs.sim._fast_hosm.hosm_control`.
     """
     K1, K2 = fp[F_K1], fp[F_K2]
     surf = ip[I_SURFACE]
@@ -507,6 +510,8 @@ def control(ip, fp, M6, V):
             V[V_PHI, i] = V[V_S, i] + K1 * V[V_EDOT, i]
         else:
             V[V_PHI, i] = V[V_S, i] + K1 * V[V_EDOT, i] + K2 * V[V_EDDOT, i]
+    if ip[I_FAMILY] >= STA:  # eqs. H1, H2 (smcvs.sim._fast_hosm)
+        return hosm_control(ip, fp, M6, V)
     transpose = ip[I_FAMILY] == SMC and ip[I_INVERSE] == TRANSPOSE
     if not transpose and not inverse(ip, fp, M6, V):
         return False
@@ -643,10 +648,13 @@ def step(k, ip, fp, DH, M3, M4, M6, V, rec):
 def run_one(ip, fp, DH, mats, cve, vecs, jepp, n_steps, rec, out):
     """A whole fixed-step run (``simulate``): rows ``0..k-1`` of ``rec`` (shape ``(n_steps,
     N_REC)``) are the samples. ``out`` (``N_OUT``) receives the joint state at the stop, the
-    true and believed ``J_s`` of the last evaluated sample (for the stop message) and the number
-    of exact SVDs of the singularity check. Returns ``(status, k)``."""
+    true and believed ``J_s`` of the last evaluated sample (for the stop message), the number
+    of exact SVDs of the singularity check, the super-twisting ``v`` and the number of calls of
+    a higher-order law (``N_OUT`` of ``_fast_layout``). Returns ``(status, k)``."""
     M3, M4, M6, V = new_workspace(mats, cve, jepp, vecs)
     V[V_ADAPT, 0] = fp[F_U0]
+    for i in range(6):
+        V[V_STA, i] = fp[F_V0 + i]
     status = ST_OK
     k = 0
     while k < n_steps:
@@ -663,6 +671,9 @@ def run_one(ip, fp, DH, mats, cve, vecs, jepp, n_steps, rec, out):
             out[54 + 6 * i + j] = M6[M6_JB, i, j]
     out[90] = V[V_CHECK, 3]
     out[92] = V[V_ADAPT, 0]
+    for i in range(6):
+        out[93 + i] = V[V_STA, i]
+    out[99] = V[V_HCALLS, 0]
     return status, k
 
 
@@ -674,7 +685,7 @@ SHARED_FORMULAS = (spatial.sinc, spatial.rate_step, spatial.rate_points,
                    _targets.ellipsoidal_compact_pose, _errors.signed_error,
                    _errors.executed_command) + _fast_adaptive.SHARED_FORMULAS
 #: The modules of the kernels; a kernel compiled from one of them inlines or links the others.
-_MODULES = (_fast_layout, _fast_blas, _fast_linalg, _fast_adaptive)
+_MODULES = (_fast_layout, _fast_blas, _fast_linalg, _fast_adaptive, _fast_hosm)
 
 
 # Numba keys a cached kernel on its own source file only: see smcvs.sim._fast_cache.

@@ -18,12 +18,15 @@ F_TS, F_UPLUS, F_K1, F_K2, F_LG, F_RCOND, F_HT, F_HJ, F_MINSIG, F_TWO = range(10
 #: ... and the adaptive gain's (smcvs.sim._fast_adaptive): K_bar, c of eps = c u+ Ts, a fixed
 #: eps (NaN: none), u_min, u_max, mu (Plestan's floor), the gain's value at the start
 F_RATE, F_BANDF, F_EPS, F_UMIN, F_UMAX, F_MU, F_U0 = range(10, 17)
-N_FP = 17
+#: ... and the higher-order laws' (smcvs.sim._fast_hosm): k1, k2 of eq. H1 (alpha, beta of
+#: eq. H2), the law's own period ts (of v' = -k2 sign(phi)), the STA's v at the start (6)
+F_HG1, F_HG2, F_HTS, F_V0 = range(17, 21)
+N_FP = 26
 #: DH, shape (2, 6, 5): [true robot, controller's robot] x joint x [d, a, offset, cos, sin alpha]
 DH_TRUE, DH_MODEL = 0, 1
 
 VEL, ACC, JERK = 0, 1, 2
-SMC, CONTINUOUS = 0, 1
+SMC, CONTINUOUS, STA, QC2 = 0, 1, 2, 3
 PINV, TRANSPOSE = 0, 1
 STATIC, ELLIPSOIDAL = 0, 1
 ADAPT_NONE, ADAPT_PLESTAN, ADAPT_HUANG = 0, 1, 2
@@ -49,15 +52,18 @@ V_Q0, V_QD0, V_QDD0, V_QDSTOP, V_QEP, V_TMP, V_CEP, V_CGP = range(8)
 N_MODEL_V = 8
 V_Q, V_QD, V_QDD, V_S, V_SP, V_SM, V_EDOT, V_EDDOT, V_DEDT, V_DDEDT, V_JDQ, V_QH, V_QP, V_QM, \
     V_PHI, V_SGN, V_U, V_UA, V_T1, V_T2, V_X, V_JDQB, V_DEDTB, V_DDEDTB, V_SIG, V_PIV, \
-    V_CHECK, V_ADAPT = range(8, 36)
-N_V = 36
+    V_CHECK, V_ADAPT, V_STA, V_W, V_HCALLS = range(8, 39)
+N_V = 39
 # V_CHECK holds the singularity-check state: [valid, sigma_lo, sigma_hi, exact SVDs, 0, 0]
 # V_ADAPT the adaptive gain's: [u+ of the next step, u+ used, sigma, eps, 0, 0]
+# V_STA the super-twisting integral v (eq. H1), V_W the higher-order law's w (eqs. H1, H2),
+# V_HCALLS [number of calls of the higher-order law, 0, 0, 0, 0, 0]
 
 # --- record columns (one row per sample t_k)
 R_Q, R_QD, R_QDD, R_CAM, R_TGT, R_E, R_EDOT, R_PHI, R_CMD = 0, 6, 12, 18, 24, 27, 33, 39, 45
 R_UPLUS, R_EPS = 51, 52             # the switching gain used and the adaptive band (NaN: fixed)
 N_REC = 53
 #: length of the per-run output: final q, q', q'', the true and believed J_s, counters, and
-#: the adaptive gain's next value (``out[92]``)
-N_OUT = 18 + 72 + 3
+#: the adaptive gain's next value (``out[92]``), the super-twisting ``v`` (``out[93:99]``) and
+#: the number of calls of a higher-order law (``out[99]``)
+N_OUT = 18 + 72 + 3 + 7

@@ -158,6 +158,43 @@ def _adaptive_params(gain, ip: np.ndarray, fp: np.ndarray) -> None:
                           f"{fp[K.F_TS]}")
 
 
+def _hosm_params(ctrl, ip: np.ndarray, fp: np.ndarray) -> None:
+    """Write a higher-order law's family, inverse, gains (``k1, k2`` of eq. H1 or ``alpha,
+    beta`` of eq. H2), ``c`` (the surface's ``lg_scale``), its own period and the STA's
+    ``v`` at the start (0 when the law has none yet of 6 components, as its first call) into
+    ``ip``/``fp``.
+
+    Raises
+    ------
+    Unsupported
+        For an inverse other than ``pinv`` and ``transpose``.
+    """
+    from ..control.hosm import SuperTwistingVS
+
+    kind = ctrl.inverse_option.kind
+    if kind not in ("pinv", "transpose"):
+        raise Unsupported(f"inverse {kind!r} (the fast path has pinv and transpose)")
+    sta = type(ctrl) is SuperTwistingVS
+    ip[K.I_FAMILY] = K.STA if sta else K.QC2
+    ip[K.I_INVERSE] = K.PINV if kind == "pinv" else K.TRANSPOSE
+    fp[K.F_LG] = ctrl.surface.lg_scale
+    fp[K.F_HG1], fp[K.F_HG2] = (ctrl.k1, ctrl.k2) if sta else (ctrl.alpha, ctrl.beta)
+    fp[K.F_HTS] = ctrl.ts
+    v = getattr(ctrl, "v", None)
+    if sta and v is not None and np.shape(v) == (6,):
+        fp[K.F_V0:K.F_V0 + 6] = v
+
+
+def record_hosm(ctrl, out: np.ndarray) -> None:
+    """Leave a super-twisting law as the reference loop would: ``v`` the kernel's final
+    integral (``out[93:99]``) once the law was called (``out[99] > 0``), else untouched.
+    Nothing for other laws."""
+    from ..control.hosm import SuperTwistingVS
+
+    if type(ctrl) is SuperTwistingVS and out[99] > 0:
+        ctrl.v = out[93:99].copy()
+
+
 def record_gain(gain, rec: np.ndarray, k: int, out: np.ndarray) -> None:
     """Leave an adaptive gain as the reference loop would: its history extended by the ``k``
     recorded steps (gain used, ``sigma = ||phi||_inf``, ``eps``) and its state at the
@@ -222,6 +259,7 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
     ParameterError
         If ``ts`` is not > 0 or ``pinv`` is not one of the three names.
     """
+    from ..control.hosm import QuasiContinuous2VS, SuperTwistingVS
     from ..control.laws import ContinuousVS, SlidingModeVS
     from ..robot.dh import DHRobot
     from ..vision.pbvs import PBVSTask
@@ -253,6 +291,8 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
         ip[K.I_INVERSE] = K.PINV
         ip[K.I_ESTIMATE] = int(ctrl.target_motion == "estimate")
         fp[K.F_LG] = 1.0
+    elif type(ctrl) in (SuperTwistingVS, QuasiContinuous2VS):
+        _hosm_params(ctrl, ip, fp)
     else:
         raise Unsupported(f"controller of type {type(ctrl).__name__}")
     surface = ctrl.surface
@@ -443,6 +483,7 @@ def simulate_fast(setup, ts: float | None = None, duration: float | None = None,
     wall = time.perf_counter() - start
     record_gain(getattr(setup.controller, "u_plus_schedule", None), rec,
                 int(k) if code else n_steps, out)
+    record_hosm(setup.controller, out)
     if progress is not None:
         progress(n_steps, n_steps)
     return _result(model, rec, n_steps, int(code), int(k), out, wall, pinv)
@@ -542,8 +583,10 @@ def simulate_batch(setups, ts=None, duration=None, *, reduce=None, threads: int 
             offsets = np.concatenate(([0], np.cumsum([steps[r] for r in chunk])))
             jobs = [(r, buf[offsets[i]:offsets[i + 1]]) for i, r in enumerate(chunk)]
             for (r, rec), sim in zip(jobs, pool.map(one, jobs)):
+                out = sim.extra.pop("_out")
                 record_gain(getattr(setups[r].controller, "u_plus_schedule", None), rec,
-                            len(sim.t), sim.extra.pop("_out"))
+                            len(sim.t), out)
+                record_hosm(setups[r].controller, out)
                 results[r] = sim if reduce is None else reduce(sim, setups[r])
             del buf, jobs
     return results
