@@ -1,6 +1,6 @@
 """Benchmarks of the fast path (issue 7): one command, a printed table, ``results.json``.
 
-    .venv/bin/python benchmarks/run.py [--quick] [--no-reproduce] [--out FILE]
+    .venv/bin/python benchmarks/run.py [--quick] [--no-reproduce] [--steps-only] [--out FILE]
     python3 dev.py bench [--quick]
 
 Measured, in one run (medians over repeats):
@@ -8,7 +8,9 @@ Measured, in one run (medians over repeats):
 1. the cost of one control step of each controller on the fast path at Ts = 1 ms (the whole
    loop step: oracle, singularity check, belief, law, low-level loop, record, Euler), and of the
    control law alone (``phi``, the inverse, the command): the paper's cost claim, J^T vs J^+ vs
-   the continuous law;
+   the continuous law; every kinematic controller, the higher-order laws of eqs. H1-H2
+   included (issue 17 item 4: <= 1 us a step for each; ``--steps-only`` measures just this
+   and the NumPy loop);
 2. simulated seconds per wall second of single runs (end to end, ``simulate_fast``) for each
    scenario and controller at Ts = 1 ms and 0.1 ms;
 3. batch throughput (``simulate_batch``, arm-steps per second) on a Monte Carlo of perturbed
@@ -338,6 +340,7 @@ def must_hold(R):
                           f"{worst[0][0]}); smc-acc-pinv positioning "
                           f"{steps[('positioning', 'smc-acc-pinv')]['us_per_step']:.2f} us",
                  "holds": worst[1] <= 3.0})
+    rows.append(item4_row(R))
     rt = min(1e-3 / (v * 1e-6) for _, v in smc)
     rows.append({"claim": ">= 300x real time for one run (SMC, 1 kHz)",
                  "measured": f"slowest SMC {rt:.0f}x", "holds": rt >= 300})
@@ -394,6 +397,20 @@ def must_hold(R):
     return rows
 
 
+def item4_row(R):
+    """Issue 17 item 4: the control step at or below 1 us for every controller on the fast
+    path (the paper's eight and the higher-order laws of eqs. H1-H2), beside the NumPy loop."""
+    steps = {(r["scenario"], r["controller"]): r["us_per_step"] for r in R["step_cost"]}
+    worst = max(steps.items(), key=lambda kv: kv[1])
+    over = sorted(f"{c} ({n}) {v:.2f}" for (n, c), v in steps.items() if v > 1.0)
+    base = R["baselines"]["numpy_step_us"]
+    return {"claim": "<= 1 us per control step for every controller on the fast path (issue 17 "
+                     "item 4; both tasks)",
+            "measured": f"worst {worst[1]:.2f} us ({worst[0][1]}, {worst[0][0]}); above 1 us: "
+                        f"{', '.join(over) or 'none'}; the NumPy loop {base:.0f} us",
+            "holds": worst[1] <= 1.0}
+
+
 def _table(rows, cols, fmt):
     head = " | ".join(f"{c:>{w}}" for c, w in cols)
     lines = [head, "-" * len(head)]
@@ -402,7 +419,7 @@ def _table(rows, cols, fmt):
     return "\n".join(lines)
 
 
-def report(R):
+def report(R, sections=(1, 2, 3, 4, 5)):
     out = []
     m = R["meta"]
     out.append(f"smcvs fast-path benchmarks ({'quick' if m['quick'] else 'full'}) on {m['cpu']}, "
@@ -421,6 +438,13 @@ def report(R):
                                     "wall us": f"{r['us_per_step_wall']:.2f}",
                                     "x real time": f"{r['realtime_factor']:.0f}",
                                     "law ns": f"{r['law']:.0f}"}[c]))
+    if sections == (1,):
+        out.append(f"\nthe straightforward NumPy loop (baseline_numpy.py): "
+                   f"{R['baselines']['numpy_step_us']:.0f} us a step; the reference path "
+                   f"{R['baselines']['reference_step_us']:.0f} us")
+        return "\n".join(out + ["\nmust hold:"] + [
+            f"  [{'PASS' if r['holds'] else 'FAIL'}] {r['claim']}: {r['measured']}"
+            for r in R["must_hold"]])
     out.append("\n2. simulated seconds per wall second, single runs end to end")
     rt = {}
     for r in R["realtime"]:
@@ -479,6 +503,9 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="shorter runs, fewer repeats")
     ap.add_argument("--no-reproduce", action="store_true", help="skip timing smcvs reproduce")
     ap.add_argument("--out", default=str(HERE / "results.json"), help="JSON results file")
+    ap.add_argument("--steps-only", action="store_true",
+                    help="only 1. (step and law cost of every controller) and the NumPy loop, "
+                         "with issue 17 item 4's must-hold")
     args = ap.parse_args(argv)
     import numba
     load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
@@ -499,9 +526,20 @@ def main(argv=None):
         pass
     steps = [("step_cost", bench_steps), ("law_cost", bench_laws), ("realtime", bench_realtime),
              ("batch", bench_batch), ("baselines", bench_baselines)]
+    if args.steps_only:
+        steps = [x for x in steps if x[0] in ("step_cost", "law_cost", "baselines")]
     for key, f in steps:
         print(f"running {key} ...", file=sys.stderr, flush=True)
         R[key] = f(args.quick)
+    if args.steps_only:
+        R["meta"]["load_after"] = round(os.getloadavg()[0], 2)
+        R["meta"]["load_before"] = round(load0, 2) if load0 is not None else None
+        R["must_hold"] = [item4_row(R)]
+        text = report(R, sections=(1,))
+        print(text)
+        Path(args.out).write_text(json.dumps(R, indent=1, default=float) + "\n")
+        print(f"\nresults -> {args.out}")
+        return 0
     print("running startup ...", file=sys.stderr, flush=True)
     R["startup"] = bench_startup(args.quick)
     if not args.no_reproduce:

@@ -92,3 +92,232 @@ def test_quasi_continuous_kernel_is_the_law_call_by_call(inverse):
         Jinv = pinv(J) if inverse == "pinv" else np.ascontiguousarray(J.T)
         H.hosm_apply(Jinv, w, 1.0, u)
         np.testing.assert_allclose(u, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+
+
+# --- the six laws in the kinematic fast path against the reference loop ----------------------
+from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+
+from smcvs.control.hosm import HOSM_CONTROLLERS  # noqa: E402
+from smcvs.robot import KukaKR6R900  # noqa: E402
+from smcvs.scenarios.paper import build_run, get_scenario, scenario_from_dict  # noqa: E402
+from smcvs.sim import fast  # noqa: E402
+from smcvs.sim.loop import simulate  # noqa: E402
+from smcvs.sim.model_errors import ModelErrors  # noqa: E402
+from smcvs.study.metrics import summarize  # noqa: E402
+
+LAWS = sorted(HOSM_CONTROLLERS)
+assert len(LAWS) == 6
+SIGNALS = ("q", "qd", "qdd", "e", "phi", "command", "camera", "target", "e_dot")
+#: Sec. 10.3 errors (Figs. 10-11 magnitudes) and every error combined (Fig. 12, with J)
+ERRORS = {"ideal": {}, "low-level": {"low-level": 0.2},
+          "camera": {"camera-translation": 0.05, "camera-rotation": 0.35},
+          "combined": {"low-level": 0.2, "target-motion": 0.2, "camera-translation": 0.02,
+                       "camera-rotation": 0.2, "dh": 0.1, "joint": 0.1, "jacobian": 0.05}}
+#: Super-twisting, 300 samples of the Sec. 10 task, |fast - reference| per signal. Measured on
+#: this AMD EPYC (4 error cases x 4 laws, LU and LAPACK inverses): q 2.0e-12, e 9.6e-13,
+#: camera 9.6e-13, phi 5.5e-10, q' 2.9e-9, e' 2.5e-9, command and q'' 5.2e-6 (sta-acc-pinv:
+#: the command is k1 |phi|^(1/2) of a phi at the rounding level, whose slope is infinite at 0;
+#: the integral v, from sign(phi), is bit for bit the reference's). Bounds: 20x those.
+STA_ATOL = {"q": 5e-11, "e": 5e-11, "camera": 5e-11, "target": 1e-14, "phi": 1e-8, "qd": 1e-7,
+            "e_dot": 1e-7, "command": 1e-4, "qdd": 1e-4}
+#: Quasi-continuous: the law is discontinuous at e = e' = 0, where the Sec. 10 run starts and
+#: stays (tracking), so rounding grows by about x10 every 10 samples: 50 samples agree to
+#: 1.3e-7 (every signal, worst over the error cases: command of qc2-acc-pinv), then the paths
+#: part. The reference itself, q(0) moved by 1e-12 rad, parts at once (k = 0) and differs by
+#: up to 1e-3 rad in q over 300 samples; the fast path by 1.0e-4.
+QC2_WINDOW, QC2_ATOL = 50, 2e-6
+QC2_DIVERGENCE = {"q": 5e-3, "e": 5e-3}
+SHORT = 300
+
+
+def _sc(n=SHORT):
+    return scenario_from_dict(get_scenario("tracking"), {"duration": n * 1e-3})
+
+
+def _setup(sc, law, errors):
+    return build_run(sc, law, errors=ModelErrors.from_mapping(ERRORS[errors]))
+
+
+def _reference_run(job):
+    law, errors, n = job
+    sc = _sc(n) if n else get_scenario("tracking")
+    s = _setup(sc, law, errors)
+    res = simulate(s.controller, s.oracle, s.plant, sc.ts, sc.duration, belief=s.belief)
+    return res, getattr(s.controller, "v", None), (summarize(res, s, KukaKR6R900()) if not n
+                                                   else None)
+
+
+@pytest.fixture(scope="module")
+def references():
+    """The reference runs (computed once, in two worker processes): short windows of every
+    law x error case, full runs of every law (ideal) and, of two laws, under two errors."""
+    jobs = [(law, err, SHORT) for law in LAWS for err in ERRORS]
+    jobs += [(law, "ideal", 0) for law in LAWS]
+    with ProcessPoolExecutor(max_workers=2) as ex:
+        return dict(zip(jobs, ex.map(_reference_run, jobs)))
+
+
+def _compare_short(got, ref, law):
+    assert got.status == ref.status == "ok" and np.array_equal(got.t, ref.t)
+    if law.startswith("sta"):
+        for name in SIGNALS:
+            err = np.abs(getattr(got, name) - getattr(ref, name)).max()
+            assert err <= STA_ATOL[name], f"{name}: |fast - reference| = {err:.3g}"
+        return
+    for name in SIGNALS:
+        err = np.abs(getattr(got, name)[:QC2_WINDOW] - getattr(ref, name)[:QC2_WINDOW]).max()
+        assert err <= QC2_ATOL, f"{name}: |fast - reference| = {err:.3g} (first {QC2_WINDOW})"
+    for name, bound in QC2_DIVERGENCE.items():
+        gap = np.abs(getattr(got, name) - getattr(ref, name)).max()
+        assert gap <= bound, f"{name}: |fast - reference| = {gap:.3g} over {SHORT} samples"
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_short_runs_follow_the_reference(law, references):
+    for errors in ERRORS:
+        ref, v_ref, _ = references[(law, errors, SHORT)]
+        for pinv in (("lu", "lapack") if law.endswith("pinv") else ("lu",)):
+            s = _setup(_sc(), law, errors)
+            assert fast.supported(s) == (True, "")
+            got = fast.simulate_fast(s, pinv=pinv)
+            assert got.extra["engine"] == "fast"
+            try:
+                _compare_short(got, ref, law)
+            except AssertionError as exc:
+                raise AssertionError(f"errors {errors}, pinv {pinv}: {exc}") from None
+            if law.startswith("sta"):   # v is left in the law as the reference leaves it
+                assert np.array_equal(s.controller.v, v_ref), errors
+
+
+def _swap(a, b):
+    def mutate(law):
+        x, y = getattr(law, a), getattr(law, b)
+        setattr(law, a, y)
+        setattr(law, b, x)
+    return mutate
+
+
+def _scale(name, f):
+    def mutate(law):
+        setattr(law, name, getattr(law, name) * f)
+    return mutate
+
+
+@pytest.mark.parametrize("law,mutate", [
+    ("sta-acc-pinv", _swap("k1", "k2")), ("sta-vel-transpose", _swap("k1", "k2")),
+    ("sta-acc-pinv", _scale("k1", 1.001)), ("sta-vel-pinv", _scale("k2", 1.001)),
+    ("sta-acc-transpose", _scale("ts", 1.001)),
+    ("qc2-acc-pinv", _swap("alpha", "beta")), ("qc2-acc-transpose", _scale("alpha", 1.001)),
+    ("qc2-acc-pinv", _scale("beta", 1.001))])
+def test_a_wrongly_wired_law_is_caught(law, mutate, references):
+    """The criterion catches a law given the wrong gains (k1 and k2 swapped, 0.1 % off, the
+    wrong period of v): the fast path reads them from the law object it is given."""
+    ref = references[(law, "ideal", SHORT)][0]
+    s = _setup(_sc(), law, "ideal")
+    mutate(s.controller)
+    with pytest.raises(AssertionError):
+        _compare_short(fast.simulate_fast(s), ref, law)
+
+
+def test_super_twisting_state_is_read_and_left_as_the_reference():
+    """A law called before (``v`` not 0) continues from its ``v`` on both paths; a batch run
+    leaves ``v`` too; ``reset()`` starts from 0 again."""
+    sc = _sc(100)
+    a, b, c = (_setup(sc, "sta-acc-pinv", "ideal") for _ in range(3))
+    v0 = np.linspace(-1e-3, 2e-3, 6)
+    for s in (a, b, c):
+        s.controller.v = v0.copy()
+    ref = simulate(a.controller, a.oracle, a.plant, sc.ts, sc.duration, belief=a.belief)
+    got = fast.simulate_fast(b)
+    for name in SIGNALS:
+        err = np.abs(getattr(got, name) - getattr(ref, name)).max()
+        assert err <= STA_ATOL[name], name
+    assert np.array_equal(b.controller.v, a.controller.v)
+    assert not np.array_equal(b.controller.v, v0)
+    (batch,) = fast.simulate_batch([c])
+    assert batch.extra["engine"] == "fast" and np.array_equal(c.controller.v, a.controller.v)
+    c.controller.reset()
+    fresh = _setup(sc, "sta-acc-pinv", "ideal")
+    fast.simulate_fast(c)
+    fast.simulate_fast(fresh)
+    assert np.array_equal(c.controller.v, fresh.controller.v)
+
+
+def test_other_inverses_are_still_unsupported():
+    s = build_run(_sc(), "sta-acc-pinv")
+    s.controller.inverse_option = type(s.controller.inverse_option)("dls")
+    ok, why = fast.supported(s)
+    assert not ok and "inverse 'dls'" in why
+    (res,) = fast.simulate_batch([s])
+    assert res.extra["engine"] == "reference"
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_beyond_paper_jobs_run_on_the_fast_path(law):
+    from smcvs.study.beyond import _paper_job
+    for errors in ({}, ERRORS["low-level"], ERRORS["camera"]):
+        r = _paper_job({"kind": "sec10", "task": "tracking", "law": law, "member": 1,
+                        "duration": 0.2, "case": "x", "errors": errors})
+        assert r["engine"] == "fast" and r["status"] == "ok"
+
+
+METRICS = ("max_error_norm", "max_translation_error", "max_rotation_error",
+           "max_abs_translation_component", "final_error_norm", "phi_band", "path_deviation",
+           "max_joint_speed")
+#: Super-twisting, full 15 s runs: relative |fast - reference| of every summary metric, measured
+#: at most 8.4e-5 (ideal; 1.6e-4 under the low-level error of Sec. 10.3, 2.2e-7 under the
+#: camera error); the reference itself moves by up to 7e-2 when q(0) moves by 1e-15 rad.
+STA_SUMMARY_RTOL = 1e-3
+#: Quasi-continuous, full runs: chaotic at e = e' = 0 (the reference itself, q(0) moved by
+#: 1e-15 rad, moves its final error by 38 %, its max error by 2-100 %): the fast path's max error,
+#: steady band (phi_band) and final error within a factor 2 of the reference's (measured: at
+#: most x1.5, the final error of qc2-acc-transpose).
+QC2_FACTOR = 2.0
+
+
+def _full_fast(law, errors):
+    s = _setup(get_scenario("tracking"), law, errors)
+    res = fast.simulate_fast(s)
+    assert res.extra["engine"] == "fast"
+    return summarize(res, s, KukaKR6R900()), s
+
+
+def _check_summary(law, got, ref):
+    assert got["status"] == ref["status"] == "ok" and got["steps"] == ref["steps"]
+    for k in ("joint_limits_respected", "joint_speed_limits_respected"):
+        assert got[k] == ref[k], k
+    assert abs(got["initial_error_norm"] - ref["initial_error_norm"]) <= 1e-12
+    if law.startswith("sta"):
+        for k in METRICS:
+            assert got[k] == pytest.approx(ref[k], rel=STA_SUMMARY_RTOL, abs=1e-12), \
+                (k, got[k], ref[k])
+    else:
+        for k in ("max_error_norm", "phi_band", "final_error_norm"):
+            assert ref[k] / QC2_FACTOR <= got[k] <= QC2_FACTOR * ref[k], (k, got[k], ref[k])
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_full_runs_give_the_reference_summaries(law, references):
+    ref, v_ref, summary = references[(law, "ideal", 0)]
+    got, s = _full_fast(law, "ideal")
+    _check_summary(law, got, summary)
+    if law.startswith("sta"):   # sign(phi) agrees all along: v is still the reference's
+        assert np.abs(s.controller.v - v_ref).max() <= 1e-12
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law", LAWS)
+@pytest.mark.parametrize("errors", ["low-level", "camera"])
+def test_full_runs_under_sec_10_3_errors(law, errors):
+    """Full runs under the low-level and the camera errors (Figs. 10-11 magnitudes); the
+    quasi-continuous laws' summaries within a factor 4 here (measured up to x3.1: the rotation
+    error of qc2-acc-transpose under the camera error, where the reference moves by x2.5 for
+    q(0) + 1e-15 rad)."""
+    ref, _, summary = _reference_run((law, errors, 0))
+    got, _ = _full_fast(law, errors)
+    if law.startswith("sta"):
+        _check_summary(law, got, summary)
+    else:
+        assert got["status"] == summary["status"] == "ok"
+        for k in ("max_error_norm", "phi_band"):
+            assert summary[k] / 4 <= got[k] <= 4 * summary[k], (k, got[k], summary[k])

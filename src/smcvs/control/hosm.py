@@ -41,7 +41,8 @@ scalar of ``L_g phi = c J_s``: 1 for ``phi_v = e``, ``Ka`` for ``phi_a = e + Ka 
 
 The laws keep state (``v`` of H1; none for H2) and need the sampling time ``ts`` of their
 calls; ``reset()`` clears it. Names and gains: :data:`HOSM_CONTROLLERS`,
-:func:`make_hosm_controller`.
+:func:`make_hosm_controller`. The compiled fast path (:mod:`smcvs.sim.fast`) runs both laws with
+the same operations (``smcvs.sim._fast_hosm``), reading the gains and ``v`` from the objects.
 
 **Gain choices, and why** (issue 16; measured by :mod:`smcvs.study.beyond`, never per seed).
 The defaults follow the rule of the paper's switching gain: the paper takes ``u+`` as the

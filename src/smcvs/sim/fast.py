@@ -10,18 +10,21 @@ Model/Data split: :func:`fast_model` reads an immutable set of arrays from the r
 gains, the error magnitudes: one source of truth), and each run gets its own preallocated
 workspace; nothing is allocated per step.
 
-What the fast path covers: the eight controllers of :data:`smcvs.control.laws.PAPER_CONTROLLERS`
-(``SlidingModeVS`` with ``pinv`` or ``transpose``, ``ContinuousVS`` with ``pinv``, target motion
-``given`` or ``estimate``), 6-joint revolute :class:`~smcvs.robot.dh.DHRobot` arms, the PBVS task
+What the fast path covers: every kinematic controller of :data:`smcvs.control.laws.CONTROLLERS`:
+the paper's eight (``SlidingModeVS`` with ``pinv`` or ``transpose``, ``ContinuousVS`` with
+``pinv``, target motion ``given`` or ``estimate``) and the six higher-order sliding-mode laws of
+:mod:`smcvs.control.hosm` (``SuperTwistingVS`` on ``phi_v`` or ``phi_a``, eq. H1, and
+``QuasiContinuous2VS``, eq. H2, with ``pinv`` or ``transpose``; ``smcvs.sim._fast_hosm``: the
+gains, ``c``, the law's period and the super-twisting ``v`` are read from the law object, and
+``v`` is left in it as the reference loop leaves it), 6-joint revolute :class:`~smcvs.robot.dh.DHRobot` arms, the PBVS task
 with :class:`~smcvs.sim.targets.StaticTarget` or :class:`~smcvs.sim.targets.EllipsoidalTarget`,
 :class:`~smcvs.sim.loop.IdealBelief` or :class:`~smcvs.sim.model_errors.ModelBelief` (every error of
 Sec. 10.3) and the plant's low-level hook of :meth:`~smcvs.sim.model_errors.ModelErrors.lowlevel`.
 An adaptive ``u+`` (:class:`~smcvs.control.adaptive.PlestanGain`,
 :class:`~smcvs.control.adaptive.HuangGain`, ``smcvs.sim._fast_adaptive``) runs compiled too,
 and the gain object is left as the reference loop leaves it (its history and state).
-Anything else (another inverse, a user gain schedule, the higher-order laws of
-:mod:`smcvs.control.hosm`, a user controller, target or belief) raises
-:class:`Unsupported`; :func:`supported` says why, and callers fall back to the reference loop.
+Anything else (another inverse, a user gain schedule, a user controller, target or belief)
+raises :class:`Unsupported`; :func:`supported` says why, and callers fall back to the reference loop.
 The exact-vision multi-rate runs of the camera tasks (IBVS points, eye-to-hand PBVS) have their
 own compiled path, :mod:`smcvs.sim.fast_multirate`.
 
@@ -34,7 +37,10 @@ condition number (an exact SVD when the bound cannot decide); ``pinv="jacobi"`` 
 pseudoinverse by a Jacobi SVD every step, ``pinv="lapack"`` by LAPACK's ``gesdd`` as the
 reference does (bit-for-bit trajectories, but it allocates and is slower). The three agree to
 rounding; SMC trajectories, discontinuous in the sign of ``phi``, stay equal over short runs
-and give the same summary metrics over full ones.
+and give the same summary metrics over full ones. So do the higher-order laws: the
+super-twisting command is continuous (its ``v`` bit for bit the reference's), the
+quasi-continuous one is discontinuous at ``e = e' = 0``, where the Sec. 10 run lives, and parts
+from the reference after some 50 samples as the sign laws do (tests/test_fast_hosm.py).
 """
 
 from __future__ import annotations
