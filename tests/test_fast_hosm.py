@@ -38,6 +38,18 @@ def test_sign_is_numpy_sign():
     assert np.isnan(H.sign(np.nan))
 
 
+def test_the_kernels_have_their_cache_stamp():
+    """A change of this module or of what it calls recompiles it (its own stamp) and the
+    kinematic kernels that call it (their digest lists it)."""
+    from pathlib import Path
+
+    from smcvs.sim import _fast_cache, _fast_kernels, _fast_linalg
+    assert H in _fast_kernels._MODULES and _fast_linalg in H._MODULES
+    stamp = Path(H.run_one._cache.cache_path) / "_fast_hosm.sources.sha256"
+    if stamp.exists():  # (no stamp where the cache is not writable)
+        assert stamp.read_text() == _fast_cache.sources_digest(H)
+
+
 @pytest.mark.parametrize("order", ["vel", "acc"])
 @pytest.mark.parametrize("inverse", ["pinv", "transpose"])
 def test_super_twisting_kernel_is_the_law_call_by_call(order, inverse):
@@ -139,9 +151,12 @@ def _setup(sc, law, errors):
 
 
 def _reference_run(job):
-    law, errors, n = job
+    law, errors, n, *seed = job
     sc = _sc(n) if n else get_scenario("tracking")
     s = _setup(sc, law, errors)
+    if seed:  # q(0) moved by 1e-15 rad in a random direction
+        d = np.random.default_rng(seed[0]).standard_normal(6)
+        s.plant.q = s.plant.q + 1e-15 * d / np.linalg.norm(d)
     res = simulate(s.controller, s.oracle, s.plant, sc.ts, sc.duration, belief=s.belief)
     return res, getattr(s.controller, "v", None), (summarize(res, s, KukaKR6R900()) if not n
                                                    else None)
@@ -309,15 +324,22 @@ def test_full_runs_give_the_reference_summaries(law, references):
 @pytest.mark.parametrize("law", LAWS)
 @pytest.mark.parametrize("errors", ["low-level", "camera"])
 def test_full_runs_under_sec_10_3_errors(law, errors):
-    """Full runs under the low-level and the camera errors (Figs. 10-11 magnitudes); the
-    quasi-continuous laws' summaries within a factor 4 here (measured up to x3.1: the rotation
-    error of qc2-acc-transpose under the camera error, where the reference moves by x2.5 for
-    q(0) + 1e-15 rad)."""
-    ref, _, summary = _reference_run((law, errors, 0))
+    """Full runs under the low-level and the camera errors (Figs. 10-11 magnitudes).
+
+    Super-twisting: as the ideal runs. Quasi-continuous: a single run is not reproducible even
+    by the reference itself (qc2-acc-pinv under the low-level error: max error 0.088 in the
+    nominal reference run, 1e-4 with q(0) moved by 1e-15 rad, 8.5e-5 on the fast path), so the
+    fast run's max error and steady band must lie within the range of a reference ensemble
+    (q(0) and two 1e-15 rad moves), widened by x2.
+    """
     got, _ = _full_fast(law, errors)
     if law.startswith("sta"):
-        _check_summary(law, got, summary)
-    else:
-        assert got["status"] == summary["status"] == "ok"
-        for k in ("max_error_norm", "phi_band"):
-            assert summary[k] / 4 <= got[k] <= 4 * summary[k], (k, got[k], summary[k])
+        _check_summary(law, got, _reference_run((law, errors, 0))[2])
+        return
+    with ProcessPoolExecutor(max_workers=2) as ex:
+        refs = [r[2] for r in ex.map(_reference_run, [(law, errors, 0), (law, errors, 0, 1),
+                                                      (law, errors, 0, 2)])]
+    assert got["status"] == "ok" and all(r["status"] == "ok" for r in refs)
+    for k in ("max_error_norm", "phi_band"):
+        lo, hi = min(r[k] for r in refs), max(r[k] for r in refs)
+        assert lo / 2 <= got[k] <= 2 * hi, (k, got[k], lo, hi)

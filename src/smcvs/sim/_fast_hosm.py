@@ -28,6 +28,7 @@ import sys
 
 from numba import njit
 
+from . import _fast_blas, _fast_layout, _fast_linalg
 from ._fast_blas import gemv6, gemv6_t
 from ._fast_cache import flush_stale_cache
 from ._fast_layout import (F_HG1, F_HG2, F_HTS, F_LG, I_FAMILY, I_INVERSE, M6_JB, M6_JINV,
@@ -183,10 +184,11 @@ def hosm_control(ip, fp, M6, V):
     return True
 
 
-# Numba's cache: this module's kernels are keyed on this file only (see _fast_cache); the
-# kinematic kernels that inline it list it in their own digest (_fast_kernels._MODULES).
+# Numba's cache: a kernel is keyed on its own file only (see _fast_cache). This module's are
+# flushed when it or a module it calls changes; the kinematic kernels that call it list it in
+# their own digest (_fast_kernels._MODULES).
 SHARED_FORMULAS = ()
-_MODULES = ()
+_MODULES = (_fast_layout, _fast_blas, _fast_linalg)
 _FLUSH = (sys.modules[__name__],)
 run_one = hosm_control      # the kernel whose cache directory holds the digest stamp
 flush_stale_cache(sys.modules[__name__])
