@@ -80,8 +80,9 @@ def test_robustness_rows_apply_the_x3_rule():
     assert rows["joint"]["ratio"] == pytest.approx(3.1)
 
 
-def _fake_result(quick=False):
-    """A beyond_study result with known numbers: only qc2-acc-pinv + model meets the claims."""
+def _fake_result(quick=False, exact=False):
+    """A beyond_study result with known numbers: only qc2-acc-pinv + model meets the claims;
+    with ``exact``, also noise-free twin runs where only ista-acc-pinv cuts the TV x10."""
     from smcvs.study.beyond import TWIN_LAWS, twin_key
     ests, n = ["backward-euler", "model"], 2
     twin = {}
@@ -102,9 +103,13 @@ def _fake_result(quick=False):
                     twin[twin_key(scen, law, est, s)] = entry(e, e, 0.1 if good else 2.0)
                     if scen == "experiment-tracking" and s == 0.25:
                         twin[twin_key(scen, law, est, s, True)] = entry(e, e, 2.0)
+                    if exact and s == 0.25:
+                        tv0 = {"smc-acc-pinv": 1.2, "ista-acc-pinv": 0.01}.get(law, 1.0)
+                        twin[twin_key(scen, law, est, 0.0)] = entry(1e-3, 1e-3, tv0)
     sec = lambda tv, eT: {"values": {"tv_per_s": [tv] * n, "e_T_all": [eT] * n},
                           "status_each": ["ok"] * n}
-    return {"quick": quick, "seeds": n, "estimators": ests, "noise_px": [0.25, 0.5],
+    return {"quick": quick, "seeds": n, "estimators": ests,
+            "noise_px": [0.0, 0.25, 0.5] if exact else [0.25, 0.5],
             "twin_scenarios": ["experiment-tracking", "experiment-positioning"],
             "pairs": [["sta-acc-pinv", "smc-acc-pinv"], ["qc2-acc-pinv", "smc-acc-pinv"]],
             "sec10": {"sta-acc-pinv": sec(10.0, 1e-4), "smc-acc-pinv": sec(1000.0, 1e-4),
@@ -151,3 +156,17 @@ def test_noise_figures_are_drawn_from_the_stored_table(tmp_path):
     for fn, name in ((noise_error_figure, "e.png"), (noise_chattering_figure, "c.png")):
         p = fn(twin, tmp_path / name)
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+
+
+def test_noise_free_twin_rows_are_split_from_the_noisy_ones():
+    """The TV row of the twin is judged at 0.25 px and, as its own row, without noise: a law
+    that holds only without noise says so in two rows, not one softened row."""
+    from smcvs.study.beyond_claims import beyond_claims
+    rows = {c.id: c for c in beyond_claims(_fake_result(exact=True))}
+    for task in ("tracking", "positioning"):
+        assert rows[f"beyond-tv-twin-exact-{task}-ista-acc-pinv-model"].verdict == "holds"
+        assert rows[f"beyond-tv-twin-exact-{task}-sta-acc-pinv-model"].verdict == "does not"
+        assert rows[f"beyond-tv-twin-{task}-ista-acc-pinv-model"].verdict == "does not"
+    assert not any(k.startswith("beyond-tv-twin-exact") for k in
+                   (c.id for c in beyond_claims(_fake_result())))
+

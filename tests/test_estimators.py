@@ -200,7 +200,7 @@ def test_time_must_increase_and_lengths_stay():
     with pytest.raises(ParameterError) as info:
         ModelBasedDerivative(0.01).update([0.0], 0.0)
     assert info.value.name == "J"
-    assert set(ESTIMATORS) == {"backward-euler", "levant", "kalman", "model"}
+    assert set(ESTIMATORS) == {"backward-euler", "levant", "kalman", "model", "observer"}
 
 
 # --- the derivative option of the multi-rate twin (Sec. 11) ------------------------------------

@@ -1,4 +1,4 @@
-"""Higher-order sliding-mode laws (smcvs.control.hosm, eqs. H1-H2).
+"""Higher-order sliding-mode laws (smcvs.control.hosm, eqs. H1-H3).
 
 * Scalar tasks with a known perturbation: super-twisting reaches ``phi = 0`` in finite time,
   its integral term ``v`` converges to the perturbation (the equivalent control), its sampled
@@ -181,3 +181,70 @@ def test_every_law_is_in_the_beyond_table_and_cites_it():
             obj = getattr(importlib.import_module(mod), attr)
             docs = (obj.__doc__ or "") + (importlib.import_module(mod).__doc__ or "")
             assert f"({e['id']})" in docs or f"eq. {e['id']}" in docs, (e["id"], path)
+
+
+# ---- implicit super-twisting (eq. H3) --------------------------------------------------------
+
+def _scalar_ista(ts, T=6.0, x0=1.0, d=lambda t: 0.3):
+    """x' = u + d(t) with the implicit super-twisting law (eq. H3) on phi_v = x."""
+    from smcvs.control.hosm import ImplicitSuperTwistingVS
+    k1, k2 = sta_gains(1.0)
+    law = ImplicitSuperTwistingVS(SlidingSurface.velocity(), k1, k2, ts)
+    x, rows = x0, []
+    for k in range(int(round(T / ts))):
+        t = k * ts
+        u = law.command(Measurement(e=np.array([x]), J=ONE))[0]
+        rows.append((t, x, u, law.v[0], d(t)))
+        x += ts * (u + d(t))
+    return np.array(rows)
+
+
+def test_implicit_super_twisting_solves_its_implicit_equation():
+    """The closed form of eq. H3 satisfies phi+ = phi + h(-k1 |phi+|^(1/2) s + v+) with
+    s in Sgn(phi+) and v+ = v - h k2 s, on both branches (inside and outside the band)."""
+    from smcvs.control.hosm import ImplicitSuperTwistingVS
+    rng = np.random.default_rng(4)
+    h, (k1, k2) = 0.1, sta_gains(0.7)
+    for _ in range(200):
+        law = ImplicitSuperTwistingVS(SlidingSurface.velocity(), k1, k2, h)
+        law.v = rng.normal(0.0, 0.05, 3)
+        phi = rng.normal(0.0, 1.0, 3) * 10.0 ** rng.uniform(-5, 0, 3)
+        v0 = law.v.copy()
+        w, nxt = law.step(phi)
+        s = (v0 - law.v) / (h * k2)
+        assert np.all(np.abs(s) <= 1 + 1e-12)
+        assert np.all((nxt == 0) | (np.abs(s - np.sign(nxt)) < 1e-12))   # s in Sgn(phi+)
+        np.testing.assert_allclose(nxt, phi + h * (-k1 * np.sqrt(np.abs(nxt)) * s + law.v),
+                                   atol=1e-13)
+        np.testing.assert_allclose(w, (phi - nxt) / h, atol=1e-12)
+        np.testing.assert_allclose(w, k1 * np.sqrt(np.abs(nxt)) * s - law.v, atol=1e-12)
+
+
+def test_implicit_super_twisting_does_not_chatter_where_the_sampled_law_does():
+    """Constant perturbation d, Ts = 0.1 s (the Sec. 11 control period): the implicit law
+    settles in finite steps, exactly, at x = h d (the one-step offset of a law that predicts
+    the nominal x' = u; its integral term is then the equivalent control, v = -d) and holds a
+    constant command u = -d: no numerical chattering; the sampled law (eq. H1) keeps a
+    varying command."""
+    imp, smp = _scalar_ista(0.1, T=20.0), _scalar_sta(0.1, T=20.0)
+    late = imp[:, 0] > 10.0
+    assert np.abs(imp[late, 1] - 0.1 * 0.3).max() < 1e-12
+    assert np.abs(imp[late, 3] + 0.3).max() < 1e-12
+    assert np.ptp(imp[late, 2]) < 1e-12 and abs(imp[late, 2][-1] + 0.3) < 1e-12
+    late_s = smp[:, 0] > 10.0
+    assert np.ptp(smp[late_s, 2]) > 1e-3                    # the sampled command still moves
+    assert _tv_per_s(imp[late, 0], imp[late, 2]) < 1e-9
+
+
+def test_implicit_super_twisting_tracks_a_varying_perturbation_and_is_refused_wrongly_built():
+    from smcvs.control.hosm import ImplicitSuperTwistingVS
+    r = _scalar_ista(1e-2, T=8.0, d=lambda t: 0.5 * math.sin(2 * t) + 0.2)
+    late = r[:, 0] > 3.0
+    assert np.abs(r[late, 1]).max() < 0.008                 # about h max|d| = 0.007
+    with pytest.raises(ParameterError) as info:
+        ImplicitSuperTwistingVS(SlidingSurface.velocity(), -1.0, 1.0, 0.1)
+    assert info.value.name == "k1"
+    with pytest.raises(ParameterError):
+        ImplicitSuperTwistingVS(SlidingSurface.jerk(1.0, 1.0), 1.0, 1.0, 0.1)
+    law = make_controller("ista-acc-pinv", 10.0, None, None, 0.1, ts=0.1)
+    assert isinstance(law, ImplicitSuperTwistingVS) and not isinstance(law, SuperTwistingVS)

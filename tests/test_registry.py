@@ -27,7 +27,7 @@ def test_kinematic_entry_matches_the_built_law(name):
     assert law.order == spec.order == controller_order(name)
     assert law.inverse_option.kind == spec.inverse
     assert type(law).__name__ == {"smc": "SlidingModeVS", "continuous": "ContinuousVS",
-                                  "sta": "SuperTwistingVS",
+                                  "sta": "SuperTwistingVS", "ista": "ImplicitSuperTwistingVS",
                                   "qc2": "QuasiContinuous2VS"}[spec.family]
     if spec.family != "continuous":  # the surface of a sliding law is its error equation
         assert law.surface.order == spec.level
@@ -44,7 +44,7 @@ def test_equation_numbers_are_those_of_the_equation_map(name):
         assert spec.equations == kin.equations + ("50",)
         spec = kin
     module = spec.builder.split(":")[0]
-    if spec.family in ("sta", "qc2"):  # beyond the paper: the [[beyond]] table (H1, H2)
+    if spec.family in ("sta", "ista", "qc2"):  # beyond the paper: the [[beyond]] table (H1-H3)
         eqs = tomllib.loads((ROOT / "docs" / "equations.toml").read_text(encoding="utf-8"))
         entry = {e["id"]: e for e in eqs["beyond"]}[spec.equations[0]]
         assert name in entry["controllers"]
@@ -71,7 +71,7 @@ def test_tables_are_read_from_the_registry():
     from smcvs.study.spec import DEFAULT_REGISTRY
     from smcvs.study.torque import TORQUE_CONTROLLERS
     kin = [n for n, s in registry.REGISTRY.items() if s.plant == "kinematic"]
-    assert list(CONTROLLERS) == kin and len(kin) == 14  # the paper's 8, 6 higher-order laws
+    assert list(CONTROLLERS) == kin and len(kin) == 18  # the paper's 8, 10 higher-order laws
     assert list(PAPER_CONTROLLERS) == [n for n in kin if registry.get(n).family
                                        in registry.PAPER_FAMILIES] and len(PAPER_CONTROLLERS) == 8
     assert DEFAULT_REGISTRY.controllers == frozenset(kin)
@@ -80,7 +80,8 @@ def test_tables_are_read_from_the_registry():
     assert TORQUE_CONTROLLERS["smc-jerk-pinv-computed-torque"][:2] == ("ct", "smc-jerk-pinv")
     assert SERVO_CONTROLLERS == ("smc-acc-pinv", "smc-acc-transpose", "smc-jerk-pinv",
                                  "smc-jerk-transpose", "continuous-acc", "sta-acc-pinv",
-                                 "sta-acc-transpose", "qc2-acc-pinv", "qc2-acc-transpose")
+                                 "sta-acc-transpose", "ista-acc-pinv", "ista-acc-transpose",
+                                 "qc2-acc-pinv", "qc2-acc-transpose")
 
 
 def test_cli_offers_exactly_the_registry(capsys):

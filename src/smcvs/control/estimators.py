@@ -12,7 +12,10 @@ one filter per component):
 * :class:`KalmanCA` -- a Kalman filter on a constant-acceleration (white-jerk) model;
 * :class:`ModelBasedDerivative` -- ``e' = J_s q'`` from the measured joints (eq. 2 with the
   target at rest), plus, for a moving target, a low-passed estimate of the target motion
-  ``de/dt = e' - J_s q'`` (eq. 44) from backward Euler of ``e``.
+  ``de/dt = e' - J_s q'`` (eq. 44) from backward Euler of ``e``;
+* :class:`smcvs.control.observer.JointKalmanObserver` -- a Kalman observer that predicts ``e``
+  from the joints' displacement and corrects it by the image: it filters ``e`` itself
+  (eqs. O1-O2 of :mod:`smcvs.control.observer`).
 
 :func:`make_estimator` builds any of them, or the paper's backward Euler, by name
 (:data:`ESTIMATORS`); the name ``'backward-euler'`` keeps the paper's numbers unchanged.
@@ -64,7 +67,7 @@ __all__ = ["LevantDifferentiator", "KalmanCA", "ModelBasedDerivative", "Backward
 _LAMBDA_RECURSIVE = (1.1, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0)
 
 #: Estimator names of :func:`make_estimator`.
-ESTIMATORS = ("backward-euler", "levant", "kalman", "model")
+ESTIMATORS = ("backward-euler", "levant", "kalman", "model", "observer")
 
 
 def levant_gains(n: int) -> np.ndarray:
@@ -494,9 +497,10 @@ def make_estimator(name: str, ts: float, pole: float | None = None, **options):
 
     Parameters
     ----------
-    name : {'backward-euler', 'levant', 'kalman', 'model'}
+    name : {'backward-euler', 'levant', 'kalman', 'model', 'observer'}
         The paper's IIR + backward Euler (:class:`BackwardEulerIIR`), or
-        :class:`LevantDifferentiator`, :class:`KalmanCA`, :class:`ModelBasedDerivative`.
+        :class:`LevantDifferentiator`, :class:`KalmanCA`, :class:`ModelBasedDerivative`,
+        :class:`smcvs.control.observer.JointKalmanObserver`.
     ts : float
         Nominal sampling step (s, > 0).
     pole : float, optional
@@ -504,7 +508,8 @@ def make_estimator(name: str, ts: float, pole: float | None = None, **options):
         others (they filter by themselves).
     **options
         ``L``, ``order``, ``gains`` (levant); ``q``, ``r``, ``p0`` (kalman); ``moving``,
-        ``target_pole`` (model). An option the estimator does not take is refused.
+        ``target_pole`` (model); ``r``, ``q_e``, ``q_d``, ``moving``, ``p_d0`` (observer). An
+        option the estimator does not take is refused.
 
     Returns
     -------
@@ -518,7 +523,8 @@ def make_estimator(name: str, ts: float, pole: float | None = None, **options):
     """
     name = choice("derivative", name, ESTIMATORS)
     allowed = {"backward-euler": (), "levant": ("L", "order", "gains"),
-               "kalman": ("q", "r", "p0"), "model": ("moving", "target_pole")}[name]
+               "kalman": ("q", "r", "p0"), "model": ("moving", "target_pole"),
+               "observer": ("r", "q_e", "q_d", "moving", "p_d0")}[name]
     for key in options:
         if key not in allowed:
             raise ParameterError(key, options[key], f"is not an option of the '{name}' "
@@ -535,4 +541,10 @@ def make_estimator(name: str, ts: float, pole: float | None = None, **options):
             if key not in options:
                 raise ParameterError(key, None, "is required by the 'kalman' derivative")
         return KalmanCA(ts, **options)
+    if name == "observer":
+        for key in ("r", "q_e"):
+            if key not in options:
+                raise ParameterError(key, None, "is required by the 'observer' derivative")
+        from .observer import JointKalmanObserver
+        return JointKalmanObserver(ts, **options)
     return ModelBasedDerivative(ts, pole, **options)

@@ -39,7 +39,24 @@ scalar of ``L_g phi = c J_s``: 1 for ``phi_v = e``, ``Ka`` for ``phi_a = e + Ka 
   ``alpha > C + beta^2 / 2`` with ``|J_s' q' + de'/dt| <= C`` is necessary; our default
   ``beta = sqrt(alpha)`` leaves ``alpha / 2`` for the perturbation.
 
-The laws keep state (``v`` of H1; none for H2) and need the sampling time ``ts`` of their
+* **Implicit super-twisting** (Brogliato, Polyakov & Efimov 2020, IEEE Trans. Autom. Control
+  65(8):3707-3713), the same H1 on the same ``phi`` discretized by implicit Euler instead of
+  sampled (``ista-vel-*``, ``ista-acc-*``). With ``h = Ts`` and the set-valued
+  ``s in Sgn(phi_{k+1})``, the law chooses the next ``phi`` of the nominal ``phi' = -w``::
+
+      phi_{k+1} = phi_k + h (-k1 |phi_{k+1}|^(1/2) s + v_{k+1}),  v_{k+1} = v_k - h k2 s   (H3)
+
+  solved in closed form per component: ``z = phi_k + h v_k``; if ``|z| <= h^2 k2`` then
+  ``phi_{k+1} = 0`` and ``s = z / (h^2 k2)``; otherwise ``s = sign(z)`` and
+  ``|phi_{k+1}|^(1/2) = (-h k1 + (h^2 k1^2 + 4 (|z| - h^2 k2))^(1/2)) / 2``; the command is
+  ``w_k = (phi_k - phi_{k+1}) / h = k1 |phi_{k+1}|^(1/2) s - v_{k+1}``. The sampled H1
+  chatters at ``O(Ts^2)`` in ``phi`` (its ``sqrt`` has an infinite slope at 0); H3 does not
+  (Brogliato et al. 2020: no numerical chattering). With a constant perturbation ``p`` and
+  exact measurements the sampled loop settles in finite steps, exactly, at ``phi = h p`` (the
+  law predicts the nominal ``phi' = -w``, the perturbation acts over the step; ``-v`` is then
+  the equivalent control ``p``) and the command is constant (tests/test_hosm.py).
+
+The laws keep state (``v`` of H1 and H3; none for H2) and need the sampling time ``ts`` of their
 calls; ``reset()`` clears it. Names and gains: :data:`HOSM_CONTROLLERS`,
 :func:`make_hosm_controller`.
 
@@ -82,13 +99,14 @@ from .inverses import make_inverse
 from .registry import kinematic_table
 from .surfaces import SlidingSurface
 
-__all__ = ["SuperTwistingVS", "QuasiContinuous2VS", "sta_gains", "HOSM_CONTROLLERS",
-           "make_hosm_controller"]
+__all__ = ["SuperTwistingVS", "ImplicitSuperTwistingVS", "QuasiContinuous2VS", "sta_gains",
+           "HOSM_CONTROLLERS", "make_hosm_controller"]
 
 #: Controller names -> (family, order of the command, inverse) of the families 'sta' and
 #: 'qc2', read from :data:`smcvs.control.registry.REGISTRY` (the order is the command's, vel:
 #: q', acc: q'', as in :data:`smcvs.control.laws.CONTROLLERS`).
-HOSM_CONTROLLERS = {n: v for n, v in kinematic_table().items() if v[0] in ("sta", "qc2")}
+HOSM_CONTROLLERS = {n: v for n, v in kinematic_table().items()
+                    if v[0] in ("sta", "ista", "qc2")}
 
 
 def sta_gains(L: float, rule: str = "sufficient") -> tuple[float, float]:
@@ -225,6 +243,100 @@ class SuperTwistingVS(_HOSMBase):
         return u
 
 
+class ImplicitSuperTwistingVS(_HOSMBase):
+    """Implicitly discretized super-twisting law (eq. H3) on ``phi_v`` or ``phi_a``.
+
+    The gains and the structure of :class:`SuperTwistingVS`; the term ``k1 |phi|^(1/2)
+    sign(phi)`` and the integral's sign are evaluated at the next ``phi`` of the nominal
+    ``phi' = -w`` (implicit Euler, Brogliato, Polyakov & Efimov 2020), which removes the
+    sampled law's numerical chattering. Deliberately not a subclass of
+    :class:`SuperTwistingVS`: code that handles the sampled law must not take this one for it.
+
+    Parameters
+    ----------
+    surface : SlidingSurface
+        ``SlidingSurface.velocity()`` or ``SlidingSurface.acceleration(Ka)``.
+    k1, k2 : float
+        Gains (> 0) of eq. H3 (:func:`sta_gains`).
+    ts : float
+        The control period ``h`` (s, > 0) between successive calls of :meth:`command`.
+    inverse : str
+        ``'pinv'``, ``'transpose'`` or a regularised option.
+    **inverse_options
+        Options of that inverse.
+
+    Raises
+    ------
+    smcvs.errors.ParameterError
+        When a gain or ``ts`` is not a finite number > 0, or the surface is the jerk one.
+    """
+
+    def __init__(self, surface: SlidingSurface, k1: float, k2: float, ts: float,
+                 inverse: str = "pinv", **inverse_options):
+        if surface.order not in ("vel", "acc"):
+            raise ParameterError("surface", surface.order, "super-twisting is built on phi_v "
+                                 "(velocity command) or phi_a (acceleration command)")
+        super().__init__(surface, ts, inverse, **inverse_options)
+        self.k1, self.k2 = positive("k1", k1), positive("k2", k2)
+        self.order = surface.order
+        self.v = None
+
+    def reset(self):
+        """Clear the integral term ``v`` (the next command starts from ``v = 0``)."""
+        self.v = None
+
+    def step(self, phi) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. H3 for one sample: ``(w_k, phi_{k+1})``; advances ``v``.
+
+        Parameters
+        ----------
+        phi : ndarray, shape (m,)
+            The sliding variable at this sample.
+
+        Returns
+        -------
+        w : ndarray, shape (m,)
+            ``(phi_k - phi_{k+1}) / h``.
+        phi_next : ndarray, shape (m,)
+            The nominal next ``phi`` the command aims at.
+        """
+        if self.v is None or self.v.shape != phi.shape:
+            self.v = np.zeros_like(phi)
+        h = self.ts
+        z = phi + h * self.v
+        band = h * h * self.k2
+        inside = np.abs(z) <= band
+        s = np.where(inside, z / band, np.sign(z))
+        root = 0.5 * (-h * self.k1 + np.sqrt(h * h * self.k1 ** 2
+                                             + 4.0 * np.maximum(np.abs(z) - band, 0.0)))
+        phi_next = np.where(inside, 0.0, np.sign(z) * root * root)
+        self.v = self.v - h * self.k2 * s
+        return (phi - phi_next) / h, phi_next
+
+    def command(self, m) -> np.ndarray:
+        """Commanded joint velocity (``phi_v``) or acceleration (``phi_a``); advances ``v``.
+
+        Parameters
+        ----------
+        m : smcvs.control.laws.Measurement
+            This step's measurement: ``e``, ``J`` (and ``e_dot`` for ``phi_a``).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The command (rad/s or rad/s^2).
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            When a needed field is missing or ``J`` has the wrong shape.
+        smcvs.errors.SingularityError
+            With ``inverse='pinv'`` when ``J`` loses rank.
+        """
+        w, _ = self.step(self.phi(m))
+        return self._apply(m, w)
+
+
 class QuasiContinuous2VS(_HOSMBase):
     """Quasi-continuous second-order law (eq. H2) on ``phi_v = e`` with an acceleration command.
 
@@ -326,7 +438,7 @@ def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
 
     Returns
     -------
-    SuperTwistingVS or QuasiContinuous2VS
+    SuperTwistingVS, ImplicitSuperTwistingVS or QuasiContinuous2VS
 
     Raises
     ------
@@ -336,10 +448,11 @@ def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
     family, order, inv = HOSM_CONTROLLERS[choice("controller", name, HOSM_CONTROLLERS)]
     inv = inverse or inv
     u_plus = positive("u_plus", u_plus)
-    if family == "sta":
+    if family in ("sta", "ista"):
         k1, k2 = sta_gains(u_plus if L is None else L, rule)
         surface = SlidingSurface.velocity() if order == "vel" else SlidingSurface.acceleration(Ka)
-        return SuperTwistingVS(surface, k1, k2, ts, inv, **inverse_options)
+        law = SuperTwistingVS if family == "sta" else ImplicitSuperTwistingVS
+        return law(surface, k1, k2, ts, inv, **inverse_options)
     a = (u_plus / positive("Ka", Ka)) if alpha is None else positive("alpha", alpha)
     b = math.sqrt(a) if beta is None else positive("beta", beta)
     return QuasiContinuous2VS(a, b, ts, inv, **inverse_options)

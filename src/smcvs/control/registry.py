@@ -9,8 +9,9 @@ Each entry says
 
 * ``family``: ``'smc'`` (Theorem 1, eqs. 21-40), ``'continuous'`` (the classical equivalents,
   eqs. 43-47), ``'smc-torque'`` (eqs. 53, 57), ``'computed-torque'`` (a kinematic SMC through
-  ``tau = M_hat q''_c + n_hat``), or beyond the paper ``'sta'`` (super-twisting, eq. H1) and
-  ``'qc2'`` (quasi-continuous second-order SMC, eq. H2) of :mod:`smcvs.control.hosm`;
+  ``tau = M_hat q''_c + n_hat``), or beyond the paper ``'sta'`` (super-twisting, eq. H1),
+  ``'ista'`` (super-twisting discretized by implicit Euler, eq. H3) and ``'qc2'``
+  (quasi-continuous second-order SMC, eq. H2) of :mod:`smcvs.control.hosm`;
 * ``order``: what the law commands, ``'vel'``, ``'acc'`` or ``'jerk'`` (for the torque laws, the
   order of the kinematic command they stand for: eq. 53 a torque ~ an acceleration, eq. 57 a
   torque rate ~ a jerk);
@@ -37,7 +38,7 @@ __all__ = ["ControllerSpec", "REGISTRY", "FAMILIES", "PAPER_FAMILIES", "ORDERS",
            "names",
            "kinematic_table", "paper_kinematic_table", "torque_table", "controller_table"]
 
-FAMILIES = ("smc", "continuous", "smc-torque", "computed-torque", "sta", "qc2")
+FAMILIES = ("smc", "continuous", "smc-torque", "computed-torque", "sta", "ista", "qc2")
 #: The families of the paper's kinematic laws (Secs. 4-5); ``'sta'`` (super-twisting) and
 #: ``'qc2'`` (quasi-continuous second order) are the higher-order laws beyond the paper.
 PAPER_FAMILIES = ("smc", "continuous")
@@ -53,7 +54,7 @@ class ControllerSpec:
     ----------
     name : str
         The name used everywhere (``smcvs run --controller NAME``), e.g. ``'smc-acc-pinv'``.
-    family : {'smc', 'continuous', 'smc-torque', 'computed-torque', 'sta', 'qc2'}
+    family : {'smc', 'continuous', 'smc-torque', 'computed-torque', 'sta', 'ista', 'qc2'}
     order : {'vel', 'acc', 'jerk'}
         Order of the command (see the module notes).
     level : {'vel', 'acc', 'jerk'}
@@ -117,6 +118,10 @@ _SMC_JERK = "q'''_c = -Kj2^-1 J_s^# sign(e + Kj1 e' + Kj2 e'') u+"
 _STA = "w = k1 |phi|^(1/2) sign(phi) - v, v' = -k2 sign(phi)"
 _STA_VEL = "q'_c = -J_s^# w, " + _STA + ", phi = e"
 _STA_ACC = "q''_c = -Ka^-1 J_s^# w, " + _STA + ", phi = e + Ka e'"
+_ISTA = ("w_k = (phi_k - phi_k+1)/h, phi_k+1 = phi_k + h (-k1 |phi_k+1|^(1/2) s + v_k+1), "
+         "v_k+1 = v_k - h k2 s, s in Sgn(phi_k+1)")
+_ISTA_VEL = "q'_c = -J_s^# w, " + _ISTA + ", phi = e"
+_ISTA_ACC = "q''_c = -Ka^-1 J_s^# w, " + _ISTA + ", phi = e + Ka e'"
 _QC2 = "q''_c = -J_s^# alpha (e' + beta |e|^(1/2) sign(e)) / (|e'| + beta |e|^(1/2))"
 
 #: name -> :class:`ControllerSpec`, in the order the documentation lists them.
@@ -135,6 +140,10 @@ REGISTRY = {s.name: s for s in (
     _kinematic("sta-vel-transpose", "sta", "vel", "vel", "transpose", "H1", _VEL, _STA_VEL),
     _kinematic("sta-acc-pinv", "sta", "acc", "acc", "pinv", "H1", _ACC, _STA_ACC),
     _kinematic("sta-acc-transpose", "sta", "acc", "acc", "transpose", "H1", _ACC, _STA_ACC),
+    _kinematic("ista-vel-pinv", "ista", "vel", "vel", "pinv", "H3", _VEL, _ISTA_VEL),
+    _kinematic("ista-vel-transpose", "ista", "vel", "vel", "transpose", "H3", _VEL, _ISTA_VEL),
+    _kinematic("ista-acc-pinv", "ista", "acc", "acc", "pinv", "H3", _ACC, _ISTA_ACC),
+    _kinematic("ista-acc-transpose", "ista", "acc", "acc", "transpose", "H3", _ACC, _ISTA_ACC),
     _kinematic("qc2-acc-pinv", "qc2", "acc", "vel", "pinv", "H2", _ACC, _QC2),
     _kinematic("qc2-acc-transpose", "qc2", "acc", "vel", "transpose", "H2", _ACC, _QC2),
     ControllerSpec("smc-torque-pinv", "smc-torque", "acc", "acc", "pinv", "torque",

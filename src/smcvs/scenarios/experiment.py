@@ -95,8 +95,19 @@ TASKS = ("pbvs-eye-in-hand", "ibvs-eye-in-hand", "pbvs-eye-to-hand")
 #: Default options of the estimators beyond the paper (pose error in m and rad, sampled at the
 #: vision period): Levant's first-order differentiator with ``L`` = 0.05 (bound of ``|e''|``;
 #: the twin's ``|e''|`` stays below 0.01 outside the target's 0.1 s ramps) and a Kalman filter
-#: with white jerk 1e-5 and a measurement noise of 2 mm / 2 mrad.
-DERIVATIVE_DEFAULTS = {"levant": {"order": 1, "L": 0.05}, "kalman": {"q": 1e-5, "r": 2e-3}}
+#: with white jerk 1e-5 and a measurement noise of 2 mm / 2 mrad; the joint Kalman observer
+#: (:mod:`smcvs.control.observer`) with the PBVS pose noise per component of
+#: :data:`OBSERVER_POSE_NOISE`, model error ``q_e`` = 1e-6 per s and target jerk ``q_d`` = 1e-6.
+DERIVATIVE_DEFAULTS = {"levant": {"order": 1, "L": 0.05}, "kalman": {"q": 1e-5, "r": 2e-3},
+                       "observer": {"q_e": 1e-6, "q_d": 1e-6, "p_d0": 1e-5}}
+#: The observer's ``r`` on the PBVS tasks: the standard deviation of each component of the
+#: measured ``e`` (m, rad) on still frames of the twin at 0.25 px of centroid noise (the
+#: square of 0.17 m at 0.5 m, Fu = 710 px): 3 mm across and 0.4 mm along the optical axis,
+#: 6 mrad of tilt and 0.7 mrad about the axis (measured: ``e_raw - e_true`` of a still
+#: positioning run, 3.1-3.3 / 0.38 mm and 6.1-6.4 / 0.74 mrad); a fixed choice at every noise
+#: level. On the IBVS task one value for the normalized coordinates, 0.25 px / 710 px.
+OBSERVER_POSE_NOISE = (3e-3, 3e-3, 0.4e-3, 6e-3, 6e-3, 0.7e-3)
+OBSERVER_POINT_NOISE = 0.25 / 710.0
 _ZERO6 = (0.0,) * 6
 
 
@@ -346,8 +357,11 @@ class ExperimentScenario:
             Keyword options of :func:`smcvs.control.estimators.make_estimator`.
         """
         out = dict(DERIVATIVE_DEFAULTS.get(self.derivative, {}))
-        if self.derivative == "model":
+        if self.derivative in ("model", "observer"):
             out["moving"] = self.target == "circle"
+        if self.derivative == "observer":
+            out["r"] = OBSERVER_POINT_NOISE if self.task.startswith("ibvs") \
+                else OBSERVER_POSE_NOISE
         out.update(self.derivative_options or {})
         return out
 

@@ -118,7 +118,8 @@ class PBVSServoController:
     derivative : str, optional
         ``'backward-euler'`` (the paper's, default) or an estimator of
         :mod:`smcvs.control.estimators` (``'levant'``, ``'kalman'``: the sample times are
-        their steps; ``'model'``: ``J_s q'`` with the joints of the step), beyond the paper.
+        their steps; ``'model'``: ``J_s q'`` with the joints of the step; ``'observer'``: the
+        joint Kalman observer of :mod:`smcvs.control.observer`), beyond the paper.
     derivative_options : dict, optional
         Options of :func:`smcvs.control.estimators.make_estimator`.
 
@@ -165,12 +166,13 @@ class PBVSServoController:
         self._t_sample = None
         self._derivs = None
 
-    def _derivatives(self, e, t_sample, J=None, qd=None):
+    def _derivatives(self, e, t_sample, J=None, qd=None, q=None):
         """``(e, e', e'')`` of the filtered error, updated once per new sample."""
         if self._derivs is not None and t_sample <= self._t_sample:
             return self._derivs
         if self.estimator is not None:  # beyond the paper: its own time steps
-            kw = {"J": J, "q_dot": qd} if self.derivative == "model" else {}
+            kw = {"J": J, "q_dot": qd} if self.derivative == "model" else \
+                {"J": J, "q": q, "q_dot": qd} if self.derivative == "observer" else {}
             self._t_sample = t_sample
             self._derivs = self.estimator.update(e, t_sample, **kw)
             return self._derivs
@@ -228,7 +230,8 @@ class PBVSServoController:
         feat = FeaturePBVS(self.csMo @ inv(np.asarray(cMo, dtype=float)))
         J = self.task.jacobian(q, feature=feat)
         e, e_dot, e_ddot = self._derivatives(feat.error(), float(t if t_measurement is None
-                                                                   else t_measurement), J, qd)
+                                                                   else t_measurement), J, qd,
+                                             np.asarray(q, dtype=float))
         jdq = (self.task.jdot_qdot(q, qd, inv(feat.csMc) @ self.task.camera_pose(q))
                if self._jdot else None)
         m = Measurement(e=e, J=J, e_dot=e_dot, e_ddot=e_ddot, q_dot=qd, q_ddot=qdd_meas,

@@ -313,6 +313,10 @@ class MultirateLoop(ClosedLoop):
                 ef, ed, edd = self.est_e.update(latest.e, latest.t,
                                                 J=self.jacobian(latest.q, latest.feature),
                                                 q_dot=latest.qd)
+            elif self.derivative == "observer":  # J_s dq between the captures (eq. O1)
+                ef, ed, edd = self.est_e.update(latest.e, latest.t,
+                                                J=self.jacobian(latest.q, latest.feature),
+                                                q=latest.q, q_dot=latest.qd)
             else:
                 ef, ed, edd = self.est_e.update(latest.e, latest.t)
             _, qdf, qddf = self.est_q.update(latest.q)
@@ -553,7 +557,7 @@ def simulate_multirate(controller, task, q0, duration: float, timing: Timing | N
         commanded and true joint positions ``server_q_c``, ``server_q`` (for timing checks).
     derivative : str, optional
         Estimator of ``e'`` (``e''``): ``'backward-euler'`` (Sec. 7.1, the default, the
-        paper's numbers), ``'levant'``, ``'kalman'`` or ``'model'``
+        paper's numbers), ``'levant'``, ``'kalman'``, ``'model'`` or ``'observer'``
         (:mod:`smcvs.control.estimators`).
     derivative_options : dict, optional
         Options of :func:`smcvs.control.estimators.make_estimator`.

@@ -5,16 +5,19 @@
 * on the **Secs. 9-10 tasks** (reference loop, exact measurements: the estimator plays no part
   there), the paper's sign laws ``smc-vel-*``, ``smc-acc-*`` against the higher-order laws of
   :mod:`smcvs.control.hosm` of the same command order (``sta-vel-*``; ``sta-acc-*``,
-  ``qc2-acc-*``), with ``J^+`` and ``J^T`` (:data:`SEC10_PAIRS`): the Sec. 10 tracking task
-  on an ensemble of ``members`` runs (``q(0)`` perturbed at the 1e-9 rad level,
-  :func:`smcvs.study.claims.perturbations`), the Sec. 9 positioning task on the nominal run;
+  ``ista-acc-*`` (implicit super-twisting, eq. H3), ``qc2-acc-*``), with ``J^+`` and ``J^T``
+  (:data:`SEC10_PAIRS`): the Sec. 10 tracking task on an ensemble of ``members`` runs
+  (``q(0)`` perturbed at the 1e-9 rad level, :func:`smcvs.study.claims.perturbations`), the
+  Sec. 9 positioning task on the nominal run;
 * on the **Sec. 11 twin** (``experiment-tracking`` and ``experiment-positioning``,
   :data:`TWIN_SCENARIOS`; the multi-rate loop at the paper's camera and rates, exact dot
   projections plus i.i.d. Gaussian centroid noise of sigma px, the pose by IPPE + LM), the
   acceleration laws of :data:`TWIN_LAWS` (the paper's ``smc-acc-pinv``, ``sta-acc-pinv``,
-  ``qc2-acc-pinv``) x the estimators of :data:`ESTIMATOR_NAMES` (``backward-euler``: the
-  paper's, IIR pole 0.4; ``levant``, ``kalman``, ``model``: :mod:`smcvs.control.estimators`),
-  for sigma in :data:`NOISE_PX`, over ``members`` noise seeds (one run for sigma = 0, which is
+  ``ista-acc-pinv``, ``qc2-acc-pinv``) x the estimators of :data:`ESTIMATOR_NAMES`
+  (``backward-euler``: the paper's, IIR pole 0.4; ``levant``, ``kalman``, ``model``:
+  :mod:`smcvs.control.estimators`; ``observer``: :mod:`smcvs.control.observer`, with the
+  defaults of :data:`smcvs.scenarios.experiment.DERIVATIVE_DEFAULTS`), for sigma in
+  :data:`NOISE_PX`, over ``members`` noise seeds (one run for sigma = 0, which is
   deterministic); on the tracking twin also with the 30 % Jacobian error of Sec. 11.3
   (:data:`JACOBIAN_NOISE`);
 
@@ -71,12 +74,13 @@ TWIN_SCENARIOS = ("experiment-tracking", "experiment-positioning")
 #: Centroid noise levels of the twin (px).
 NOISE_PX = (0.0, 0.1, 0.25, 0.5, 1.0)
 #: The twin's laws: the paper's acceleration SMC and the higher-order laws of the same order.
-TWIN_LAWS = ("smc-acc-pinv", "sta-acc-pinv", "qc2-acc-pinv")
+TWIN_LAWS = ("smc-acc-pinv", "sta-acc-pinv", "ista-acc-pinv", "qc2-acc-pinv")
 #: The estimators compared on the twin.
-ESTIMATOR_NAMES = ("backward-euler", "levant", "kalman", "model")
+ESTIMATOR_NAMES = ("backward-euler", "levant", "kalman", "model", "observer")
 #: (higher-order law, the paper's sign law of the same command order) on the Sec. 10 task.
 SEC10_PAIRS = (("sta-vel-pinv", "smc-vel-pinv"), ("sta-vel-transpose", "smc-vel-transpose"),
                ("sta-acc-pinv", "smc-acc-pinv"), ("sta-acc-transpose", "smc-acc-transpose"),
+               ("ista-acc-pinv", "smc-acc-pinv"), ("ista-acc-transpose", "smc-acc-transpose"),
                ("qc2-acc-pinv", "smc-acc-pinv"), ("qc2-acc-transpose", "smc-acc-transpose"))
 #: Start of the steady window (s) by task; a negative value counts from the run's end.
 STEADY_FROM = {"experiment-tracking": 10.0, "experiment-positioning": -5.0, "sec10": 2.0,
@@ -89,7 +93,7 @@ JACOBIAN_NOISE = (0.25,)
 TV_FACTOR, ACCURACY_FACTOR = 10.0, 1.5
 #: ``--quick``: run lengths (s), noise levels, estimators, the Sec. 10 pairs (J+ only).
 QUICK = {"sec10": 1.5, "twin": 15.0, "noise": (0.0, 0.25),
-         "estimators": ("backward-euler", "model"), "inverses": ("pinv",),
+         "estimators": ("backward-euler", "observer"), "inverses": ("pinv",),
          "twin_scenarios": ("experiment-tracking",)}
 
 

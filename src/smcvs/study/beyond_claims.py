@@ -19,7 +19,8 @@ judged member by member (noise seeds on the twin, ``q(0)`` perturbations on Sec.
 ``beyond-tv-sec10-<law>``, ``beyond-tv-twin-<task>-<law>-<estimator>``
     a higher-order law cuts the command's total variation at least x10 against the paper's
     sign law of the same order, with max ``||e_T||`` within x1.5 (Sec. 10 tracking; the twin
-    at 0.25 px, same seed, same estimator); ``beyond-tv-sec9-<law>`` reports the same numbers
+    at 0.25 px, same seed, same estimator); ``beyond-tv-twin-exact-*`` the same on the twin
+    without noise (exact dots), the part of the row that the image noise does not decide; ``beyond-tv-sec9-<law>`` reports the same numbers
     and the reaching times on the Sec. 9 positioning task (no criterion);
 ``beyond-robust-<law>-<case>``
     under each Sec. 10.3 error the law's max ``||e||`` stays within x3 of its error-free run.
@@ -253,33 +254,33 @@ def beyond_claims(res: dict) -> list:
              Number(f"steady max ||e_T|| {sign}", [b["e_T"]], "mm", 1e3, ".4f")], "", None,
             "reported; nominal run; steady = the last 5 s of the 30 s run; reaching time = "
             "the first time after which ||e|| stays below 1.2 x its steady maximum."))
-    for scen in scens:
-        for law in TWIN_LAWS[1:]:
-            for est in ests:
-                a, b = tw[twin_key(scen, law, est, PAPER_NOISE)], \
-                    tw[twin_key(scen, TWIN_LAWS[0], est, PAPER_NOISE)]
-                tv = [_ratio(y, x) for x, y in zip(a["values"]["tv_per_s"],
-                                                   b["values"]["tv_per_s"])]
-                er = [_ratio(x, y) for x, y in zip(a["values"]["e_T"], b["values"]["e_T"])]
-                good = [sa == sb == "ok" for sa, sb in zip(a["status_each"], b["status_each"])]
-                task = scen.split("-", 1)[1]
-                judged = not (quick and scen == _P)
-                out.append(Claim(
-                    f"beyond-tv-twin-{task}-{law}-{est}",
-                    f"beyond / 11 ({task} twin, {PAPER_NOISE:g} px)",
-                    f"(issue 16) {law} reduces the command's total variation at least "
-                    f"{TV_FACTOR:g}x against {TWIN_LAWS[0]} (same estimator, {est}), at equal or "
-                    f"better accuracy (max e_T within {ACCURACY_FACTOR:g}x)",
-                    [Number(f"TV {TWIN_LAWS[0]} / TV {law}, {est}", tv, fmt=".3g"),
-                     Number(f"steady max ||e_T|| {law} / {TWIN_LAWS[0]}", er, fmt=".3g"),
-                     Number(f"TV {law}", a["values"]["tv_per_s"], "rad/s^2 per s", fmt=".3g"),
-                     Number(f"TV {TWIN_LAWS[0]}", b["values"]["tv_per_s"], "rad/s^2 per s",
-                            fmt=".3g")],
-                    f"each seed: both runs ok, TV ratio >= {TV_FACTOR:g} and e_T ratio <= "
-                    f"{ACCURACY_FACTOR:g} (true error, steady window)",
-                    [g and t >= TV_FACTOR and e <= ACCURACY_FACTOR
-                     for g, t, e in zip(good, tv, er)] if judged else None,
-                    "paired by noise seed." + ens + (qnote if not judged else "")))
+    levels = [(PAPER_NOISE, "")] + ([(0.0, "exact-")] if 0.0 in noise else [])
+    for (sig, tag), scen, law, est in [(lv, sc, la, es) for lv in levels for sc in scens
+                                       for la in TWIN_LAWS[1:] for es in ests]:
+        a, b = tw[twin_key(scen, law, est, sig)], \
+            tw[twin_key(scen, TWIN_LAWS[0], est, sig)]
+        tv = [_ratio(y, x) for x, y in zip(a["values"]["tv_per_s"], b["values"]["tv_per_s"])]
+        er = [_ratio(x, y) for x, y in zip(a["values"]["e_T"], b["values"]["e_T"])]
+        good = [sa == sb == "ok" for sa, sb in zip(a["status_each"], b["status_each"])]
+        task = scen.split("-", 1)[1]
+        judged = not (quick and scen == _P)
+        out.append(Claim(
+            f"beyond-tv-twin-{tag}{task}-{law}-{est}",
+            f"beyond / 11 ({task} twin, {sig:g} px"
+            + (": exact dots, the noise-free part of the row)" if sig == 0 else ")"),
+            f"(issue 16) {law} reduces the command's total variation at least "
+            f"{TV_FACTOR:g}x against {TWIN_LAWS[0]} (same estimator, {est}), at equal or "
+            f"better accuracy (max e_T within {ACCURACY_FACTOR:g}x)",
+            [Number(f"TV {TWIN_LAWS[0]} / TV {law}, {est}", tv, fmt=".3g"),
+             Number(f"steady max ||e_T|| {law} / {TWIN_LAWS[0]}", er, fmt=".3g"),
+             Number(f"TV {law}", a["values"]["tv_per_s"], "rad/s^2 per s", fmt=".3g"),
+             Number(f"TV {TWIN_LAWS[0]}", b["values"]["tv_per_s"], "rad/s^2 per s", fmt=".3g")],
+            f"each seed: both runs ok, TV ratio >= {TV_FACTOR:g} and e_T ratio <= "
+            f"{ACCURACY_FACTOR:g} (true error, steady window)",
+            [g and t >= TV_FACTOR and e <= ACCURACY_FACTOR
+             for g, t, e in zip(good, tv, er)] if judged else None,
+            ("one deterministic run (no noise)." if sig == 0 else
+             "paired by noise seed." + ens) + (qnote if not judged else "")))
     # --- robustness of every new law (Sec. 10.3 errors, x3)
     for r in res["robustness"]:
         out.append(Claim(
