@@ -45,7 +45,8 @@ def register(subparsers):
                    help="adaptive switching gain for an SMC: " + ", ".join(sorted(ADAPTIVE_GAINS)))
     r.add_argument("--derivative", choices=ESTIMATORS, default=None,
                    help="multi-rate scenarios: estimator of e' (default backward-euler, the "
-                   "paper's; levant, kalman, model: beyond the paper); options via --config "
+                   "paper's; levant, kalman, model, observer: beyond the paper); options via "
+                   "--config "
                    "derivative_options")
     r.add_argument("--mass-error", type=float, default=0.0, metavar="M",
                    help="torque laws: the controller's inertia is (1+M) times the true one")
@@ -78,6 +79,16 @@ def command(args) -> int:
     int
         The exit status: 0 ok, 1 a run that did not finish (status other than ok).
     """
+    from ..plots.background import FigureProcess
+    from ..scenarios import EXPERIMENT_NAMES
+    # the run figure is drawn by a forked process that imports Matplotlib while this one
+    # loads the compiled kernels and simulates (plots/background.py); Sec. 11 runs draw their
+    # own figures in-process
+    with FigureProcess(enabled=args.scenario not in EXPERIMENT_NAMES) as figures:
+        return _command(args, figures)
+
+
+def _command(args, figures) -> int:
     from .._io import folder_transaction
     from .._validate import check_recorded_size
     from ..scenarios.experiment import EXPERIMENTS
@@ -120,7 +131,6 @@ def command(args) -> int:
             print(f"\r{args.scenario} {args.controller}: {100 * k / total:5.1f} %", end="",
                   file=sys.stderr, flush=True)
 
-    from ..plots.figures import run_figure
     law = registry.get(args.controller)
     txn = folder_transaction(out, RUN_KIND, name="out")
     with txn as stage:
@@ -139,8 +149,9 @@ def command(args) -> int:
                                   errors=errors, max_memory=args.max_memory)
         if sys.stderr.isatty():
             print(file=sys.stderr)
-        run_figure(result.arrays(), f"{args.scenario}: {args.controller}", stage / "run.png",
-                   "jerk" if law.level == "jerk" else "acc")
+        figures.draw("smcvs.plots.figures", "run_figure", result.arrays(),
+                     f"{args.scenario}: {args.controller}", stage / "run.png",
+                     "jerk" if law.level == "jerk" else "acc")
     print_notes(txn)
     return report(summary, out)
 
