@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from smcvs.control.hosm import QuasiContinuous2VS, SuperTwistingVS
+from smcvs.control.hosm import ImplicitSuperTwistingVS, QuasiContinuous2VS, SuperTwistingVS
 from smcvs.control.inverses import pinv
 from smcvs.control.laws import Measurement
 from smcvs.control.surfaces import SlidingSurface
@@ -71,6 +71,30 @@ def test_super_twisting_kernel_is_the_law_call_by_call(order, inverse):
         np.testing.assert_allclose(u, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
 
 
+@pytest.mark.parametrize("inverse", ["pinv", "transpose"])
+def test_implicit_super_twisting_kernel_is_the_law_call_by_call(inverse):
+    """Eq. H3: ``w`` and ``v`` bit for bit with ``ImplicitSuperTwistingVS.step``, inside the
+    band ``|phi + h v| <= h^2 k2`` (phi_next = 0) and outside."""
+    h = 1e-3
+    law = ImplicitSuperTwistingVS(SlidingSurface.acceleration(0.7), 1.3, 0.45, h, inverse)
+    e, ed = _vectors(80), _vectors(80)
+    e[:40] *= 1e-7          # many samples inside the band (h^2 k2 = 4.5e-7)
+    v, w, u = np.zeros(6), np.zeros(6), np.zeros(6)
+    inside = 0
+    for k in range(80):
+        J = RNG.standard_normal((6, 6)) + 3 * np.eye(6)
+        m = Measurement(e=e[k], J=J, e_dot=ed[k])
+        phi = law.phi(m)
+        inside += int(np.sum(np.abs(phi + h * v) <= h * h * law.k2))
+        ref = law.command(m)
+        H.ista_w(phi, v, law.k1, law.k2, h, h * h * law.k1 ** 2, h * h * law.k2, w)
+        assert np.array_equal(v, law.v)
+        Jinv = pinv(J) if inverse == "pinv" else np.ascontiguousarray(J.T)
+        H.hosm_apply(Jinv, w, 0.7, u)
+        np.testing.assert_allclose(u, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+    assert 20 < inside < 6 * 80 - 20
+
+
 def test_super_twisting_w_is_eq_H1_bit_for_bit():
     phi, v0 = _vectors(1)[0], RNG.standard_normal(6)
     k1, k2, ts = 2.1, 0.7, 1e-3
@@ -118,7 +142,7 @@ from smcvs.sim.model_errors import ModelErrors  # noqa: E402
 from smcvs.study.metrics import summarize  # noqa: E402
 
 LAWS = sorted(HOSM_CONTROLLERS)
-assert len(LAWS) == 6
+assert len(LAWS) == 10
 SIGNALS = ("q", "qd", "qdd", "e", "phi", "command", "camera", "target", "e_dot")
 #: Sec. 10.3 errors (Figs. 10-11 magnitudes) and every error combined (Fig. 12, with J)
 ERRORS = {"ideal": {}, "low-level": {"low-level": 0.2},
@@ -132,6 +156,16 @@ ERRORS = {"ideal": {}, "low-level": {"low-level": 0.2},
 #: the integral v, from sign(phi), is bit for bit the reference's). Bounds: 20x those.
 STA_ATOL = {"q": 5e-11, "e": 5e-11, "camera": 5e-11, "target": 1e-14, "phi": 1e-8, "qd": 1e-7,
             "e_dot": 1e-7, "command": 1e-4, "qdd": 1e-4}
+#: Implicit super-twisting (eq. H3), measured the same way: with J^+ at most q 1.2e-14, e 6e-15,
+#: phi 7.7e-13, q' 2.9e-12, command and q'' 4.8e-9 (bounds: 20x); with J^T the paths part
+#: further under the low-level and the combined errors (q 1.7e-7, e 3.8e-7, phi 1.6e-5, q'
+#: 2.7e-4, e' 5.9e-4, command 2.3e-2; ideal: q 3.9e-14, command 2.8e-8): there the reference
+#: itself moves as much or more (q 1.3e-6, command 0.15) when q(0) moves by 1e-12 rad, and the
+#: bounds are 10x the fast path's largest.
+ISTA_ATOL = {"pinv": {"q": 5e-13, "e": 5e-13, "camera": 5e-13, "target": 1e-14, "phi": 2e-11,
+                      "qd": 1e-10, "e_dot": 1e-10, "command": 1e-7, "qdd": 1e-7},
+             "transpose": {"q": 5e-6, "e": 5e-6, "camera": 5e-6, "target": 1e-14, "phi": 2e-4,
+                           "qd": 5e-3, "e_dot": 1e-2, "command": 0.3, "qdd": 0.3}}
 #: Quasi-continuous: the law is discontinuous at e = e' = 0, where the Sec. 10 run starts and
 #: stays (tracking), so rounding grows by about x10 every 10 samples: 50 samples agree to
 #: 1.3e-7 (every signal, worst over the error cases: command of qc2-acc-pinv), then the paths
@@ -172,12 +206,18 @@ def references():
         return dict(zip(jobs, ex.map(_reference_run, jobs)))
 
 
+def _twisting(law):
+    """Whether the law is a super-twisting one (eq. H1 or H3: it keeps ``v``)."""
+    return law.split("-")[0] in ("sta", "ista")
+
+
 def _compare_short(got, ref, law):
     assert got.status == ref.status == "ok" and np.array_equal(got.t, ref.t)
-    if law.startswith("sta"):
+    if _twisting(law):
+        atol = STA_ATOL if law.startswith("sta") else ISTA_ATOL[law.rsplit("-", 1)[1]]
         for name in SIGNALS:
             err = np.abs(getattr(got, name) - getattr(ref, name)).max()
-            assert err <= STA_ATOL[name], f"{name}: |fast - reference| = {err:.3g}"
+            assert err <= atol[name], f"{name}: |fast - reference| = {err:.3g}"
         return
     for name in SIGNALS:
         err = np.abs(getattr(got, name)[:QC2_WINDOW] - getattr(ref, name)[:QC2_WINDOW]).max()
@@ -201,7 +241,10 @@ def test_short_runs_follow_the_reference(law, references):
             except AssertionError as exc:
                 raise AssertionError(f"errors {errors}, pinv {pinv}: {exc}") from None
             if law.startswith("sta"):   # v is left in the law as the reference leaves it
-                assert np.array_equal(s.controller.v, v_ref), errors
+                assert np.array_equal(s.controller.v, v_ref), errors   # (from sign(phi))
+            elif law.startswith("ista"):  # v of eq. H3 moves with phi / (h k2) in the band
+                tol = 1e3 * ISTA_ATOL[law.rsplit("-", 1)[1]]["phi"]
+                assert np.abs(s.controller.v - v_ref).max() <= tol, errors
 
 
 def _swap(a, b):
@@ -226,9 +269,29 @@ def _scale(name, f):
     ("qc2-acc-pinv", _scale("beta", 1.001))])
 def test_a_wrongly_wired_law_is_caught(law, mutate, references):
     """The criterion catches a law given the wrong gains (k1 and k2 swapped, 0.1 % off, the
-    wrong period of v): the fast path reads them from the law object it is given."""
+    wrong period of v): the fast path reads them from the law object it is given. (The
+    implicit law's k1 acts only outside its band |phi + h v| <= h^2 k2, where this run never
+    goes: a 0.1 % k1 leaves it unchanged; the call-by-call test covers k1 outside the band.)"""
     ref = references[(law, "ideal", SHORT)][0]
     s = _setup(_sc(), law, "ideal")
+    mutate(s.controller)
+    with pytest.raises(AssertionError):
+        _compare_short(fast.simulate_fast(s), ref, law)
+
+
+@pytest.mark.parametrize("law,mutate", [
+    ("ista-acc-pinv", _scale("k1", 1.001)), ("ista-acc-pinv", _scale("k2", 1.001)),
+    ("ista-vel-pinv", _swap("k1", "k2")), ("ista-vel-transpose", _scale("k1", 1.001))])
+def test_a_wrongly_wired_implicit_law_is_caught(law, mutate):
+    """On the Sec. 10 tracking task the implicit law (eq. H3) stays inside its band
+    ``|phi + h v| <= h^2 k2``, where it is ``w = phi / h`` whatever the gains: its gains are
+    checked on the positioning task (Sec. 9), which starts far outside it. The unmutated law
+    agrees there within the tracking tolerances."""
+    sc = scenario_from_dict(get_scenario("positioning"), {"duration": SHORT * 1e-3})
+    r = _setup(sc, law, "ideal")
+    ref = simulate(r.controller, r.oracle, r.plant, sc.ts, sc.duration, belief=r.belief)
+    _compare_short(fast.simulate_fast(_setup(sc, law, "ideal")), ref, law)
+    s = _setup(sc, law, "ideal")
     mutate(s.controller)
     with pytest.raises(AssertionError):
         _compare_short(fast.simulate_fast(s), ref, law)
@@ -279,10 +342,14 @@ def test_beyond_paper_jobs_run_on_the_fast_path(law):
 METRICS = ("max_error_norm", "max_translation_error", "max_rotation_error",
            "max_abs_translation_component", "final_error_norm", "phi_band", "path_deviation",
            "max_joint_speed")
-#: Super-twisting, full 15 s runs: relative |fast - reference| of every summary metric, measured
-#: at most 8.4e-5 (ideal; 1.6e-4 under the low-level error of Sec. 10.3, 2.2e-7 under the
-#: camera error); the reference itself moves by up to 7e-2 when q(0) moves by 1e-15 rad.
+#: Super-twisting (H1 and H3), full 15 s runs: relative |fast - reference| of every summary
+#: metric, measured at most 8.4e-5 (ideal; 1.6e-4 under the low-level error of Sec. 10.3,
+#: 2.2e-7 under the camera error; H3: 1.2e-4, 1.4e-5); the reference itself moves by up to 7e-2
+#: (H1) when q(0) moves by 1e-15 rad.
 STA_SUMMARY_RTOL = 1e-3
+#: |fast - reference| of the implicit law's final v after a full ideal run (measured 2.2e-13
+#: .. 8.1e-10, |v| up to 0.79)
+ISTA_V_ATOL = 1e-6
 #: Quasi-continuous, full runs: chaotic at e = e' = 0 (the reference itself, q(0) moved by
 #: 1e-15 rad, moves its final error by 38 %, its max error by 2-100 %): the fast path's max error,
 #: steady band (phi_band) and final error within a factor 2 of the reference's (measured: at
@@ -302,7 +369,7 @@ def _check_summary(law, got, ref):
     for k in ("joint_limits_respected", "joint_speed_limits_respected"):
         assert got[k] == ref[k], k
     assert abs(got["initial_error_norm"] - ref["initial_error_norm"]) <= 1e-12
-    if law.startswith("sta"):
+    if _twisting(law):
         for k in METRICS:
             assert got[k] == pytest.approx(ref[k], rel=STA_SUMMARY_RTOL, abs=1e-12), \
                 (k, got[k], ref[k])
@@ -318,6 +385,8 @@ def test_full_runs_give_the_reference_summaries(law, references):
     _check_summary(law, got, summary)
     if law.startswith("sta"):   # sign(phi) agrees all along: v is still the reference's
         assert np.abs(s.controller.v - v_ref).max() <= 1e-12
+    elif law.startswith("ista"):
+        assert np.abs(s.controller.v - v_ref).max() <= ISTA_V_ATOL
 
 
 @pytest.mark.slow
@@ -333,7 +402,7 @@ def test_full_runs_under_sec_10_3_errors(law, errors):
     (q(0) and two 1e-15 rad moves), widened by x2.
     """
     got, _ = _full_fast(law, errors)
-    if law.startswith("sta"):
+    if _twisting(law):
         _check_summary(law, got, _reference_run((law, errors, 0))[2])
         return
     with ProcessPoolExecutor(max_workers=2) as ex:

@@ -18,15 +18,17 @@ F_TS, F_UPLUS, F_K1, F_K2, F_LG, F_RCOND, F_HT, F_HJ, F_MINSIG, F_TWO = range(10
 #: ... and the adaptive gain's (smcvs.sim._fast_adaptive): K_bar, c of eps = c u+ Ts, a fixed
 #: eps (NaN: none), u_min, u_max, mu (Plestan's floor), the gain's value at the start
 F_RATE, F_BANDF, F_EPS, F_UMIN, F_UMAX, F_MU, F_U0 = range(10, 17)
-#: ... and the higher-order laws' (smcvs.sim._fast_hosm): k1, k2 of eq. H1 (alpha, beta of
-#: eq. H2), the law's own period ts (of v' = -k2 sign(phi)), the STA's v at the start (6)
+#: ... and the higher-order laws' (smcvs.sim._fast_hosm): k1, k2 of eqs. H1, H3 (alpha, beta
+#: of eq. H2), the law's own period ts (of v' = -k2 sign(phi)), the STA's v at the start (6
+#: slots), and eq. H3's ``h^2 k1^2`` and ``h^2 k2`` (as Python rounds them)
 F_HG1, F_HG2, F_HTS, F_V0 = range(17, 21)
-N_FP = 26
+F_HK1SQ, F_HBAND = 26, 27
+N_FP = 28
 #: DH, shape (2, 6, 5): [true robot, controller's robot] x joint x [d, a, offset, cos, sin alpha]
 DH_TRUE, DH_MODEL = 0, 1
 
 VEL, ACC, JERK = 0, 1, 2
-SMC, CONTINUOUS, STA, QC2 = 0, 1, 2, 3
+SMC, CONTINUOUS, STA, QC2, ISTA = 0, 1, 2, 3, 4
 PINV, TRANSPOSE = 0, 1
 STATIC, ELLIPSOIDAL = 0, 1
 ADAPT_NONE, ADAPT_PLESTAN, ADAPT_HUANG = 0, 1, 2
@@ -56,7 +58,7 @@ V_Q, V_QD, V_QDD, V_S, V_SP, V_SM, V_EDOT, V_EDDOT, V_DEDT, V_DDEDT, V_JDQ, V_QH
 N_V = 39
 # V_CHECK holds the singularity-check state: [valid, sigma_lo, sigma_hi, exact SVDs, 0, 0]
 # V_ADAPT the adaptive gain's: [u+ of the next step, u+ used, sigma, eps, 0, 0]
-# V_STA the super-twisting integral v (eq. H1), V_W the higher-order law's w (eqs. H1, H2),
+# V_STA the super-twisting integral v (eqs. H1, H3), V_W the higher-order law's w (eqs. H1, H2),
 # V_HCALLS [number of calls of the higher-order law, 0, 0, 0, 0, 0]
 
 # --- record columns (one row per sample t_k)

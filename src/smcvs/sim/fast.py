@@ -12,9 +12,10 @@ workspace; nothing is allocated per step.
 
 What the fast path covers: every kinematic controller of :data:`smcvs.control.laws.CONTROLLERS`:
 the paper's eight (``SlidingModeVS`` with ``pinv`` or ``transpose``, ``ContinuousVS`` with
-``pinv``, target motion ``given`` or ``estimate``) and the six higher-order sliding-mode laws of
-:mod:`smcvs.control.hosm` (``SuperTwistingVS`` on ``phi_v`` or ``phi_a``, eq. H1, and
-``QuasiContinuous2VS``, eq. H2, with ``pinv`` or ``transpose``; ``smcvs.sim._fast_hosm``: the
+``pinv``, target motion ``given`` or ``estimate``) and the higher-order sliding-mode laws of
+:mod:`smcvs.control.hosm` (``SuperTwistingVS`` on ``phi_v`` or ``phi_a``, eq. H1, its implicit
+discretization ``ImplicitSuperTwistingVS``, eq. H3, and ``QuasiContinuous2VS``, eq. H2, with
+``pinv`` or ``transpose``; ``smcvs.sim._fast_hosm``: the
 gains, ``c``, the law's period and the super-twisting ``v`` are read from the law object, and
 ``v`` is left in it as the reference loop leaves it), 6-joint revolute :class:`~smcvs.robot.dh.DHRobot` arms, the PBVS task
 with :class:`~smcvs.sim.targets.StaticTarget` or :class:`~smcvs.sim.targets.EllipsoidalTarget`,
@@ -165,8 +166,8 @@ def _adaptive_params(gain, ip: np.ndarray, fp: np.ndarray) -> None:
 
 
 def _hosm_params(ctrl, ip: np.ndarray, fp: np.ndarray) -> None:
-    """Write a higher-order law's family, inverse, gains (``k1, k2`` of eq. H1 or ``alpha,
-    beta`` of eq. H2), ``c`` (the surface's ``lg_scale``), its own period and the STA's
+    """Write a higher-order law's family, inverse, gains (``k1, k2`` of eqs. H1, H3 or
+    ``alpha, beta`` of eq. H2), ``c`` (the surface's ``lg_scale``), its own period and the STA's
     ``v`` at the start (0 when the law has none yet of 6 components, as its first call) into
     ``ip``/``fp``.
 
@@ -175,29 +176,31 @@ def _hosm_params(ctrl, ip: np.ndarray, fp: np.ndarray) -> None:
     Unsupported
         For an inverse other than ``pinv`` and ``transpose``.
     """
-    from ..control.hosm import SuperTwistingVS
+    from ..control.hosm import ImplicitSuperTwistingVS, SuperTwistingVS
 
     kind = ctrl.inverse_option.kind
     if kind not in ("pinv", "transpose"):
         raise Unsupported(f"inverse {kind!r} (the fast path has pinv and transpose)")
-    sta = type(ctrl) is SuperTwistingVS
-    ip[K.I_FAMILY] = K.STA if sta else K.QC2
+    sta = type(ctrl) in (SuperTwistingVS, ImplicitSuperTwistingVS)
+    ip[K.I_FAMILY] = (K.STA if type(ctrl) is SuperTwistingVS else K.ISTA) if sta else K.QC2
     ip[K.I_INVERSE] = K.PINV if kind == "pinv" else K.TRANSPOSE
     fp[K.F_LG] = ctrl.surface.lg_scale
     fp[K.F_HG1], fp[K.F_HG2] = (ctrl.k1, ctrl.k2) if sta else (ctrl.alpha, ctrl.beta)
-    fp[K.F_HTS] = ctrl.ts
+    fp[K.F_HTS] = h = ctrl.ts
+    if sta:  # eq. H3's constants, rounded as ImplicitSuperTwistingVS.step's Python floats
+        fp[K.F_HK1SQ], fp[K.F_HBAND] = h * h * ctrl.k1 ** 2, h * h * ctrl.k2
     v = getattr(ctrl, "v", None)
     if sta and v is not None and np.shape(v) == (6,):
         fp[K.F_V0:K.F_V0 + 6] = v
 
 
 def record_hosm(ctrl, out: np.ndarray) -> None:
-    """Leave a super-twisting law as the reference loop would: ``v`` the kernel's final
-    integral (``out[93:99]``) once the law was called (``out[99] > 0``), else untouched.
-    Nothing for other laws."""
-    from ..control.hosm import SuperTwistingVS
+    """Leave a super-twisting law (eq. H1 or H3) as the reference loop would: ``v`` the
+    kernel's final integral (``out[93:99]``) once the law was called (``out[99] > 0``), else
+    untouched. Nothing for other laws."""
+    from ..control.hosm import ImplicitSuperTwistingVS, SuperTwistingVS
 
-    if type(ctrl) is SuperTwistingVS and out[99] > 0:
+    if type(ctrl) in (SuperTwistingVS, ImplicitSuperTwistingVS) and out[99] > 0:
         ctrl.v = out[93:99].copy()
 
 
@@ -265,7 +268,7 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
     ParameterError
         If ``ts`` is not > 0 or ``pinv`` is not one of the three names.
     """
-    from ..control.hosm import QuasiContinuous2VS, SuperTwistingVS
+    from ..control.hosm import ImplicitSuperTwistingVS, QuasiContinuous2VS, SuperTwistingVS
     from ..control.laws import ContinuousVS, SlidingModeVS
     from ..robot.dh import DHRobot
     from ..vision.pbvs import PBVSTask
@@ -297,7 +300,7 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
         ip[K.I_INVERSE] = K.PINV
         ip[K.I_ESTIMATE] = int(ctrl.target_motion == "estimate")
         fp[K.F_LG] = 1.0
-    elif type(ctrl) in (SuperTwistingVS, QuasiContinuous2VS):
+    elif type(ctrl) in (SuperTwistingVS, ImplicitSuperTwistingVS, QuasiContinuous2VS):
         _hosm_params(ctrl, ip, fp)
     else:
         raise Unsupported(f"controller of type {type(ctrl).__name__}")
