@@ -402,12 +402,14 @@ def item4_row(R):
     path (the paper's eight and the higher-order laws of eqs. H1-H2), beside the NumPy loop."""
     steps = {(r["scenario"], r["controller"]): r["us_per_step"] for r in R["step_cost"]}
     worst = max(steps.items(), key=lambda kv: kv[1])
-    over = sorted(f"{c} ({n}) {v:.2f}" for (n, c), v in steps.items() if v > 1.0)
+    best = min(steps.items(), key=lambda kv: kv[1])
+    over = sum(v > 1.0 for v in steps.values())
     base = R["baselines"]["numpy_step_us"]
     return {"claim": "<= 1 us per control step for every controller on the fast path (issue 17 "
                      "item 4; both tasks)",
-            "measured": f"worst {worst[1]:.2f} us ({worst[0][1]}, {worst[0][0]}); above 1 us: "
-                        f"{', '.join(over) or 'none'}; the NumPy loop {base:.0f} us",
+            "measured": f"worst {worst[1]:.2f} us ({worst[0][1]}, {worst[0][0]}), best "
+                        f"{best[1]:.2f} us ({best[0][1]}, {best[0][0]}); {over} of "
+                        f"{len(steps)} above 1 us; the NumPy loop {base:.0f} us",
             "holds": worst[1] <= 1.0}
 
 
