@@ -75,7 +75,7 @@ def _timed(f, repeats):
 # --------------------------------------------------------------------------------------------
 # 1. cost of a step and of the law
 # --------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=False)  # it links K.control etc.: a cached copy would go stale with them
 def _law_loop(ip, fp, DH, mats, cve, vecs, jepp, n):
     """The control law alone (``K.control``: phi, inverse, command) ``n`` times at the initial
     sample (its ``e`` nudged by 1e-18 each time so that nothing is hoisted)."""
@@ -90,7 +90,7 @@ def _law_loop(ip, fp, DH, mats, cve, vecs, jepp, n):
     return acc
 
 
-@njit(cache=True)
+@njit(cache=False)  # it links K.control etc.: a cached copy would go stale with them
 def _jacobian_loop(ip, fp, DH, mats, cve, vecs, jepp, n, task):
     """``eJe`` (FK + geometric Jacobian), or with ``task`` the PBVS task Jacobian ``J_s``
     (FK, feature, ``L_s``, eq. 3), ``n`` times at joints nudged by 1e-12."""

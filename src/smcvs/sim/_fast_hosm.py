@@ -214,7 +214,7 @@ def hosm_apply(Jinv, w, lg_scale, u):
         u[i] = coef * acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined into control: no call (and no refcounts)
 def hosm_control(ip, fp, M6, V):
     """The higher-order law's command ``V_U`` from ``V_PHI`` (``phi_v``/``phi_a``, written by
     the caller), ``V_S`` (``e``), ``V_EDOT`` and the believed ``M6_JB``; False when the
