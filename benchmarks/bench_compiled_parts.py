@@ -1,16 +1,16 @@
 """Compiled vs Python reference for the torque-level (Sec. 7.4), adaptive-gain (Sec. 7.3) and
-higher-order sliding-mode (eqs. H1-H2, the beyond part) runs of the reproduction (issue 17
+higher-order sliding-mode (eqs. H1-H3, the beyond part) runs of the reproduction (issue 17
 item 1), all measured in this one run.
 
 For every case of ``smcvs.study.torque.CASES``, of ``smcvs.study.adaptive._cases()`` and every
-law of ``smcvs.control.hosm.HOSM_CONTROLLERS`` (``smcvs.study.runner.run(..., engine=...)``, what
-the beyond study's ``_paper_job`` calls) one tracking run of ``--duration`` seconds (Ts = 1 ms) is timed ``--repeats`` times with each engine
-(``run_torque(..., engine=...)``, ``run_adaptive(..., engine=...)``: setup, loop and summary,
-what the study calls); the table gives the medians (wall and thread CPU time), the per-step cost
-and the ratio reference / compiled, and the script projects the parts of the full reproduction
-(8 members x 15 s runs; the higher-order laws: 8 Sec. 10 members and 6 Sec. 10.3 robustness
-cases of 15 s each) from the compiled medians. The compiled kernels are loaded (or compiled
-once) before any timing.
+law of ``smcvs.control.hosm.HOSM_CONTROLLERS`` (``smcvs.study.runner.run(..., engine=...)``,
+what the beyond study's ``_paper_job`` calls) one tracking run of ``--duration`` seconds (Ts = 1
+ms) is timed ``--repeats`` times with each engine (``run_torque(..., engine=...)``,
+``run_adaptive(..., engine=...)``: setup, loop and summary, what the study calls); the table
+gives the medians (wall and thread CPU time), the per-step cost and the ratio reference /
+compiled, and the script projects the parts of the full reproduction (8 members x 15 s runs; the
+higher-order laws: 8 Sec. 10 members and 6 Sec. 10.3 robustness cases of 15 s each) from the
+compiled medians. The compiled kernels are loaded (or compiled once) before any timing.
 
 Usage::
 

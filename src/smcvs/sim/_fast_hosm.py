@@ -222,7 +222,8 @@ def hosm_control(ip, fp, M6, V):
     reference's order).
 
     Super-twisting (eq. H1) or its implicit discretization (eq. H3) on ``V_PHI`` with the
-    state ``V_STA``; quasi-continuous (eq. H2) on ``e``, ``e'``; ``u = -(1/c) J_s^# w`` with ``c = fp[F_LG]``.
+    state ``V_STA``; quasi-continuous (eq. H2) on ``e``, ``e'``; ``u = -(1/c) J_s^# w`` with
+    ``c = fp[F_LG]``.
     """
     V[V_HCALLS, 0] += 1.0  # the reference sets v = 0 on its first call, even if J^+ raises
     transpose = ip[I_INVERSE] == TRANSPOSE

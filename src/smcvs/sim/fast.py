@@ -15,17 +15,18 @@ the paper's eight (``SlidingModeVS`` with ``pinv`` or ``transpose``, ``Continuou
 ``pinv``, target motion ``given`` or ``estimate``) and the higher-order sliding-mode laws of
 :mod:`smcvs.control.hosm` (``SuperTwistingVS`` on ``phi_v`` or ``phi_a``, eq. H1, its implicit
 discretization ``ImplicitSuperTwistingVS``, eq. H3, and ``QuasiContinuous2VS``, eq. H2, with
-``pinv`` or ``transpose``; ``smcvs.sim._fast_hosm``: the
-gains, ``c``, the law's period and the super-twisting ``v`` are read from the law object, and
-``v`` is left in it as the reference loop leaves it), 6-joint revolute :class:`~smcvs.robot.dh.DHRobot` arms, the PBVS task
-with :class:`~smcvs.sim.targets.StaticTarget` or :class:`~smcvs.sim.targets.EllipsoidalTarget`,
-:class:`~smcvs.sim.loop.IdealBelief` or :class:`~smcvs.sim.model_errors.ModelBelief` (every error of
-Sec. 10.3) and the plant's low-level hook of :meth:`~smcvs.sim.model_errors.ModelErrors.lowlevel`.
-An adaptive ``u+`` (:class:`~smcvs.control.adaptive.PlestanGain`,
-:class:`~smcvs.control.adaptive.HuangGain`, ``smcvs.sim._fast_adaptive``) runs compiled too,
-and the gain object is left as the reference loop leaves it (its history and state).
-Anything else (another inverse, a user gain schedule, a user controller, target or belief)
-raises :class:`Unsupported`; :func:`supported` says why, and callers fall back to the reference loop.
+``pinv`` or ``transpose``; ``smcvs.sim._fast_hosm``: the gains, ``c``, the law's period and the
+super-twisting ``v`` are read from the law object, and ``v`` is left in it as the reference loop
+leaves it), 6-joint revolute :class:`~smcvs.robot.dh.DHRobot` arms, the PBVS task with
+:class:`~smcvs.sim.targets.StaticTarget` or :class:`~smcvs.sim.targets.EllipsoidalTarget`,
+:class:`~smcvs.sim.loop.IdealBelief` or :class:`~smcvs.sim.model_errors.ModelBelief` (every error
+of Sec. 10.3) and the plant's low-level hook of
+:meth:`~smcvs.sim.model_errors.ModelErrors.lowlevel`. An adaptive ``u+``
+(:class:`~smcvs.control.adaptive.PlestanGain`, :class:`~smcvs.control.adaptive.HuangGain`,
+``smcvs.sim._fast_adaptive``) runs compiled too, and the gain object is left as the reference loop
+leaves it (its history and state). Anything else (another inverse, a user gain schedule, a user
+controller, target or belief) raises :class:`Unsupported`; :func:`supported` says why, and callers
+fall back to the reference loop.
 The exact-vision multi-rate runs of the camera tasks (IBVS points, eye-to-hand PBVS) have their
 own compiled path, :mod:`smcvs.sim.fast_multirate`.
 
