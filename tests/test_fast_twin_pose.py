@@ -1,0 +1,131 @@
+"""The compiled pose of the noisy twin (``smcvs.sim._fast_pose``) against OpenCV's path
+(:func:`smcvs.vision.pose.estimate_pose`, the reference), on random noisy views at the twin's
+geometry (the Sec. 11 camera, the 0.17 m square at about 0.5 m, 0.1-2 px of centroid noise).
+
+* The closed form (IPPE, ``refine=False``): the same pose to 1e-10 m / rad and so the same choice
+  of the two IPPE solutions (a wrong choice would differ by the whole ambiguity, 1e-2 rad and
+  more), with the guess of the twin (the true pose) and with a guess 0.05 rad away.
+* The refined pose (LM): OpenCV 5's ``LevMarq`` uses a geodesic acceleration whose finite
+  difference divides rounding errors by ``hGeo^2 = 1e-8``: the reference itself moves by
+  4e-8 (median) and 3e-7 (max) when its image points move by 1e-13 px (measured with a NumPy
+  copy of its loop). The compiled LM follows the same schedule; it agrees with OpenCV to that
+  level: median below 1e-7, max below 2e-6 m / 2e-5 rad -- four orders below the pose noise
+  itself (5e-3 rad at 0.25 px).
+* The error cases: a degenerate quadrilateral (coincident or collinear dots) is the
+  reference's ``'degenerate'`` rejection; views where IPPE-square gives no usable pose (behind
+  the camera) ask for the reference's fallbacks (``POSE_FALLBACK``).
+"""
+
+import numpy as np
+import pytest
+
+from smcvs.scenarios.experiment import build_experiment, experiment_from_dict, get_experiment
+from smcvs.sim import _fast_pose as FP
+from smcvs.spatial import thetau_to_rotation, transform
+from smcvs.vision.pose import IPPE_ORDER, PoseEstimationError, estimate_pose, pose_error
+
+
+@pytest.fixture(scope="module")
+def geometry():
+    sc = experiment_from_dict(get_experiment("experiment-tracking"), {"vision": "exact"})
+    st = build_experiment(sc, "smc-acc-pinv")
+    cam, mk = st.vision.camera, st.vision.markers
+    obj = np.ascontiguousarray(mk.points[list(IPPE_ORDER)])
+    half = 0.5 * float(np.hypot(*(obj[1, :2] - obj[0, :2])))
+    camv = np.array([cam.px, cam.py, cam.u0, cam.v0])
+    return cam, mk, obj, half, camv, st.task.cMo(st.q0, 0.0)
+
+
+def _views(geometry, n, seed=1):
+    cam, mk, obj, half, camv, cMo0 = geometry
+    rng = np.random.default_rng(seed)
+    for k in range(n):
+        cMo = transform(thetau_to_rotation(rng.normal(0, 0.15, 3)) @ cMo0[:3, :3],
+                        cMo0[:3, 3] + rng.normal(0, 0.05, 3))
+        cP = mk.points @ cMo[:3, :3].T + cMo[:3, 3]
+        uv = np.column_stack((cam.u0 + cam.px * cP[:, 0] / cP[:, 2],
+                              cam.v0 + cam.py * cP[:, 1] / cP[:, 2]))
+        uv = uv + (0.1, 0.25, 0.5, 1.0, 2.0)[k % 5] * rng.standard_normal((4, 2))
+        guess = cMo if k % 2 else transform(
+            thetau_to_rotation(rng.normal(0, 0.05, 3)) @ cMo[:3, :3], cMo[:3, 3])
+        yield uv, guess
+
+
+def _compiled(geometry, uv, guess, refine=True):
+    _, _, obj, half, camv, _ = geometry
+    out = np.empty((4, 4))
+    status = FP.estimate_square(np.ascontiguousarray(uv), obj, camv, half, guess, refine, out)
+    return status, out
+
+
+def test_closed_form_is_opencv_ippe_and_the_same_choice(geometry):
+    cam, mk = geometry[:2]
+    worst = 0.0
+    for uv, guess in _views(geometry, 1000):
+        ref = estimate_pose(uv, cam, mk, guess=guess, refine=False, centroid_correction=False)
+        status, out = _compiled(geometry, uv, guess, refine=False)
+        assert status == FP.POSE_OK
+        worst = max(worst, *pose_error(out, ref))
+    assert worst < 1e-10
+
+
+def test_refined_pose_agrees_with_opencv_to_its_own_reproducibility(geometry):
+    cam, mk = geometry[:2]
+    dt, dr = [], []
+    for uv, guess in _views(geometry, 1500, seed=2):
+        ref = estimate_pose(uv, cam, mk, guess=guess, centroid_correction=False)
+        status, out = _compiled(geometry, uv, guess)
+        assert status == FP.POSE_OK
+        e = pose_error(out, ref)
+        dt.append(e[0])
+        dr.append(e[1])
+    assert np.median(dt) < 1e-7 and np.median(dr) < 1e-6
+    assert max(dt) < 2e-6 and max(dr) < 2e-5
+
+
+def test_lm_reaches_the_refined_minimum_from_the_closed_form(geometry):
+    """The LM lowers the reprojection error, as the reference's acceptance test asks."""
+    _, _, obj, half, camv, _ = geometry
+    for uv, guess in _views(geometry, 200, seed=3):
+        _, closed = _compiled(geometry, uv, guess, refine=False)
+        _, refined = _compiled(geometry, uv, guess)
+        img = np.ascontiguousarray(uv[list(IPPE_ORDER)])
+        p = lambda M: np.concatenate((FP_rvec(M), M[:3, 3]))
+        assert FP.rms_px(obj, img, camv, p(refined)) <= FP.rms_px(obj, img, camv, p(closed))
+
+
+def FP_rvec(M):
+    v = np.empty(3)
+    FP.rot2vec(np.ascontiguousarray(M[:3, :3]), v)
+    return v
+
+
+@pytest.mark.parametrize("case", ["coincident", "collinear"])
+def test_degenerate_views_are_the_references_degenerate_rejection(geometry, case):
+    cam, mk, *_ , cMo0 = geometry
+    if case == "coincident":
+        uv = np.full((4, 2), 300.0)
+    else:
+        uv = np.column_stack((np.linspace(200, 400, 4), np.linspace(100, 300, 4)))
+    with pytest.raises(PoseEstimationError) as err:
+        estimate_pose(uv, cam, mk, guess=cMo0, centroid_correction=False)
+    assert err.value.reason == "degenerate"
+    assert _compiled(geometry, uv, cMo0)[0] == FP.POSE_DEGENERATE
+
+
+def test_no_usable_ippe_pose_asks_for_the_references_fallbacks(geometry):
+    """A target behind the camera (its image through the optical centre): IPPE-square's poses
+    are behind, the reference goes on to IPPE and SQPnP; the compiled pose says so."""
+    cam, mk, *_, cMo0 = geometry
+    cMo = cMo0.copy()
+    cMo[:3, 3] *= -1.0
+    cMo[:3, :3] = np.diag([1.0, -1.0, -1.0]) @ cMo0[:3, :3]
+    cP = mk.points @ cMo[:3, :3].T + cMo[:3, 3]
+    uv = np.column_stack((cam.u0 + cam.px * cP[:, 0] / cP[:, 2],
+                          cam.v0 + cam.py * cP[:, 1] / cP[:, 2]))
+    status, out = _compiled(geometry, uv, cMo0)
+    if status == FP.POSE_OK:  # a usable pose: then it is the reference's
+        ref = estimate_pose(uv, cam, mk, guess=cMo0, centroid_correction=False)
+        assert max(pose_error(out, ref)) < 1e-5
+    else:
+        assert status == FP.POSE_FALLBACK
