@@ -8,8 +8,10 @@ true error, per-component steady errors, pose-estimation noise, timing). With ``
 ``summary.json``, ``signals.npz`` (the :class:`~smcvs.sim.loop.SimResult` arrays plus the twin's
 extra arrays) and the run's figures.
 The exact-vision 1 kHz runs (IBVS, eye-to-hand) run on the compiled path of
-:mod:`smcvs.sim.fast_multirate` (``engine='fast'``, the default); the summary's ``engine`` says
-which loop ran, and ``engine_note`` why the compiled one did not.
+:mod:`smcvs.sim.fast_multirate` (``engine='fast'``, the default), the eye-in-hand PBVS twin with
+exact dots and centroid noise (the ``beyond`` study's runs) on that of
+:mod:`smcvs.sim.fast_twin`; the summary's ``engine`` says which loop ran, and ``engine_note``
+why the compiled one did not.
 
 ``reproduce_experiments(out, quick=False)`` runs positioning and tracking x {smc-acc-pinv,
 continuous-vel} x {no error, jacobian=0.3}, the continuous law also with the feed-forward of the
@@ -40,6 +42,7 @@ from ..robot import KukaKR6R900
 from ..scenarios.experiment import build_experiment, experiment_from_dict, get_experiment
 from ..sim.model_errors import ModelErrors
 from ..sim.fast_multirate import multirate_supported, simulate_multirate_fast
+from ..sim.fast_twin import simulate_twin_fast, twin_supported
 from ..sim.multirate import simulate_multirate
 from .claims import jsonable
 from .metrics import summarize
@@ -183,8 +186,9 @@ def run_experiment(name: str, controller: str, errors=None, overrides: dict | No
         commands; ``paths.png``: image-plane and camera paths); default True.
     engine : {'fast', 'reference'}
         ``'fast'`` (default): the compiled path of :mod:`smcvs.sim.fast_multirate` when it
-        covers the run (the exact-vision 1 kHz runs), else the reference loop with the reason
-        in the summary's ``engine_note``; ``'reference'``:
+        covers the run (the exact-vision 1 kHz runs), else that of :mod:`smcvs.sim.fast_twin`
+        (exact dots with centroid noise), else the reference loop with the reasons in the
+        summary's ``engine_note``; ``'reference'``:
         :func:`smcvs.sim.multirate.simulate_multirate` always. The summary's ``engine`` says
         which ran.
 
@@ -212,8 +216,15 @@ def run_experiment(name: str, controller: str, errors=None, overrides: dict | No
             setup.errors, sc.filter_pole)
     kw = dict(qd0=setup.qd0, derivative=sc.derivative, derivative_options=sc.derivative_kwargs())
     ok, note = multirate_supported(*args, **kw) if engine == "fast" else (False, None)
+    twin = False
+    if not ok and engine == "fast":
+        twin, twin_note = twin_supported(*args, **kw)
+        note = "" if twin else f"{note}; compiled twin: {twin_note}"
     if ok:
         result = simulate_multirate_fast(*args, progress=progress, **kw)
+    elif twin:
+        result = simulate_twin_fast(*args, progress=progress, **kw)
+        note = result.extra.get("engine_note", "")
     else:
         result = simulate_multirate(*args, progress=progress, **kw)
         result.extra["engine"] = "reference"

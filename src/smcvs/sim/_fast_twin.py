@@ -1,0 +1,484 @@
+"""Compiled kernel of the Sec. 11 twin's multi-rate loop with exact dots and centroid noise (Numba).
+
+One run of :class:`smcvs.sim.multirate.MultirateLoop` for the eye-in-hand PBVS twin in
+``Vision(mode='exact')`` (the ``beyond`` study's runs): :func:`run_twin` takes every server tick
+(``MultirateLoop._step``: poses, capture, release, control, serve) in the reference's order;
+:mod:`smcvs.sim.fast_twin` builds its inputs, checks that a run is one of those it covers and
+turns its records into the reference's :class:`~smcvs.sim.loop.SimResult`.
+
+============================  =================================================================
+piece                         reference
+============================  =================================================================
+server tick                   ``MultirateLoop._serve`` (semi-implicit Euler of the held
+                              command, Sec. 11.1 iii; first-order axis lag)
+vision thread                 ``VisionPipeline.observe`` (exact mode): the dots' projections,
+                              the i.i.d. Gaussian centroid noise (drawn beforehand by the
+                              caller with the pipeline's generator, in its order), the pose by
+                              :func:`smcvs.sim._fast_pose.estimate_square` with the previous
+                              estimate (the true pose at the first frame) as the guess;
+                              ``MAX_REJECTED_IN_A_ROW``; the processing delay
+target                        ``StaticTarget`` or ``ScreenCircleTarget`` (Sec. 11.1 ix)
+feature, ``L_s``, ``J_s``     eq. 58 and ``J_s = L_s cVe eJe`` (eq. 3) of
+                              :mod:`smcvs.sim._fast_camera_tasks`; Sec. 11.3's ``J + j_e P o |J|``
+estimators                    IIR (pole, Sec. 11.1 vii) + backward Euler (Sec. 7.1); Levant's
+                              eq. D1, the Kalman filter of eq. K1, the model-based ``J_s q'``
+                              (eq. 2) with the eq. 44 residual (:mod:`smcvs.control.estimators`)
+laws                          ``smc-acc-*`` (eqs. 33-34), ``sta-acc-*`` (eq. H1), ``qc2-acc-*``
+                              (eq. H2, :mod:`smcvs.sim._fast_hosm`)
+============================  =================================================================
+
+As in :mod:`smcvs.sim._fast_camera_tasks`, the products are plain loops and the SVD a Jacobi one:
+the floats agree with the reference to rounding, not bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+from numba import njit
+
+from . import _fast_camera_tasks as _C
+from . import _fast_hosm as _H
+from . import _fast_pose as _P
+from ._fast_cache import flush_stale_cache
+from ._fast_camera_tasks import (fkine_jacob0, interaction, inv_transform, mm, mv,
+                                 pinv_from_jacobi, svd_jacobi, thetau)
+
+# laws, estimators, targets
+SMC, STA, QC2 = 0, 1, 2
+BE, LEVANT, KALMAN, MODEL = 0, 1, 2, 3
+STATIC, CIRCLE = 0, 1
+# integer parameters
+(I_LAW, I_EST, I_TARGET, I_NV, I_NC, I_ND, I_NOISE, I_SPEED, I_LORDER, I_MOVING,
+ I_JERR) = range(11)
+N_IP = 11
+# float parameters
+(F_DT, F_TV, F_POLE, F_UPLUS, F_K1, F_LG, F_SK1, F_SK2, F_STS, F_ALPHA, F_BETA, F_RCOND,
+ F_MINSIG, F_AXIS, F_RAD, F_SPEED, F_ACC, F_TRAMP, F_STOP, F_PX, F_PY, F_U0, F_V0, F_W,
+ F_HI, F_HALF, F_L, F_KQ, F_KR, F_P00, F_P11, F_P22, F_TPOLE) = range(33)
+N_FP = 33
+# 4x4 matrices
+M_BASE, M_TOOL, M_EMC, M_FMO0, M_CSMO, M_OMCS = range(6)
+N_M = 6
+# statuses (the reference's stop reasons; ST_FALLBACK: run the reference instead)
+(ST_OK, ST_BEHIND, ST_OUTSIDE, ST_LOST, ST_SINGULAR_CONFIG, ST_SINGULAR, ST_NONFINITE_CMD,
+ ST_NONFINITE_STATE, ST_SPEED, ST_FALLBACK) = range(10)
+#: ``multirate.MAX_REJECTED_IN_A_ROW``
+MAX_REJECTED_IN_A_ROW = 3
+#: pending vision samples kept (the delay in vision periods, plus one)
+N_PENDING = 8
+#: control record columns: t, q, qd, qdd, camera(6), target(3), e, e_dot, phi, command,
+#: e_true, e_raw, sample_age, q_c
+N_REC = 1 + 6 * 3 + 6 + 3 + 6 * 6 + 1 + 6
+#: vision record columns: t, uv (8), uv_true (8), pose_error (2)
+N_VREC = 19
+
+
+@njit(cache=True)
+def target_pose(ip, fp, mats, t):
+    """``F_M_O(t)``: still, or ``ScreenCircleTarget.pose`` (``F_M_O(0) Trans(r (cos th - 1),
+    r sin th, 0)`` with the trapezoidal ``th(t)``)."""
+    if ip[I_TARGET] == STATIC:
+        return mats[M_FMO0].copy()
+    a, w, ta, stop = fp[F_ACC], fp[F_SPEED], fp[F_TRAMP], fp[F_STOP]
+    if t <= 0.0:
+        th = 0.0
+    elif stop >= 0.0 and t >= stop - ta:
+        t0 = stop - ta
+        base = 0.5 * a * ta * ta + w * (t0 - ta)
+        tau = min(t, stop) - t0
+        th = base + w * tau - 0.5 * a * tau * tau
+    elif t < ta:
+        th = 0.5 * a * t * t
+    else:
+        th = 0.5 * a * ta * ta + w * (t - ta)
+    T = np.eye(4)
+    T[0, 3] = fp[F_RAD] * (math.cos(th) - 1.0)
+    T[1, 3] = fp[F_RAD] * math.sin(th)
+    return mm(mats[M_FMO0], T)
+
+
+@njit(cache=True)
+def pbvs_error(cMo, mats):
+    """``e = [c*t_c, thetau(c*R_c)]`` of ``C*_M_C = c*M_o inv(cMo)`` (eq. 58) and ``L_s``'s
+    input (``_fast_camera_tasks.feature``, PBVS)."""
+    csMc = mm(mats[M_CSMO], inv_transform(cMo))
+    e = np.zeros(6)
+    e[0], e[1], e[2] = csMc[0, 3], csMc[1, 3], csMc[2, 3]
+    e[3:] = thetau(csMc)
+    aux = np.zeros((4, 3))
+    aux[:3, :3] = csMc[:3, :3]
+    aux[3, :] = e[3:]
+    return e, aux
+
+
+@njit(cache=True)
+def model_jacobian(ip, fMe, J0, aux, six, cp):
+    """The controller's ``J_s(q, feature)`` (``task.model(errors)``) from the kinematics at
+    ``q`` (``F_M_E``, ``jacob0``): ``L_s cVe eJe(q)`` (eq. 3), then the Jacobian error
+    ``J + j_e P o |J|`` (Sec. 11.3)."""
+    ipc = np.zeros(_C.N_IP, dtype=np.int64)
+    ipc[_C.I_TASK] = _C.PBVS_EYE_IN_HAND
+    L = interaction(ipc, aux)
+    J = mm(L, _C.twist_jacobian(ipc, fMe, J0, np.zeros((7, 4, 4)), six))
+    if ip[I_JERR]:
+        for i in range(6):
+            for j in range(6):
+                J[i, j] = J[i, j] + cp[i, j] * abs(J[i, j])
+    return J
+
+
+@njit(cache=True)
+def _iir(y, x, pole, first):
+    """``LowPassIIR.update``: ``y = x`` at the first sample, then ``y = p y + (1 - p) x``."""
+    if first:
+        y[:] = x
+    else:
+        for k in range(y.shape[0]):
+            y[k] = y[k] * pole + (1.0 - pole) * x[k]
+
+
+@njit(cache=True)
+def be_update(x, pole, ts, st, n):
+    """``DerivativeEstimator(ts, pole).update(x)``: ``(x_f, x', x'')``; ``st`` (4, m) holds the
+    filter, the two previous samples and ``n`` the samples taken so far."""
+    if pole > 0.0:
+        _iir(st[0], x, pole, n == 0)
+        xf = st[0].copy()
+    else:
+        xf = x.copy()
+    d1 = np.zeros_like(x) if n == 0 else (xf - st[1]) / ts
+    d2 = np.zeros_like(x) if n == 0 else (d1 - st[2]) / ts
+    st[1] = xf
+    st[2] = d1
+    return xf, d1, d2
+
+
+@njit(cache=True)
+def levant_update(x, tau, n, lam, L, z, sig, z1p, first):
+    """``LevantDifferentiator.update`` (eq. D1, explicit): advance ``z`` (n + 1, m) over ``tau``
+    with the previous ``sigma``, then ``sigma = z_0 - x``; ``x''`` is ``z_2`` or, for order 1,
+    the backward difference of ``z_1`` (zero at the first samples)."""
+    if first:
+        z[:, :] = 0.0
+        z[0] = x
+    else:
+        new = np.empty_like(z)
+        for j in range(n + 1):
+            tay = z[j].copy()
+            fact = 1.0
+            for k in range(1, n - j + 1):
+                fact *= k
+                tay += tau ** k / fact * z[j + k]
+            ce = lam[n - j] * L ** ((j + 1) / (n + 1))
+            ex = (n - j) / (n + 1)
+            for c in range(x.shape[0]):
+                s = sig[c]
+                sg = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+                new[j, c] = tay[c] - tau * (ce * abs(s) ** ex * sg)
+        z[:, :] = new
+    sig[:] = z[0] - x
+    if n >= 2:
+        xdd = z[2].copy()
+    else:
+        xdd = np.zeros_like(x) if first else (z[1] - z1p) / tau
+        z1p[:] = z[1]
+    return z[0].copy(), z[1].copy(), xdd
+
+
+@njit(cache=True)
+def kalman_update(x, tau, q, r, X, P, first, p0):
+    """``KalmanCA.update`` (eq. K1): predict over ``tau``, update with ``x``; ``X`` (3, m) and
+    the shared covariance ``P`` (3x3)."""
+    m = x.shape[0]
+    if first:
+        X[:, :] = 0.0
+        X[0] = x
+        P[:, :] = 0.0
+        for i in range(3):
+            P[i, i] = p0[i] * p0[i]
+        P[0, 0] = r * r
+        return x.copy(), np.zeros(m), np.zeros(m)
+    F = np.array([[1.0, tau, tau * tau / 2], [0.0, 1.0, tau], [0.0, 0.0, 1.0]])
+    Q = np.array([[tau ** 5 / 20, tau ** 4 / 8, tau ** 3 / 6],
+                  [tau ** 4 / 8, tau ** 3 / 3, tau ** 2 / 2],
+                  [tau ** 3 / 6, tau ** 2 / 2, tau]])
+    Xp = mm(F, X)
+    Pp = mm(mm(F, P), F.T) + q * Q
+    S = Pp[0, 0] + r ** 2
+    K = Pp[:, 0] / S
+    for i in range(3):
+        for c in range(m):
+            X[i, c] = Xp[i, c] + K[i] * (x[c] - Xp[0, c])
+    Pn = Pp.copy()
+    for i in range(3):
+        for j in range(3):
+            Pn[i, j] = Pp[i, j] - K[i] * Pp[0, j]
+    for i in range(3):
+        for j in range(3):
+            P[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+    return X[0].copy(), X[1].copy(), X[2].copy()
+
+
+@njit(cache=True)
+def model_update(x, tau, J, qd, pole, tpole, moving, st, n):
+    """``ModelBasedDerivative.update(x, t, J=J, q_dot=qd)``: ``e' = J q'`` (eq. 2) plus, for a
+    moving target, the IIR-filtered eq. 44 residual ``e'_BE - J q'``; ``e''`` by backward
+    Euler of ``e'``. ``st`` (4, m): the filter on e, the target filter, previous ``e_f``,
+    previous ``e'``."""
+    if pole > 0.0:
+        _iir(st[0], x, pole, n == 0)
+        ef = st[0].copy()
+    else:
+        ef = x.copy()
+    ed = mv(J, qd)
+    if moving:
+        raw = np.zeros_like(x) if n == 0 else (ef - st[2]) / tau - ed
+        _iir(st[1], raw, tpole, n == 0)
+        ed = ed + st[1]
+    st[2] = ef
+    edd = np.zeros_like(x) if n == 0 else (ed - st[3]) / tau
+    st[3] = ed
+    return ef, ed, edd
+
+
+@njit(cache=True)
+def _project(fp, points, cMo, uv):
+    """Pixels of the dots (``vision_thread._project``, ``CameraParameters.contains``): status
+    ``ST_BEHIND``, ``ST_OUTSIDE`` or ``ST_OK``."""
+    Z = np.zeros(4)
+    for p in range(4):
+        X = points[p, 0] * cMo[0, 0] + points[p, 1] * cMo[0, 1] + points[p, 2] * cMo[0, 2] \
+            + cMo[0, 3]
+        Y = points[p, 0] * cMo[1, 0] + points[p, 1] * cMo[1, 1] + points[p, 2] * cMo[1, 2] \
+            + cMo[1, 3]
+        Z[p] = points[p, 0] * cMo[2, 0] + points[p, 1] * cMo[2, 1] + points[p, 2] * cMo[2, 2] \
+            + cMo[2, 3]
+        uv[p, 0] = fp[F_U0] + fp[F_PX] * X / Z[p]
+        uv[p, 1] = fp[F_V0] + fp[F_PY] * Y / Z[p]
+    for p in range(4):
+        if Z[p] <= 0.0:
+            return ST_BEHIND
+    for p in range(4):
+        u, v = uv[p, 0], uv[p, 1]
+        if not (u >= -0.5 and u <= fp[F_W] - 0.5 and v >= -0.5 and v <= fp[F_HI] - 0.5):
+            return ST_OUTSIDE
+    return ST_OK
+
+
+@njit(cache=True)
+def _finite(x):
+    for v in x.ravel():
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise, n_srv,
+             rec, vrec, rejected, sta_v, out):
+    """The twin's multi-rate loop (module notes) for ``n_srv`` server ticks.
+
+    ``rec`` (control rows, :data:`N_REC`) and ``vrec`` (vision rows, :data:`N_VREC`) receive the
+    records, ``rejected`` (3) the rejected frames by reason (``REJECT_REASONS`` order),
+    ``sta_v`` (6) the super-twisting integral at the end, ``out`` the state at a stop (``q``,
+    ``qd``, the singular values of ``J_s``, the stop frame's ``uv``, the rejections in a row).
+
+    Returns
+    -------
+    code, tick, rows, vrows, frames : int
+        The status (``ST_*``), the tick it ended at, the control and vision rows, the frames.
+    """
+    dt, tv, pole = fp[F_DT], fp[F_TV], fp[F_POLE]
+    nv, nc, nd = ip[I_NV], ip[I_NC], ip[I_ND]
+    law, est = ip[I_LAW], ip[I_EST]
+    q, qd = q0.copy(), qd0.copy()
+    qdd = np.zeros(6)
+    q_c, qd_c = q.copy(), qd.copy()
+    u = np.zeros(6)
+    uv = np.zeros((4, 2))
+    uvt = np.zeros((4, 2))
+    cMo_est = np.eye(4)
+    have_est = False
+    # pending samples (ring): release tick, t, e, aux, q, qd
+    p_rel = np.zeros(N_PENDING, dtype=np.int64)
+    p_t = np.zeros(N_PENDING)
+    p_e = np.zeros((N_PENDING, 6))
+    p_aux = np.zeros((N_PENDING, 4, 3))
+    p_q = np.zeros((N_PENDING, 6))
+    p_qd = np.zeros((N_PENDING, 6))
+    head, count = 0, 0
+    # latest sample and its filtered signals
+    have_latest = False
+    l_t = 0.0
+    l_e = np.zeros(6)
+    l_aux = np.zeros((4, 3))
+    ef, ed, edd = np.zeros(6), np.zeros(6), np.zeros(6)
+    st_e = np.zeros((4, 6))
+    st_q = np.zeros((4, 6))
+    n_rel = 0
+    t_prev = 0.0
+    lz = np.zeros((ip[I_LORDER] + 1, 6))
+    lsig = np.zeros(6)
+    lz1 = np.zeros(6)
+    KX = np.zeros((3, 6))
+    KP = np.zeros((3, 3))
+    p0 = np.array([fp[F_P00], fp[F_P11], fp[F_P22]])
+    v_sta = np.zeros(6)
+    w = np.zeros(6)
+    cMo_true = np.eye(4)
+    fm = np.eye(4)
+    fMe, J0 = fkine_jacob0(q, dh, mats[M_BASE], mats[M_TOOL])
+    rows, vrows, frames, in_a_row = 0, 0, 0, 0
+    for i in range(n_srv):
+        t = i * dt
+        is_v = i % nv == 0
+        is_c = i % nc == 0
+        if is_v or is_c:
+            fMe, J0 = fkine_jacob0(q, dh, mats[M_BASE], mats[M_TOOL])
+            fm = mm(fMe, mats[M_EMC])
+            cMo_true = mm(inv_transform(fm), target_pose(ip, fp, mats, t))
+        # --- vision thread
+        if is_v:
+            frames += 1
+            code = _project(fp, points, cMo_true, uv)
+            if code != ST_OK:
+                out[:6], out[6:12] = q, qd
+                return code, i, rows, vrows, frames
+            if ip[I_NOISE]:
+                for p in range(4):
+                    uvt[p, 0], uvt[p, 1] = uv[p, 0], uv[p, 1]
+                    uv[p, 0] += noise[frames - 1, p, 0]
+                    uv[p, 1] += noise[frames - 1, p, 1]
+                guess = cMo_est.copy() if have_est else cMo_true
+                status = _P.estimate_square(uv, obj, fp[F_PX:F_V0 + 1], fp[F_HALF], guess, True,
+                                            cMo_est)
+                if status == _P.POSE_FALLBACK:
+                    return ST_FALLBACK, i, rows, vrows, frames
+                if status == _P.POSE_DEGENERATE:  # rejected: the control keeps its sample
+                    rejected[0] += 1
+                    in_a_row += 1
+                    if in_a_row > MAX_REJECTED_IN_A_ROW:
+                        out[18:26] = uv.ravel()
+                        out[26] = in_a_row
+                        return ST_LOST, i, rows, vrows, frames
+                    continue_capture = False
+                else:
+                    have_est = True
+                    continue_capture = True
+                cMo_s = cMo_est
+            else:
+                continue_capture = True
+                cMo_s = cMo_true
+            if continue_capture:
+                in_a_row = 0
+                e_m, aux_m = pbvs_error(cMo_s, mats)
+                k = (head + count) % N_PENDING
+                p_rel[k], p_t[k] = i + nd, t
+                p_e[k], p_aux[k], p_q[k], p_qd[k] = e_m, aux_m, q, qd
+                count += 1
+                r = vrec[vrows]
+                r[0] = t
+                r[1:9] = uv.ravel()
+                if ip[I_NOISE]:
+                    r[9:17] = uvt.ravel()
+                    r[17] = math.sqrt((cMo_est[0, 3] - cMo_true[0, 3]) ** 2
+                                      + (cMo_est[1, 3] - cMo_true[1, 3]) ** 2
+                                      + (cMo_est[2, 3] - cMo_true[2, 3]) ** 2)
+                    dtu = thetau(mm(cMo_true[:3, :3].T.copy(), cMo_est[:3, :3].copy()))
+                    r[18] = math.sqrt(dtu[0] ** 2 + dtu[1] ** 2 + dtu[2] ** 2)
+                else:
+                    r[9:17] = uv.ravel()
+                    r[17] = r[18] = 0.0
+                vrows += 1
+        # --- release of the samples whose processing is done
+        while count > 0 and p_rel[head] <= i:
+            k = head
+            head = (head + 1) % N_PENDING
+            count -= 1
+            have_latest = True
+            l_t, l_e[:], l_aux[:, :] = p_t[k], p_e[k], p_aux[k]
+            tau = p_t[k] - t_prev
+            if est == BE:
+                ef, ed, edd = be_update(l_e, pole, tv, st_e, n_rel)
+            elif est == LEVANT:
+                ef, ed, edd = levant_update(l_e, tau, ip[I_LORDER], lam, fp[F_L], lz, lsig,
+                                            lz1, n_rel == 0)
+            elif est == KALMAN:
+                ef, ed, edd = kalman_update(l_e, tau, fp[F_KQ], fp[F_KR], KX, KP, n_rel == 0,
+                                            p0)
+            else:
+                fMe_k, J0_k = fkine_jacob0(p_q[k], dh, mats[M_BASE], mats[M_TOOL])
+                Jc = model_jacobian(ip, fMe_k, J0_k, l_aux, six, cp)
+                ef, ed, edd = model_update(l_e, tau, Jc, p_qd[k], pole, fp[F_TPOLE],
+                                           ip[I_MOVING] == 1, st_e, n_rel)
+            _, qdf, qddf = be_update(p_q[k], pole, tv, st_q, n_rel)
+            t_prev = p_t[k]
+            n_rel += 1
+        # --- control thread
+        if is_c and have_latest:
+            J = model_jacobian(ip, fMe, J0, l_aux, six, cp)
+            if not _finite(J):
+                out[:6], out[6:12] = q, qd
+                return ST_SINGULAR_CONFIG, i, rows, vrows, frames
+            W, S, Vj = svd_jacobi(J, np.eye(6))
+            out[12:18] = S
+            smax, smin = S.max(), S.min()
+            if not _finite(S) or smin < fp[F_MINSIG] * smax:
+                return ST_SINGULAR_CONFIG, i, rows, vrows, frames
+            if smin <= fp[F_RCOND] * smax:
+                return ST_SINGULAR, i, rows, vrows, frames
+            Jinv = pinv_from_jacobi(W, S, Vj)
+            if law == QC2:
+                phi = ef.copy()
+                _H.qc2_w(ef, ed, fp[F_ALPHA], fp[F_BETA], w)
+                _H.hosm_apply(Jinv, w, 1.0, u)
+            else:
+                phi = ef + fp[F_K1] * ed
+                if law == STA:
+                    _H.sta_w(phi, v_sta, fp[F_SK1], fp[F_SK2], fp[F_STS], w)
+                    _H.hosm_apply(Jinv, w, fp[F_LG], u)
+                else:
+                    sg = np.sign(phi)
+                    u[:] = -(fp[F_UPLUS] / fp[F_LG]) * mv(Jinv, sg)
+            if not _finite(u):
+                return ST_NONFINITE_CMD, i, rows, vrows, frames
+            r = rec[rows]
+            r[0] = t
+            r[1:7], r[7:13], r[13:19] = q, qd, qdd
+            r[19:22] = fm[:3, 3]
+            r[22:25] = thetau(fm)
+            r[25:28] = mm(target_pose(ip, fp, mats, t), mats[M_OMCS])[:3, 3]
+            r[28:34], r[34:40], r[40:46], r[46:52] = ef, ed, phi, u
+            r[52:58] = pbvs_error(cMo_true, mats)[0]
+            r[58:64] = l_e
+            r[64] = t - l_t
+            r[65:71] = q_c
+            rows += 1
+        # --- server thread: the held command, double-integrated; the axes follow
+        qd_c = qd_c + dt * u
+        q_c = q_c + dt * qd_c
+        q_new = q + fp[F_AXIS] * (q_c - q)
+        qd_new = (q_new - q) / dt
+        qdd = (qd_new - qd) / dt
+        q, qd = q_new, qd_new
+        if not (_finite(q) and _finite(qd)):
+            out[:6], out[6:12] = q, qd
+            return ST_NONFINITE_STATE, i, rows, vrows, frames
+        if ip[I_SPEED]:
+            for j in range(6):
+                if abs(qd[j]) > qdstop[j]:
+                    out[:6], out[6:12] = q, qd
+                    sta_v[:] = v_sta
+                    return ST_SPEED, i, rows, vrows, frames
+    sta_v[:] = v_sta
+    return ST_OK, n_srv, rows, vrows, frames
+
+
+SHARED_FORMULAS = ()
+#: the kernel modules these kernels call: a change to one makes them stale too
+_MODULES = (_C, _H, _P)
+_FLUSH = (sys.modules[__name__],)
+flush_stale_cache(sys.modules[__name__])
