@@ -1,0 +1,177 @@
+"""The compiled twin (:mod:`smcvs.sim.fast_twin`) against the Python multi-rate loop (the reference,
+:func:`smcvs.sim.multirate.simulate_multirate`) on the ``beyond`` study's twin runs: exact dots
+plus i.i.d. centroid noise, the pose by IPPE + LM, each law x estimator.
+
+What is checked, on the same seed:
+
+* without noise (sigma = 0: the true pose, no estimation) the runs are the reference's to
+  rounding until ``sign(phi)`` first differs: ``q`` within 1e-10 rad, the commands within
+  1e-9;
+* with 0.25 px of noise, the pose agrees only to OpenCV's own reproducibility (about 1e-7,
+  tests/test_fast_twin_pose.py), and the laws amplify it (the SMC's ``sign(phi)``): until the
+  first step where ``sign(phi)`` differs between the two runs, ``q`` agrees within 1e-5 rad and
+  ``e`` within 1e-5 (m, rad); the statuses, messages, frame counts and rejections are equal;
+* the noise: the same draws (``uv - uv_true`` equal to 1e-9 px);
+* ``beyond.run_metrics`` (``e_T``, ``e_R``, ``e_Ti``, ``e_Ri``, ``tv_per_s``) within 1 % on
+  8 s runs, and (``slow``) over full 60 s runs and three seeds (0.1 %; 10 % for the
+  quasi-continuous law, see there);
+* what the compiled twin does not cover raises ``Unsupported`` (an estimator it does not know,
+  e.g. one added later, included) and ``run_experiment`` then runs the reference.
+"""
+
+import numpy as np
+import pytest
+
+from smcvs.scenarios.experiment import build_experiment, experiment_from_dict, get_experiment
+from smcvs.sim.fast import Unsupported
+from smcvs.sim.fast_twin import simulate_twin_fast, twin_model, twin_supported
+from smcvs.sim.model_errors import ModelErrors
+from smcvs.sim.multirate import simulate_multirate
+from smcvs.study.beyond import ESTIMATOR_NAMES, STEADY_FROM, TWIN_LAWS, run_metrics
+
+METRICS = ("e_T", "e_R", "e_Ti", "e_Ri", "tv_per_s")
+
+
+def _pair(scen, law, est, sigma, duration, seed=0, jacobian=False):
+    sc = experiment_from_dict(get_experiment(scen), {
+        "vision": "exact", "centroid_noise": sigma, "seed": seed, "derivative": est,
+        "duration": duration})
+    out = []
+    for fn in (simulate_multirate, simulate_twin_fast):
+        st = build_experiment(sc, law, errors=ModelErrors.from_mapping({"jacobian": 0.3})
+                              if jacobian else None)
+        out.append(fn(st.controller, st.task, st.q0, sc.duration, st.timing, st.vision,
+                      st.errors, sc.filter_pole, qd0=st.qd0, derivative=sc.derivative,
+                      derivative_options=sc.derivative_kwargs()))
+    return out
+
+
+def _metrics(res, scen):
+    return run_metrics(res.t, res.extra["e_true"], res.command, STEADY_FROM[scen], res.e)
+
+
+def _same_outcome(a, b):
+    assert b.extra["engine"] == "fast"
+    assert (a.status, a.reason, a.message) == (b.status, b.reason, b.message)
+    assert len(a.t) == len(b.t) and a.extra["frames"] == b.extra["frames"]
+    assert a.extra["rejected_frames"] == b.extra["rejected_frames"]
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_array_equal(a.extra["sample_age"], b.extra["sample_age"])
+    np.testing.assert_array_equal(a.extra["vision_t"], b.extra["vision_t"])
+
+
+@pytest.mark.parametrize("est", ESTIMATOR_NAMES)
+@pytest.mark.parametrize("law", TWIN_LAWS)
+def test_noise_free_runs_are_the_references_to_rounding(law, est):
+    """Positioning (the tracking twin starts on the goal, where ``sign(phi)`` is at rounding
+    level from the first step), until the first step where ``sign(phi)`` differs."""
+    a, b = _pair("experiment-positioning", law, est, 0.0, 4.0)
+    _same_outcome(a, b)
+    flip = np.flatnonzero((np.sign(a.phi) != np.sign(b.phi)).any(axis=1))
+    n = flip[0] if flip.size else len(a.t)
+    assert n > 10
+    assert np.abs(a.q[:n] - b.q[:n]).max() < 1e-10
+    assert np.abs(a.command[:n] - b.command[:n]).max() < 1e-9
+    assert np.abs(a.extra["e_true"][:n] - b.extra["e_true"][:n]).max() < 1e-10
+    assert np.abs(b.extra["pose_error"]).max() == 0.0
+
+
+@pytest.mark.parametrize("est", ESTIMATOR_NAMES)
+@pytest.mark.parametrize("law", TWIN_LAWS)
+@pytest.mark.parametrize("scen", ["experiment-tracking", "experiment-positioning"])
+def test_noisy_runs_agree_until_a_sign_flips_and_in_their_metrics(scen, law, est):
+    a, b = _pair(scen, law, est, 0.25, 8.0, seed=1, jacobian=(law == "smc-acc-pinv"))
+    _same_outcome(a, b)
+    flip = np.flatnonzero((np.sign(a.phi) != np.sign(b.phi)).any(axis=1))
+    n = flip[0] if flip.size else len(a.t)
+    assert n > 10
+    assert np.abs(a.q[:n] - b.q[:n]).max() < 1e-5
+    assert np.abs(a.e[:n] - b.e[:n]).max() < 1e-5
+    np.testing.assert_allclose(a.extra["uv"] - a.extra["uv_true"],
+                               b.extra["uv"] - b.extra["uv_true"], atol=1e-9)
+    ma, mb = _metrics(a, scen), _metrics(b, scen)
+    for k in METRICS:
+        assert mb[k] == pytest.approx(ma[k], rel=1e-2), k
+
+
+def test_a_lost_target_stops_both_runs_alike():
+    """The super-twisting law with Levant's differentiator loses the tracking target at 7.5 s
+    (dots 3 and 4 leave the image): the same status, tick and message."""
+    a, b = _pair("experiment-tracking", "sta-acc-pinv", "levant", 0.25, 15.0)
+    _same_outcome(a, b)
+    assert a.reason == "tracking-lost" and "outside the image" in a.message
+
+
+def test_unsupported_runs_say_why():
+    sc = experiment_from_dict(get_experiment("experiment-tracking"),
+                              {"vision": "exact", "centroid_noise": 0.25, "duration": 1.0})
+    st = build_experiment(sc, "smc-acc-pinv")
+    args = (st.controller, st.task, st.q0, 1.0, st.timing, st.vision, st.errors, 0.4)
+    assert twin_supported(*args) == (True, "")
+    cent = build_experiment(experiment_from_dict(sc, {"vision": "centroids"}), "smc-acc-pinv")
+    ok, why = twin_supported(cent.controller, cent.task, cent.q0, 1.0, cent.timing,
+                             cent.vision, cent.errors, 0.4)
+    assert not ok and "centroids" in why
+    cont = build_experiment(sc, "continuous-vel")
+    ok, why = twin_supported(cont.controller, *args[1:])
+    assert not ok and "acceleration order" in why
+    ok, why = twin_supported(*args[:6], ModelErrors.from_mapping({"dh": 0.1}), 0.4)
+    assert not ok and "dh" in why
+
+
+def test_an_estimator_it_does_not_know_is_refused_not_replaced(monkeypatch):
+    """A new estimator name (say the lead adds one): the compiled twin refuses it, and
+    ``run_experiment`` runs the reference with the reason."""
+    import smcvs.control.estimators as E
+
+    class NewEstimator(E.KalmanCA):
+        pass
+
+    real = E.make_estimator
+    monkeypatch.setattr(E, "make_estimator", lambda name, *a, **k: NewEstimator(
+        a[0], q=1e-5, r=2e-3) if name == "kalman" else real(name, *a, **k))
+    sc = experiment_from_dict(get_experiment("experiment-tracking"), {
+        "vision": "exact", "centroid_noise": 0.25, "duration": 1.0, "derivative": "kalman"})
+    st = build_experiment(sc, "smc-acc-pinv")
+    with pytest.raises(Unsupported, match="kalman.*NewEstimator"):
+        twin_model(st.controller, st.task, st.q0, 1.0, st.timing, st.vision, st.errors, 0.4,
+                   derivative="kalman", derivative_options=sc.derivative_kwargs())
+    from smcvs.study.experiment import run_experiment
+    summary, res = run_experiment("experiment-tracking", "smc-acc-pinv", overrides={
+        "vision": "exact", "centroid_noise": 0.25, "duration": 1.0, "derivative": "kalman"},
+        figures=False)
+    assert summary["engine"] == "reference" and "NewEstimator" in summary["engine_note"]
+
+
+def test_run_experiment_picks_the_compiled_twin():
+    from smcvs.study.experiment import run_experiment
+    over = {"vision": "exact", "centroid_noise": 0.25, "duration": 2.0, "seed": 3,
+            "derivative": "model"}
+    fast, rf = run_experiment("experiment-positioning", "qc2-acc-pinv", overrides=over,
+                              figures=False)
+    ref, rr = run_experiment("experiment-positioning", "qc2-acc-pinv", overrides=over,
+                             figures=False, engine="reference")
+    assert fast["engine"] == "fast" and ref["engine"] == "reference"
+    assert "engine_note" not in fast
+    assert set(rf.extra) - {"engine"} == set(rr.extra) - {"engine"}
+    for k in ("max_error_norm", "final_error_norm"):
+        assert fast[k] == pytest.approx(ref[k], rel=1e-5)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("est", ESTIMATOR_NAMES)
+@pytest.mark.parametrize("law", TWIN_LAWS)
+def test_full_runs_metrics_over_seeds(law, est):
+    """60 s tracking runs at 0.25 px, seeds 0-2: each metric within 0.1 % run by run (measured
+    below 1e-4: benchmarks/twin_compiled_vs_reference.py), 10 % for the quasi-continuous law,
+    whose steady state sits at its discontinuity ``e = e' = 0``: there the runs drift apart
+    from the pose's 1e-7 (1e-6 rad at 7 s, 1e-4 at 35 s with Levant's differentiator) and
+    single runs differ by up to 3 % (without the Jacobian error; 25 % with it, as much as the
+    reference's own seed-to-seed spread)."""
+    rel = 0.1 if law.startswith("qc2") else 1e-3
+    for seed in range(3):
+        a, b = _pair("experiment-tracking", law, est, 0.25, 60.0, seed=seed)
+        _same_outcome(a, b)
+        ma, mb = _metrics(a, "experiment-tracking"), _metrics(b, "experiment-tracking")
+        for k in METRICS:
+            assert mb[k] == pytest.approx(ma[k], rel=rel, nan_ok=True), (seed, k)
