@@ -261,15 +261,14 @@ def rot2vec(R, v):
 
 
 @njit(cache=True)
-def _residuals(obj, uv, cam, p, b, J, with_jac):
+def _residuals(obj, uv, cam, p, b, J, with_jac, R, dR):
     """Pixel residuals ``b = proj - uv`` (8) at ``p = [v, t]`` (rotation vector, translation)
     and, with ``with_jac``, their Jacobian ``d b / d p`` (8x6), as ``cv2.projectPoints``:
     ``dR/dv_k = (v_k [v]x + [v x (I - R) e_k]x) R / theta^2`` (Gallego & Yezzi 2015, J. Math.
-    Imaging Vis. 51: 378-384), ``[e_k]x`` at ``theta = 0``."""
+    Imaging Vis. 51: 378-384), ``[e_k]x`` at ``theta = 0``; ``R`` (3x3) and ``dR`` (3x3x3) are
+    workspace."""
     fx, fy, cx, cy = cam[0], cam[1], cam[2], cam[3]
-    R = np.empty((3, 3))
     rodrigues(p[:3], R)
-    dR = np.empty((3, 3, 3))
     if with_jac:
         th2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
         for k in range(3):
@@ -325,10 +324,11 @@ def _sq8(b):
 
 
 @njit(cache=True)
-def _solve6(A, rhs, x):
-    """``A x = rhs`` (6x6) by Gaussian elimination with partial pivoting; False if singular."""
-    M = A.copy()
-    y = rhs.copy()
+def _solve6(A, rhs, x, M, y):
+    """``A x = rhs`` (6x6) by Gaussian elimination with partial pivoting (``M`` 6x6 and ``y``
+    (6) workspace); False if singular."""
+    M[:, :] = A
+    y[:] = rhs
     for c in range(6):
         piv = c
         for r in range(c + 1, 6):
@@ -359,7 +359,7 @@ def rms_px(obj, uv, cam, p):
     (``vision.pose._rms``)."""
     b = np.empty(8)
     J = np.empty((8, 6))
-    _residuals(obj, uv, cam, p, b, J, False)
+    _residuals(obj, uv, cam, p, b, J, False, np.empty((3, 3)), np.empty((3, 3, 3)))
     return math.sqrt(_sq8(b) / 8.0)
 
 
@@ -396,8 +396,12 @@ def lm_refine(obj, uv, cam, p0, p):
     q = np.empty(6)
     bv = np.empty(8)
     Jd = np.empty((8, 6))
+    R = np.empty((3, 3))
+    dR = np.empty((3, 3, 3))
+    M = np.empty((6, 6))
+    y = np.empty(6)
     p[:] = p0
-    _residuals(obj, uv, cam, p, b, J, True)
+    _residuals(obj, uv, cam, p, b, J, True, R, dR)
     energy = _sq8(b)
     old = energy
     up, lam = LM_UP, LM_LAMBDA0
@@ -416,7 +420,7 @@ def lm_refine(obj, uv, cam, p0, p):
                 lmd[i] = min(max(diag[i] * lam, 1e-6), 1e32)
                 A[i, i] = lmd[i] + diag[i]
                 rhs[i] = -jtb[i]
-            solved = _solve6(A, rhs, x)
+            solved = _solve6(A, rhs, x, M, y)
             cost = 0.0
             if solved:
                 jac_cost = 0.0
@@ -428,14 +432,14 @@ def lm_refine(obj, uv, cam, p0, p):
                 # geodesic acceleration (hGeo, geoScale)
                 for i in range(6):
                     q[i] = p[i] + LM_HGEO * x[i]
-                _residuals(obj, uv, cam, q, bv, Jd, False)
+                _residuals(obj, uv, cam, q, bv, Jd, False, R, dR)
                 for i in range(6):
                     s = 0.0
                     for k in range(8):
                         s += J[k, i] * bv[k]
                     rhs[i] = -((s + jtb[i] * (LM_HGEO - 1.0) + lmd[i] * x[i] * LM_HGEO)
                                / (LM_HGEO * LM_HGEO))
-                if _solve6(A, rhs, xg):
+                if _solve6(A, rhs, xg, M, y):
                     num = den = 0.0
                     for i in range(6):
                         num += xg[i] * xg[i]
@@ -445,7 +449,7 @@ def lm_refine(obj, uv, cam, p0, p):
                             x[i] += xg[i] * LM_GEOSCALE
                 for i in range(6):
                     q[i] = p[i] + x[i]
-                _residuals(obj, uv, cam, q, bv, Jd, False)
+                _residuals(obj, uv, cam, q, bv, Jd, False, R, dR)
                 energy = _sq8(bv)
                 if not (energy >= 0.0):  # NaN
                     return -1
@@ -469,7 +473,7 @@ def lm_refine(obj, uv, cam, p0, p):
                 break
         if done:
             return it
-        _residuals(obj, uv, cam, p, b, J, True)
+        _residuals(obj, uv, cam, p, b, J, True, R, dR)
 
 
 @njit(cache=True)

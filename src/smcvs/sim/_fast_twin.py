@@ -291,7 +291,7 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
     code, tick, rows, vrows, frames : int
         The status (``ST_*``), the tick it ended at, the control and vision rows, the frames.
     """
-    dt, tv, pole = fp[F_DT], fp[F_TV], fp[F_POLE]
+    dt, tv, pole, axis = fp[F_DT], fp[F_TV], fp[F_POLE], fp[F_AXIS]
     nv, nc, nd = ip[I_NV], ip[I_NC], ip[I_ND]
     law, est = ip[I_LAW], ip[I_EST]
     q, qd = q0.copy(), qd0.copy()
@@ -331,6 +331,7 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
     cMo_true = np.eye(4)
     fm = np.eye(4)
     fMe, J0 = fkine_jacob0(q, dh, mats[M_BASE], mats[M_TOOL])
+    Vj = np.eye(6)
     rows, vrows, frames, in_a_row = 0, 0, 0, 0
     for i in range(n_srv):
         t = i * dt
@@ -423,7 +424,9 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
             if not _finite(J):
                 out[:6], out[6:12] = q, qd
                 return ST_SINGULAR_CONFIG, i, rows, vrows, frames
-            W, S, Vj = svd_jacobi(J, np.eye(6))
+            if rows % 1000 == 0:  # warm starts from the previous V; a cold one now and then
+                Vj = np.eye(6)
+            W, S, Vj = svd_jacobi(J, Vj)
             out[12:18] = S
             smax, smin = S.max(), S.min()
             if not _finite(S) or smin < fp[F_MINSIG] * smax:
@@ -457,14 +460,18 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
             r[64] = t - l_t
             r[65:71] = q_c
             rows += 1
-        # --- server thread: the held command, double-integrated; the axes follow
-        qd_c = qd_c + dt * u
-        q_c = q_c + dt * qd_c
-        q_new = q + fp[F_AXIS] * (q_c - q)
-        qd_new = (q_new - q) / dt
-        qdd = (qd_new - qd) / dt
-        q, qd = q_new, qd_new
-        if not (_finite(q) and _finite(qd)):
+        # --- server thread: the held command, double-integrated; the axes follow (in place:
+        # every record above copies)
+        finite = True
+        for j in range(6):
+            qd_c[j] = qd_c[j] + dt * u[j]
+            q_c[j] = q_c[j] + dt * qd_c[j]
+            q_new = q[j] + axis * (q_c[j] - q[j])
+            qd_new = (q_new - q[j]) / dt
+            qdd[j] = (qd_new - qd[j]) / dt
+            q[j], qd[j] = q_new, qd_new
+            finite = finite and math.isfinite(q_new) and math.isfinite(qd_new)
+        if not finite:
             out[:6], out[6:12] = q, qd
             return ST_NONFINITE_STATE, i, rows, vrows, frames
         if ip[I_SPEED]:
