@@ -12,8 +12,9 @@ geometry (the Sec. 11 camera, the 0.17 m square at about 0.5 m, 0.1-2 px of cent
   level: median below 1e-7, max below 2e-6 m / 2e-5 rad -- four orders below the pose noise
   itself (5e-3 rad at 0.25 px).
 * The error cases: a degenerate quadrilateral (coincident or collinear dots) is the
-  reference's ``'degenerate'`` rejection; views where IPPE-square gives no usable pose (behind
-  the camera) ask for the reference's fallbacks (``POSE_FALLBACK``).
+  reference's ``'degenerate'`` rejection; views where IPPE-square gives no usable pose (NaN
+  within 1e-5 px of an edge-parallel view) ask for the reference's fallbacks
+  (``POSE_FALLBACK``).
 """
 
 import numpy as np
@@ -113,9 +114,9 @@ def test_degenerate_views_are_the_references_degenerate_rejection(geometry, case
     assert _compiled(geometry, uv, cMo0)[0] == FP.POSE_DEGENERATE
 
 
-def test_no_usable_ippe_pose_asks_for_the_references_fallbacks(geometry):
-    """A target behind the camera (its image through the optical centre): IPPE-square's poses
-    are behind, the reference goes on to IPPE and SQPnP; the compiled pose says so."""
+def test_points_behind_the_camera_are_seen_as_their_mirror_image(geometry):
+    """The image of a target behind the camera is that of its mirror image in front: both
+    paths find that pose."""
     cam, mk, *_, cMo0 = geometry
     cMo = cMo0.copy()
     cMo[:3, 3] *= -1.0
@@ -124,8 +125,34 @@ def test_no_usable_ippe_pose_asks_for_the_references_fallbacks(geometry):
     uv = np.column_stack((cam.u0 + cam.px * cP[:, 0] / cP[:, 2],
                           cam.v0 + cam.py * cP[:, 1] / cP[:, 2]))
     status, out = _compiled(geometry, uv, cMo0)
-    if status == FP.POSE_OK:  # a usable pose: then it is the reference's
-        ref = estimate_pose(uv, cam, mk, guess=cMo0, centroid_correction=False)
-        assert max(pose_error(out, ref)) < 1e-5
-    else:
-        assert status == FP.POSE_FALLBACK
+    assert status == FP.POSE_OK and out[2, 3] > 0.0
+    ref = estimate_pose(uv, cam, mk, guess=cMo0, centroid_correction=False)
+    assert max(pose_error(out, ref)) < 1e-6
+
+
+def test_edge_parallel_views_give_the_reference_or_ask_for_it(geometry):
+    """Within 1e-5 px of a view where a target edge is parallel to the image plane (a tilt
+    about the target's x axis, centred), IPPE's ``sqrt(1 - r00^2 - r10^2)`` is of a rounding
+    error: OpenCV's and the compiled closed form may be NaN (each with its own rounding;
+    measured: the compiled one within 1e-7 px always, OpenCV's within 1e-5 px now and then).
+    The compiled pose then says ``POSE_FALLBACK`` (the caller runs the reference, which tries
+    its fallback solvers); otherwise it is the reference's pose. Noisy frames (0.1 px and more)
+    are 1e-4 and more away from such a view."""
+    cam, mk, *_ = geometry
+    cMo = transform(thetau_to_rotation([0.3, 0.0, 0.0]), [0.0, 0.0, 0.5])
+    cP = mk.points @ cMo[:3, :3].T + cMo[:3, 3]
+    uv0 = np.column_stack((cam.u0 + cam.px * cP[:, 0] / cP[:, 2],
+                           cam.v0 + cam.py * cP[:, 1] / cP[:, 2]))
+    rng = np.random.default_rng(0)
+    seen = set()
+    for eps in (1e-11, 1e-7, 1e-5, 1e-3):
+        for _ in range(100):
+            uv = uv0 + eps * rng.standard_normal((4, 2))
+            status, out = _compiled(geometry, uv, cMo)
+            seen.add(status)
+            if status == FP.POSE_OK:
+                ref = estimate_pose(uv, cam, mk, guess=cMo, centroid_correction=False)
+                assert max(pose_error(out, ref)) < 1e-6
+            else:
+                assert status == FP.POSE_FALLBACK
+    assert seen == {FP.POSE_OK, FP.POSE_FALLBACK}

@@ -28,18 +28,29 @@ everywhere else. :func:`estimate_square` reproduces its steps for ``centroid_cor
    ``det = (s/2) sum_i x_i x x_{i+1}``, twice the area in normalised units -- or a zero
    ``gamma`` (below float32 epsilon), where IPPE-square raises: :data:`POSE_DEGENERATE`, the
    reference's ``'degenerate'`` rejection.
-3. **Levenberg-Marquardt** of the pixel reprojection error (8 residuals), the schedule of
-   OpenCV's ``CvLevMarq`` behind ``solvePnPRefineLM``: ``lambda = 10^l`` from ``l = -3``; the
-   normal equations ``(J^T J + lambda diag(J^T J)) d = J^T r``; a step that raises ``||r||``
-   is retried with ``l + 1`` (up to 16, then taken); ``l - 1`` (down to -16) after each
-   iteration; stop after 100 iterations (the reference's criteria) or when the step is below
-   ``1e-14`` of the parameter vector ``[theta u, t]``. The rotation is updated on the
-   manifold, ``R <- exp(-[d_w]x) R`` (OpenCV updates the Rodrigues vector): the minimum
-   reached is the same, the iterates are not. The refined pose is kept when it is finite, in
-   front of the camera and its RMS pixel error is not above the closed form's (``_solve``).
+3. **Levenberg-Marquardt** of the pixel reprojection error (8 residuals) in the parameters
+   ``p = [v, t]`` (rotation vector, translation) as OpenCV 5's ``LevMarq`` runs it for
+   ``solvePnPRefineLM`` (its settings: at most 100 iterations, step tolerance ``1e-14`` on
+   ``||x||^2``, small energy ``1e-28``, geodesic acceleration on; its defaults otherwise):
+   ``lambda`` from ``1e-4``, the damping ``lambda diag(J^T J)`` clamped to ``[1e-6, 1e32]``,
+   ``(J^T J + D) x = -J^T b``; the geodesic correction ``x_geo`` from the second directional
+   difference at ``hGeo = 1e-4`` (added at half weight when ``|x_geo| < |x|``); a step that
+   raises the energy ``||b||^2`` multiplies ``lambda`` by a doubling factor (2, 4, 8, ...), an
+   accepted one by ``max(1/3, 1 - (2 q - 1)^3)`` with ``q`` the ratio of the actual to the
+   predicted decrease; stop after an accepted step whose gradient is below 1e-6, whose
+   ``||x||^2`` is below 1e-14 or whose relative energy decrease is below 1e-6, or after 100
+   attempts. The Jacobian is ``cv2.projectPoints``'s (Rodrigues' derivative in the closed form
+   of Gallego & Yezzi 2015). The refined pose is kept when it is finite, in front of the
+   camera and its RMS pixel error is not above the closed form's (``_solve``).
 
-Agreement with OpenCV (tests/test_fast_twin_pose.py): the same pose to 1e-9 m / rad over
-thousands of noisy views of the twin, the same IPPE choice, the same rejections.
+Agreement with OpenCV (tests/test_fast_twin_pose.py), over 1000-1500 noisy views of the twin:
+the closed form to 1e-10 m / rad (so the same IPPE choice); the refined pose to a median of
+1e-8 and at most 2e-6 m / 2e-5 rad. That is OpenCV's own reproducibility: its stopping rule
+(relative energy decrease 1e-6) leaves the minimum unreached, and its geodesic step divides
+rounding errors by ``hGeo^2 = 1e-8``, so that the same loop moves by 4e-8 (median) and 3e-7
+(max) when the image points move by 1e-13 px; four orders below the pose noise itself
+(5e-3 rad at 0.25 px). The same rejections ('degenerate'); where OpenCV would go on to its
+fallback solvers, :data:`POSE_FALLBACK`.
 """
 
 from __future__ import annotations
