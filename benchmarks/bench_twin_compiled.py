@@ -60,13 +60,13 @@ def _pose_us(n=2000):
     camv = np.array([cam.px, cam.py, cam.u0, cam.v0])
     half = 0.5 * float(np.hypot(*(obj[1, :2] - obj[0, :2])))
     out = np.empty((4, 4))
-    FP.estimate_square(uv, obj, camv, half, cMo, True, out)
+    FP.estimate_square(uv, obj, camv, half, cMo, True, True, out)
     t0 = time.thread_time()
     for _ in range(n):
         estimate_pose(uv, cam, mk, guess=cMo, centroid_correction=False)
     t1 = time.thread_time()
     for _ in range(n):
-        FP.estimate_square(uv, obj, camv, half, cMo, True, out)
+        FP.estimate_square(uv, obj, camv, half, cMo, True, True, out)
     t2 = time.thread_time()
     return 1e6 * (t1 - t0) / n, 1e6 * (t2 - t1) / n
 

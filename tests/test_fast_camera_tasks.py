@@ -170,8 +170,11 @@ def test_the_reproduction_records_the_compiled_engine():
     assert summary["engine"] == "reference" and "engine_note" not in summary
     summary, _ = run_experiment("experiment-positioning", "smc-acc-pinv",
                                 overrides={"duration": 0.3, "vision": "centroids"})
+    assert summary["engine"] == "fast"  # the compiled twin (smcvs.sim.fast_twin)
+    summary, _ = run_experiment("experiment-positioning", "smc-acc-pinv",
+                                overrides={"duration": 0.3, "vision": "image"})
     assert summary["engine"] == "reference"
-    assert "vision mode 'centroids'" in summary["engine_note"]
+    assert "vision mode 'image'" in summary["engine_note"]
 
 
 @pytest.mark.parametrize("m", [6, 8])

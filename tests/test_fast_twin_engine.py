@@ -108,11 +108,11 @@ def test_unsupported_runs_say_why():
     st = build_experiment(sc, "smc-acc-pinv")
     args = (st.controller, st.task, st.q0, 1.0, st.timing, st.vision, st.errors, 0.4)
     assert twin_supported(*args) == (True, "")
-    cent = build_experiment(experiment_from_dict(sc, {"vision": "centroids"}), "smc-acc-pinv")
-    ok, why = twin_supported(cent.controller, cent.task, cent.q0, 1.0, cent.timing,
-                             cent.vision, cent.errors, 0.4)
-    assert not ok and "centroids" in why
-    cont = build_experiment(sc, "continuous-vel")
+    img = build_experiment(experiment_from_dict(sc, {"vision": "image"}), "smc-acc-pinv")
+    ok, why = twin_supported(img.controller, img.task, img.q0, 1.0, img.timing, img.vision,
+                             img.errors, 0.4)
+    assert not ok and "'image'" in why
+    cont = build_experiment(sc, "continuous-acc")
     ok, why = twin_supported(cont.controller, *args[1:])
     assert not ok and "acceleration order" in why
     ok, why = twin_supported(*args[:6], ModelErrors.from_mapping({"dh": 0.1}), 0.4)
@@ -175,3 +175,49 @@ def test_full_runs_metrics_over_seeds(law, est):
         ma, mb = _metrics(a, "experiment-tracking"), _metrics(b, "experiment-tracking")
         for k in METRICS:
             assert mb[k] == pytest.approx(ma[k], rel=rel, nan_ok=True), (seed, k)
+
+
+# --- the experiment part's fast twin (Vision(mode='centroids')) --------------------------------
+def _experiment_runs():
+    from smcvs.study.experiment import EXPERIMENT_RUNS
+    return [r for r in EXPERIMENT_RUNS if get_experiment(r[1]).vision == "image"]
+
+
+@pytest.mark.parametrize("run", _experiment_runs(), ids=lambda r: r[0])
+def test_the_experiment_parts_centroid_runs_agree(run):
+    """Each twin run of the reproduction (``REPRODUCTION_VISION = 'centroids'``: the discs'
+    centroids, the pixel noise's centroid noise, the pose with its centroid correction),
+    10 s, seed 1: the same outcome and noise draws, and the summary's numbers that the claims
+    read within 0.5 % (measured: 1e-5 and below, 1.2e-3 for the continuous law with the
+    Jacobian error, whose backward-Euler feed-back of ``e'`` amplifies the pose's 1e-7 most)."""
+    from smcvs.study.experiment import run_experiment
+    label, scen, ctrl, errs, over = run
+    over = {**over, "vision": "centroids", "duration": 10.0, "seed": 1}
+    fast, rf = run_experiment(scen, ctrl, errors=errs, overrides=over, figures=False)
+    ref, rr = run_experiment(scen, ctrl, errors=errs, overrides=over, figures=False,
+                             engine="reference")
+    assert fast["engine"] == "fast" and ref["engine"] == "reference"
+    _same_outcome(rr, rf)
+    # the first frames (the runs then drift apart by rounding: the centroids' perspective bias
+    # follows the pose)
+    np.testing.assert_allclose(rf.extra["uv"][:10] - rf.extra["uv_true"][:10],
+                               rr.extra["uv"][:10] - rr.extra["uv_true"][:10], atol=1e-6)
+    for k in ("max_error_norm", "final_error_norm", "max_abs_rotation_component",
+              "steady_max_abs_translation_component", "steady_max_abs_rotation_component"):
+        assert fast[k] == pytest.approx(ref[k], rel=5e-3), k
+    for k in ("max_abs_translation_component", "max_abs_rotation_component"):
+        assert fast["true"][k] == pytest.approx(ref["true"][k], rel=5e-3), k
+    for k, v in ref["pose_estimation_error"].items():
+        assert fast["pose_estimation_error"][k] == pytest.approx(v, rel=5e-3), k
+
+
+def test_a_lost_blob_stops_both_centroid_runs_alike():
+    """Super-twisting with Levant's differentiator, 0.25 px: dots 3 and 4 are lost at 10.1 s
+    (their blobs touch the border): the same status and message."""
+    from smcvs.study.experiment import run_experiment
+    over = {"vision": "centroids", "duration": 15.0, "centroid_noise": 0.25,
+            "derivative": "levant"}
+    res = [run_experiment("experiment-tracking", "sta-acc-pinv", overrides=over,
+                          figures=False, engine=e)[1] for e in ("reference", "fast")]
+    _same_outcome(*res)
+    assert res[0].reason == "tracking-lost" and "lost dot(s)" in res[0].message

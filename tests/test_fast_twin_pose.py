@@ -55,7 +55,8 @@ def _views(geometry, n, seed=1):
 def _compiled(geometry, uv, guess, refine=True):
     _, _, obj, half, camv, _ = geometry
     out = np.empty((4, 4))
-    status = FP.estimate_square(np.ascontiguousarray(uv), obj, camv, half, guess, refine, out)
+    status = FP.estimate_square(np.ascontiguousarray(uv), obj, camv, half, guess, True, refine,
+                                out)
     return status, out
 
 

@@ -56,9 +56,12 @@ fallback solvers, :data:`POSE_FALLBACK`.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 from numba import njit
+
+from ._fast_cache import flush_stale_cache
 
 __all__ = ["POSE_OK", "POSE_DEGENERATE", "POSE_FALLBACK", "estimate_square", "ippe_square",
            "lm_refine", "LM_MAX_ITER", "LM_EPS"]
@@ -497,7 +500,7 @@ def _usable(p):
 
 
 @njit(cache=True)
-def estimate_square(uv, obj, cam, half, guess, refine, cMo):
+def estimate_square(uv, obj, cam, half, guess, use_guess, refine, cMo):
     """``estimate_pose(uv, camera, target, guess=guess, refine=refine,
     centroid_correction=False)`` for an undistorted camera (module notes).
 
@@ -512,7 +515,11 @@ def estimate_square(uv, obj, cam, half, guess, refine, cMo):
     half : float
         Half the side of the square (m).
     guess : ndarray (4, 4)
-        The prior pose (its rotation selects the IPPE solution).
+        The prior pose: with ``use_guess``, the IPPE solution whose rotation is the closest to
+        its rotation is kept.
+    use_guess : bool
+        Select by the guess; False (the reference's ``guess=None``): the solution of the
+        smaller RMS pixel reprojection error.
     refine : bool
         Run the LM refinement.
     cMo : ndarray (4, 4)
@@ -543,12 +550,15 @@ def estimate_square(uv, obj, cam, half, guess, refine, cMo):
         ps[k, 3:] = ts[k]
         if not _usable(ps[k]):
             continue
-        rodrigues(ps[k, :3], R)
-        tr = 0.0
-        for i in range(3):
-            for j in range(3):
-                tr += R[i, j] * guess[i, j]
-        ang = math.acos(min(1.0, max(-1.0, 0.5 * (tr - 1.0))))
+        if use_guess:
+            rodrigues(ps[k, :3], R)
+            tr = 0.0
+            for i in range(3):
+                for j in range(3):
+                    tr += R[i, j] * guess[i, j]
+            ang = math.acos(min(1.0, max(-1.0, 0.5 * (tr - 1.0))))
+        else:
+            ang = rms_px(obj, img, cam, ps[k])
         if best < 0 or ang < best_angle:
             best, best_angle = k, ang
     if best < 0:
@@ -567,3 +577,12 @@ def estimate_square(uv, obj, cam, half, guess, refine, cMo):
         cMo[i, 3] = p[3 + i]
     cMo[3, 3] = 1.0
     return POSE_OK
+
+
+# Numba's cache: this module's kernels are keyed on this file only (see _fast_cache); the twin's
+# kernel lists it in its own digest (_fast_twin._MODULES).
+SHARED_FORMULAS = ()
+_MODULES = ()
+_FLUSH = (sys.modules[__name__],)
+run_one = estimate_square   # the kernel whose cache directory holds the digest stamp
+flush_stale_cache(sys.modules[__name__])

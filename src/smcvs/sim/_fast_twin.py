@@ -1,7 +1,8 @@
 """Compiled kernel of the Sec. 11 twin's multi-rate loop with exact dots and centroid noise (Numba).
 
 One run of :class:`smcvs.sim.multirate.MultirateLoop` for the eye-in-hand PBVS twin in
-``Vision(mode='exact')`` (the ``beyond`` study's runs): :func:`run_twin` takes every server tick
+``Vision(mode='exact')`` (the ``beyond`` study's runs) or ``Vision(mode='centroids')`` (the
+experiment part's): :func:`run_twin` takes every server tick
 (``MultirateLoop._step``: poses, capture, release, control, serve) in the reference's order;
 :mod:`smcvs.sim.fast_twin` builds its inputs, checks that a run is one of those it covers and
 turns its records into the reference's :class:`~smcvs.sim.loop.SimResult`.
@@ -11,12 +12,14 @@ piece                         reference
 ============================  =================================================================
 server tick                   ``MultirateLoop._serve`` (semi-implicit Euler of the held
                               command, Sec. 11.1 iii; first-order axis lag)
-vision thread                 ``VisionPipeline.observe`` (exact mode): the dots' projections,
-                              the i.i.d. Gaussian centroid noise (drawn beforehand by the
-                              caller with the pipeline's generator, in its order), the pose by
-                              :func:`smcvs.sim._fast_pose.estimate_square` with the previous
-                              estimate (the true pose at the first frame) as the guess;
-                              ``MAX_REJECTED_IN_A_ROW``; the processing delay
+vision thread                 ``VisionPipeline.observe``: exact mode, the dots' projections and
+                              the i.i.d. Gaussian centroid noise; ``'centroids'``, the discs'
+                              centroids and the pixel noise's centroid noise
+                              (``smcvs.sim._fast_discs``); the normals drawn beforehand by the
+                              caller with the pipeline's generator, in its order; the pose by
+                              :func:`measure_pose` (``estimate_pose``: IPPE + LM, and in
+                              ``'centroids'`` mode its centroid correction) from the previous
+                              estimate; ``MAX_REJECTED_IN_A_ROW``; the processing delay
 target                        ``StaticTarget`` or ``ScreenCircleTarget`` (Sec. 11.1 ix)
 feature, ``L_s``, ``J_s``     eq. 58 and ``J_s = L_s cVe eJe`` (eq. 3) of
                               :mod:`smcvs.sim._fast_camera_tasks`; Sec. 11.3's ``J + j_e P o |J|``
@@ -24,7 +27,8 @@ estimators                    IIR (pole, Sec. 11.1 vii) + backward Euler (Sec. 7
                               eq. D1, the Kalman filter of eq. K1, the model-based ``J_s q'``
                               (eq. 2) with the eq. 44 residual (:mod:`smcvs.control.estimators`)
 laws                          ``smc-acc-*`` (eqs. 33-34), ``sta-acc-*`` (eq. H1), ``qc2-acc-*``
-                              (eq. H2, :mod:`smcvs.sim._fast_hosm`)
+                              (eq. H2, :mod:`smcvs.sim._fast_hosm`), ``continuous-vel`` (eq. 43
+                              with eq. 44 or the target's known motion)
 ============================  =================================================================
 
 As in :mod:`smcvs.sim._fast_camera_tasks`, the products are plain loops and the SVD a Jacobi one:
@@ -40,6 +44,7 @@ import numpy as np
 from numba import njit
 
 from . import _fast_camera_tasks as _C
+from . import _fast_discs as _D
 from . import _fast_hosm as _H
 from . import _fast_pose as _P
 from ._fast_cache import flush_stale_cache
@@ -47,24 +52,27 @@ from ._fast_camera_tasks import (fkine_jacob0, interaction, inv_transform, mm, m
                                  pinv_from_jacobi, svd_jacobi, thetau)
 
 # laws, estimators, targets
-SMC, STA, QC2 = 0, 1, 2
+SMC, STA, QC2, CONT = 0, 1, 2, 3
 BE, LEVANT, KALMAN, MODEL = 0, 1, 2, 3
 STATIC, CIRCLE = 0, 1
+EXACT, CENTROIDS = 0, 1
+VEL, ACC = 0, 1
 # integer parameters
 (I_LAW, I_EST, I_TARGET, I_NV, I_NC, I_ND, I_NOISE, I_SPEED, I_LORDER, I_MOVING,
- I_JERR) = range(11)
-N_IP = 11
+ I_JERR, I_MODE, I_ORDER, I_FF, I_ITER) = range(15)
+N_IP = 15
 # float parameters
 (F_DT, F_TV, F_POLE, F_UPLUS, F_K1, F_LG, F_SK1, F_SK2, F_STS, F_ALPHA, F_BETA, F_RCOND,
  F_MINSIG, F_AXIS, F_RAD, F_SPEED, F_ACC, F_TRAMP, F_STOP, F_PX, F_PY, F_U0, F_V0, F_W,
- F_HI, F_HALF, F_L, F_KQ, F_KR, F_P00, F_P11, F_P22, F_TPOLE) = range(33)
-N_FP = 33
+ F_HI, F_HALF, F_L, F_KQ, F_KR, F_P00, F_P11, F_P22, F_TPOLE, F_NSIG, F_CN, F_MARGIN,
+ F_DOTR, F_CONTRAST) = range(38)
+N_FP = 38
 # 4x4 matrices
 M_BASE, M_TOOL, M_EMC, M_FMO0, M_CSMO, M_OMCS = range(6)
 N_M = 6
 # statuses (the reference's stop reasons; ST_FALLBACK: run the reference instead)
 (ST_OK, ST_BEHIND, ST_OUTSIDE, ST_LOST, ST_SINGULAR_CONFIG, ST_SINGULAR, ST_NONFINITE_CMD,
- ST_NONFINITE_STATE, ST_SPEED, ST_FALLBACK) = range(10)
+ ST_NONFINITE_STATE, ST_SPEED, ST_FALLBACK, ST_DOTS) = range(11)
 #: ``multirate.MAX_REJECTED_IN_A_ROW``
 MAX_REJECTED_IN_A_ROW = 3
 #: pending vision samples kept (the delay in vision periods, plus one)
@@ -276,6 +284,54 @@ def _finite(x):
     return True
 
 
+@njit(cache=True)
+def measure_pose(ip, fp, points, obj, uv, guess, use_guess, cMo):
+    """``estimate_pose`` of the vision thread into ``cMo``: IPPE + LM from ``uv`` (exact mode:
+    no centroid correction), then (``centroids`` mode) ``I_ITER`` fixed-point steps that
+    subtract the perspective bias of the dot centroids predicted at the estimate (the discs'
+    centres minus the projected dot centres). Returns a ``POSE_*`` status, or ``-1`` where the
+    reference's ``disc_images`` raises inside the correction (the caller hands the run over)."""
+    cam = fp[F_PX:F_V0 + 1]
+    trial = np.empty((4, 4))
+    status = _P.estimate_square(uv, obj, cam, fp[F_HALF], guess, use_guess, True, trial)
+    if status != _P.POSE_OK or ip[I_MODE] == EXACT:
+        if status == _P.POSE_OK:
+            cMo[:, :] = trial
+        return status
+    c = np.empty((4, 2))
+    h = np.empty((4, 2))
+    area = np.empty(4)
+    uvc = np.empty((4, 2))
+    for _ in range(ip[I_ITER]):
+        if _D.disc_images(cam, trial, points, fp[F_DOTR], c, h, area) != _D.D_OK:
+            return -1
+        for p in range(4):
+            X = points[p, 0] * trial[0, 0] + points[p, 1] * trial[0, 1] \
+                + points[p, 2] * trial[0, 2] + trial[0, 3]
+            Y = points[p, 0] * trial[1, 0] + points[p, 1] * trial[1, 1] \
+                + points[p, 2] * trial[1, 2] + trial[1, 3]
+            Z = points[p, 0] * trial[2, 0] + points[p, 1] * trial[2, 1] \
+                + points[p, 2] * trial[2, 2] + trial[2, 3]
+            uvc[p, 0] = uv[p, 0] - (c[p, 0] - (cam[2] + cam[0] * X / Z))
+            uvc[p, 1] = uv[p, 1] - (c[p, 1] - (cam[3] + cam[1] * Y / Z))
+        prev = trial.copy()
+        status = _P.estimate_square(uvc, obj, cam, fp[F_HALF], prev, True, True, trial)
+        if status != _P.POSE_OK:
+            return status
+    cMo[:, :] = trial
+    return _P.POSE_OK
+
+
+@njit(cache=True)
+def target_rate(ip, fp, mats, cMo, t, h):
+    """``task.target_rate(cMo, t)``: ``de/dt`` of the displayed target's known motion at the
+    measured pose (central difference of half-width ``h``)."""
+    m = mm(cMo, inv_transform(target_pose(ip, fp, mats, t)))
+    ep = pbvs_error(mm(m, target_pose(ip, fp, mats, t + h)), mats)[0]
+    em = pbvs_error(mm(m, target_pose(ip, fp, mats, t - h)), mats)[0]
+    return (ep - em) / (2.0 * h)
+
+
 @njit(cache=True, nogil=True)
 def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise, n_srv,
              rec, vrec, rejected, sta_v, out):
@@ -292,6 +348,7 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
         The status (``ST_*``), the tick it ended at, the control and vision rows, the frames.
     """
     dt, tv, pole, axis = fp[F_DT], fp[F_TV], fp[F_POLE], fp[F_AXIS]
+    vel = ip[I_ORDER] == VEL
     nv, nc, nd = ip[I_NV], ip[I_NC], ip[I_ND]
     law, est = ip[I_LAW], ip[I_EST]
     q, qd = q0.copy(), qd0.copy()
@@ -309,6 +366,9 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
     p_aux = np.zeros((N_PENDING, 4, 3))
     p_q = np.zeros((N_PENDING, 6))
     p_qd = np.zeros((N_PENDING, 6))
+    p_cmo = np.zeros((N_PENDING, 4, 4))
+    l_cmo = np.eye(4)
+    lost = np.zeros(4, dtype=np.bool_)
     head, count = 0, 0
     # latest sample and its filtered signals
     have_latest = False
@@ -328,6 +388,7 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
     p0 = np.array([fp[F_P00], fp[F_P11], fp[F_P22]])
     v_sta = np.zeros(6)
     w = np.zeros(6)
+    qdf = np.zeros(6)
     cMo_true = np.eye(4)
     fm = np.eye(4)
     fMe, J0 = fkine_jacob0(q, dh, mats[M_BASE], mats[M_TOOL])
@@ -344,19 +405,34 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
         # --- vision thread
         if is_v:
             frames += 1
-            code = _project(fp, points, cMo_true, uv)
-            if code != ST_OK:
+            code = _project(fp, points, cMo_true, uvt)
+            if ip[I_MODE] == CENTROIDS:
+                st = _D.centroids(fp[F_PX:F_V0 + 1], fp[F_W:F_HI + 1], cMo_true, points,
+                                  fp[F_DOTR], fp[F_NSIG], fp[F_CONTRAST], fp[F_MARGIN],
+                                  fp[F_CN], noise[frames - 1, 0], noise[frames - 1, 1], uv,
+                                  lost)
+                if st != _D.D_OK:
+                    out[:6], out[6:12] = q, qd
+                    return ST_DOTS, i, rows, vrows, frames
+            elif code != ST_OK:
                 out[:6], out[6:12] = q, qd
                 return code, i, rows, vrows, frames
-            if ip[I_NOISE]:
-                for p in range(4):
-                    uvt[p, 0], uvt[p, 1] = uv[p, 0], uv[p, 1]
-                    uv[p, 0] += noise[frames - 1, p, 0]
-                    uv[p, 1] += noise[frames - 1, p, 1]
-                guess = cMo_est.copy() if have_est else cMo_true
-                status = _P.estimate_square(uv, obj, fp[F_PX:F_V0 + 1], fp[F_HALF], guess, True,
-                                            cMo_est)
-                if status == _P.POSE_FALLBACK:
+            else:
+                uv[:, :] = uvt
+                if ip[I_NOISE]:
+                    for p in range(4):
+                        uv[p, 0] += noise[frames - 1, 0, p, 0]
+                        uv[p, 1] += noise[frames - 1, 0, p, 1]
+            estimated = ip[I_MODE] == CENTROIDS or ip[I_NOISE] == 1
+            ok = True
+            if estimated:
+                if ip[I_MODE] == EXACT:  # exact mode: the true pose guides the first frame
+                    guess = cMo_est.copy() if have_est else cMo_true
+                    status = measure_pose(ip, fp, points, obj, uv, guess, True, cMo_est)
+                else:  # as the image path: no prior pose at the first frame
+                    status = measure_pose(ip, fp, points, obj, uv, cMo_est.copy(), have_est,
+                                          cMo_est)
+                if status == _P.POSE_FALLBACK or status < 0:
                     return ST_FALLBACK, i, rows, vrows, frames
                 if status == _P.POSE_DEGENERATE:  # rejected: the control keeps its sample
                     rejected[0] += 1
@@ -365,25 +441,22 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
                         out[18:26] = uv.ravel()
                         out[26] = in_a_row
                         return ST_LOST, i, rows, vrows, frames
-                    continue_capture = False
+                    ok = False
                 else:
                     have_est = True
-                    continue_capture = True
-                cMo_s = cMo_est
-            else:
-                continue_capture = True
-                cMo_s = cMo_true
-            if continue_capture:
+            if ok:
+                cMo_s = cMo_est if estimated else cMo_true
                 in_a_row = 0
                 e_m, aux_m = pbvs_error(cMo_s, mats)
                 k = (head + count) % N_PENDING
                 p_rel[k], p_t[k] = i + nd, t
                 p_e[k], p_aux[k], p_q[k], p_qd[k] = e_m, aux_m, q, qd
+                p_cmo[k] = cMo_s
                 count += 1
                 r = vrec[vrows]
                 r[0] = t
                 r[1:9] = uv.ravel()
-                if ip[I_NOISE]:
+                if estimated:
                     r[9:17] = uvt.ravel()
                     r[17] = math.sqrt((cMo_est[0, 3] - cMo_true[0, 3]) ** 2
                                       + (cMo_est[1, 3] - cMo_true[1, 3]) ** 2
@@ -400,7 +473,7 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
             head = (head + 1) % N_PENDING
             count -= 1
             have_latest = True
-            l_t, l_e[:], l_aux[:, :] = p_t[k], p_e[k], p_aux[k]
+            l_t, l_e[:], l_aux[:, :], l_cmo[:, :] = p_t[k], p_e[k], p_aux[k], p_cmo[k]
             tau = p_t[k] - t_prev
             if est == BE:
                 ef, ed, edd = be_update(l_e, pole, tv, st_e, n_rel)
@@ -434,7 +507,14 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
             if smin <= fp[F_RCOND] * smax:
                 return ST_SINGULAR, i, rows, vrows, frames
             Jinv = pinv_from_jacobi(W, S, Vj)
-            if law == QC2:
+            if law == CONT:  # eq. 43 with the eq. 44 estimate, or the known target motion
+                phi = ef + fp[F_K1] * ed
+                if ip[I_FF]:
+                    de_dt = target_rate(ip, fp, mats, l_cmo, t, 1e-3)
+                else:
+                    de_dt = ed - mv(J, qdf)
+                u[:] = -mv(Jinv, ef / fp[F_K1] + de_dt)
+            elif law == QC2:
                 phi = ef.copy()
                 _H.qc2_w(ef, ed, fp[F_ALPHA], fp[F_BETA], w)
                 _H.hosm_apply(Jinv, w, 1.0, u)
@@ -464,7 +544,7 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
         # every record above copies)
         finite = True
         for j in range(6):
-            qd_c[j] = qd_c[j] + dt * u[j]
+            qd_c[j] = u[j] if vel else qd_c[j] + dt * u[j]
             q_c[j] = q_c[j] + dt * qd_c[j]
             q_new = q[j] + axis * (q_c[j] - q[j])
             qd_new = (q_new - q[j]) / dt
@@ -486,6 +566,7 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
 
 SHARED_FORMULAS = ()
 #: the kernel modules these kernels call: a change to one makes them stale too
-_MODULES = (_C, _H, _P)
+_MODULES = (_C, _C._K, _D, _H, _P)
 _FLUSH = (sys.modules[__name__],)
+run_one = run_twin          # the kernel whose cache directory holds the digest stamp
 flush_stale_cache(sys.modules[__name__])

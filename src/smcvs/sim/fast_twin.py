@@ -5,21 +5,27 @@ and returns the same :class:`~smcvs.sim.loop.SimResult` (same fields, ``extra`` 
 statuses and messages), with ``extra['engine'] = 'fast'``; the kernel is
 ``smcvs.sim._fast_twin.run_twin``, the pose ``smcvs.sim._fast_pose``.
 
-What it covers (the ``beyond`` study's twin runs): :class:`~smcvs.sim.camera_tasks.EyeInHandPBVS`
-on a 6-joint :class:`~smcvs.robot.dh.DHRobot`, a :class:`~smcvs.sim.targets.StaticTarget` or a
-:class:`~smcvs.sim.camera_tasks.ScreenCircleTarget`, the square four-dot target seen by an
-undistorted camera in ``Vision(mode='exact')`` with any ``centroid_noise`` (the pose then
-estimated as :func:`smcvs.vision.pose.estimate_pose` does without the centroid correction); any
-server / control / vision periods and processing delay (up to 7 vision periods), the IIR pole,
-the estimators ``backward-euler``, ``levant``, ``kalman`` and ``model`` of
-:mod:`smcvs.control.estimators`; the Jacobian error of Sec. 11.3 (no other modelling error);
-the laws ``SlidingModeVS`` (acceleration surface, ``pinv``, fixed ``u+``),
-``SuperTwistingVS`` (acceleration, ``pinv``) and ``QuasiContinuous2VS`` (``pinv``).
+What it covers (the ``beyond`` study's twin runs and the experiment part's, whose vision is
+:data:`smcvs.study.experiment.REPRODUCTION_VISION` = ``'centroids'``):
+:class:`~smcvs.sim.camera_tasks.EyeInHandPBVS` on a 6-joint :class:`~smcvs.robot.dh.DHRobot`, a
+:class:`~smcvs.sim.targets.StaticTarget` or a :class:`~smcvs.sim.camera_tasks.ScreenCircleTarget`,
+the square four-dot target seen by an undistorted camera, in ``Vision(mode='exact')`` with any
+``centroid_noise`` (the pose then estimated as :func:`smcvs.vision.pose.estimate_pose` does
+without the centroid correction) or ``Vision(mode='centroids')`` (the discs' centroids of
+``smcvs.sim._fast_discs``, the pixel noise's centroid noise, the pose with its two
+centroid-correction steps, no prior pose at the first frame); any server / control / vision
+periods and processing delay (up to 7 vision periods), the IIR pole, the estimators
+``backward-euler``, ``levant``, ``kalman`` and ``model`` of :mod:`smcvs.control.estimators`;
+the Jacobian error of Sec. 11.3 (no other modelling error); the laws ``SlidingModeVS``
+(acceleration surface, ``pinv``, fixed ``u+``), ``SuperTwistingVS`` (acceleration, ``pinv``),
+``QuasiContinuous2VS`` (``pinv``) and ``ContinuousVS`` of velocity order with ``pinv`` (the
+eq. 44 estimate or the feed-forward of the target's known motion, ``task.target_rate``).
 Anything else raises :class:`~smcvs.sim.fast.Unsupported` (an estimator name added later
 included: it is never replaced by another); :func:`twin_supported` says why, and callers fall
 back to :func:`~smcvs.sim.multirate.simulate_multirate`. A frame for which the compiled IPPE
-finds no usable pose (the reference would try its fallback solvers) makes the whole run go to
-the reference loop (``extra['engine'] = 'reference'``, ``extra['engine_note']`` says why).
+finds no usable pose (the reference would try its fallback solvers), or whose centroid
+correction meets a dot the reference's ``disc_images`` refuses, makes the whole run go to the
+reference loop (``extra['engine'] = 'reference'``, ``extra['engine_note']`` says why).
 
 Agreement with the reference: the same noise draws (drawn here with the pipeline's generator,
 in its order), the floats to rounding and the poses to OpenCV's own reproducibility
@@ -45,7 +51,8 @@ __all__ = ["TwinModel", "twin_model", "twin_supported", "simulate_twin_fast"]
 _REASONS = {K.ST_OK: "", K.ST_BEHIND: "tracking-lost", K.ST_OUTSIDE: "tracking-lost",
             K.ST_LOST: "tracking-lost", K.ST_SINGULAR_CONFIG: "singular-configuration",
             K.ST_SINGULAR: "singular-jacobian", K.ST_NONFINITE_CMD: "non-finite-command",
-            K.ST_NONFINITE_STATE: "non-finite-state", K.ST_SPEED: "joint-speed"}
+            K.ST_NONFINITE_STATE: "non-finite-state", K.ST_SPEED: "joint-speed",
+            K.ST_DOTS: "tracking-lost"}
 
 
 class TwinModel:
@@ -71,9 +78,20 @@ def _controller(controller, ip, fp):
     if type(controller) in (SlidingModeVS, SuperTwistingVS, QuasiContinuous2VS) \
             and kind != "pinv":
         raise Unsupported(f"inverse {kind!r} (the compiled twin has pinv)")
+    from ..control.laws import ContinuousVS
+    if type(controller) is ContinuousVS and controller.order == "vel" \
+            and controller.inverse_option.kind == "pinv":
+        ip[K.I_LAW], ip[K.I_ORDER] = K.CONT, K.VEL
+        ip[K.I_FF] = int(controller.target_motion == "given")
+        fp[K.F_K1] = controller.surface.K1
+        fp[K.F_LG] = controller.surface.lg_scale
+        fp[K.F_RCOND] = controller.inverse_option.rcond
+        return
     if getattr(controller, "needs_second_order", False) \
             or getattr(controller, "order", None) != "acc":
-        raise Unsupported("a law that is not of acceleration order (or needs e'')")
+        raise Unsupported("a law that is not of acceleration order (or needs e''), other "
+                          "than continuous-vel with J^+")
+    ip[K.I_ORDER] = K.ACC
     if type(controller) is SlidingModeVS:
         if controller.u_plus_schedule is not None:
             raise Unsupported("an adaptive switching gain (u_plus_schedule)")
@@ -165,9 +183,9 @@ def twin_model(controller, task, q0, duration, timing=None, vision=None, errors=
     if duration < timing.control:
         MultirateLoop(*args)  # its ParameterError
     errors = errors or ModelErrors()
-    if vision.mode != "exact":
+    if vision.mode not in ("exact", "centroids"):
         raise Unsupported(f"vision mode {vision.mode!r} (the compiled twin has exact dots with "
-                          "centroid noise)")
+                          "centroid noise and the fast twin's disc centroids)")
     if vision.camera.has_distortion:
         raise Unsupported("a camera with lens distortion")
     if record_server:
@@ -181,8 +199,6 @@ def twin_model(controller, task, q0, duration, timing=None, vision=None, errors=
     robot = task.robot
     if type(robot) is not DHRobot or robot.n != 6:
         raise Unsupported("a robot other than a 6-joint DHRobot")
-    if getattr(controller, "target_motion", None) == "given":
-        raise Unsupported("a feed-forward of the target motion")
     ip = np.zeros(K.N_IP, dtype=np.int64)
     fp = np.zeros(K.N_FP)
     mats = np.zeros((K.N_M, 4, 4))
@@ -236,10 +252,25 @@ def twin_model(controller, task, q0, duration, timing=None, vision=None, errors=
     n_frames = -(-n_steps // timing.vision_ticks)
     sigma = float(vision.centroid_noise)
     ip[K.I_NOISE] = int(sigma > 0.0)
-    if sigma > 0.0:  # the pipeline's generator, one (4, 2) draw a frame, in its order
-        noise = sigma * np.random.default_rng(vision.seed).standard_normal((n_frames, 4, 2))
-    else:
-        noise = np.zeros((1, 4, 2))
+    # the pipeline's generator, its (4, 2) draws of a frame in its order: exact mode the
+    # centroid noise; 'centroids' the pixel noise's normals (slot 0), then the centroid noise
+    # (slot 1)
+    centroids = vision.mode == "centroids"
+    nsig = float(vision.noise_sigma) if centroids else 0.0
+    draws = int(nsig > 0.0) + int(sigma > 0.0)
+    z = np.random.default_rng(vision.seed).standard_normal((n_frames, draws, 4, 2))
+    noise = np.zeros((n_frames, 2, 4, 2))
+    if not centroids and sigma > 0.0:
+        noise[:, 0] = sigma * z[:, 0]
+    elif centroids:
+        if nsig > 0.0:
+            noise[:, 0] = z[:, 0]
+        if sigma > 0.0:
+            noise[:, 1] = z[:, draws - 1]
+        ip[K.I_MODE], ip[K.I_ITER] = K.CENTROIDS, 2  # estimate_pose's default iterations
+        fp[K.F_NSIG], fp[K.F_CN] = nsig, sigma
+        fp[K.F_MARGIN] = int(math.ceil(3 * vision.blur_sigma)) + 2  # VisionPipeline.margin
+        fp[K.F_DOTR], fp[K.F_CONTRAST] = vision.markers.dot_radius, 190.0
     cp = errors.jacobian * np.outer(P_JOINT, P_JOINT)
     return TwinModel(ip=ip, fp=fp, dh=_dh_table(robot), mats=np.ascontiguousarray(mats),
                      six=np.ascontiguousarray(task.pbvs.cVe, dtype=float),
@@ -273,7 +304,7 @@ def twin_supported(*args, **kwargs) -> tuple[bool, str]:
     return True, ""
 
 
-def _message(model, code, i, out) -> str:
+def _message(model, code, i, out, frames) -> str:
     """The reference loop's stop message (same wording and numbers) for a kernel status."""
     from ..control.inverses import singular_message
     from ..errors import ParameterError
@@ -293,6 +324,15 @@ def _message(model, code, i, out) -> str:
         except PoseEstimationError as err:
             exc = str(err)
         return f"vision at t = {t:.3f} s: {int(out[26])} frames in a row without a pose: {exc}"
+    if code == K.ST_DOTS:  # 'centroids': the reference's refusal of this frame's blobs
+        cMo = model.task.poses(out[:6].copy(), t)[0]
+        pipe = VisionPipeline(model.vision)
+        pipe.frames = frames
+        try:
+            pipe._centroids(cMo)
+        except (DetectionError, ParameterError) as exc:
+            return f"vision at t = {t:.3f} s: {exc}"
+        return f"vision at t = {t:.3f} s: a dot's blob is lost"
     if code in (K.ST_BEHIND, K.ST_OUTSIDE):
         cMo = model.task.poses(out[:6].copy(), t)[0]
         try:
@@ -385,7 +425,7 @@ def simulate_twin_fast(controller, task, q0, duration, timing=None, vision=None,
                     camera=col(19, 6), target=col(25, 3), e=col(28, 6), e_dot=col(34, 6),
                     phi=col(40, 6), command=col(46, 6),
                     status=STOP_REASONS[reason] if reason else "ok",
-                    message=_message(model, code, tick, out), wall_time=wall, reason=reason)
+                    message=_message(model, code, tick, out, frames), wall_time=wall, reason=reason)
     V = vrec[:vrows]
     res.extra = {
         "e_true": col(52, 6), "e_raw": col(58, 6), "sample_age": col(64, 1)[:, 0].copy(),

@@ -8,10 +8,10 @@ true error, per-component steady errors, pose-estimation noise, timing). With ``
 ``summary.json``, ``signals.npz`` (the :class:`~smcvs.sim.loop.SimResult` arrays plus the twin's
 extra arrays) and the run's figures.
 The exact-vision 1 kHz runs (IBVS, eye-to-hand) run on the compiled path of
-:mod:`smcvs.sim.fast_multirate` (``engine='fast'``, the default), the eye-in-hand PBVS twin with
-exact dots and centroid noise (the ``beyond`` study's runs) on that of
-:mod:`smcvs.sim.fast_twin`; the summary's ``engine`` says which loop ran, and ``engine_note``
-why the compiled one did not.
+:mod:`smcvs.sim.fast_multirate` (``engine='fast'``, the default), the eye-in-hand PBVS twin in
+the fast twin's vision (``'centroids'``, the reproduction's) or with exact dots and centroid
+noise (the ``beyond`` study's runs) on that of :mod:`smcvs.sim.fast_twin`; the summary's
+``engine`` says which loop ran, and ``engine_note`` why the compiled one did not.
 
 ``reproduce_experiments(out, quick=False)`` runs positioning and tracking x {smc-acc-pinv,
 continuous-vel} x {no error, jacobian=0.3}, the continuous law also with the feed-forward of the
@@ -187,7 +187,7 @@ def run_experiment(name: str, controller: str, errors=None, overrides: dict | No
     engine : {'fast', 'reference'}
         ``'fast'`` (default): the compiled path of :mod:`smcvs.sim.fast_multirate` when it
         covers the run (the exact-vision 1 kHz runs), else that of :mod:`smcvs.sim.fast_twin`
-        (exact dots with centroid noise), else the reference loop with the reasons in the
+        (the PBVS twin in ``'centroids'`` or ``'exact'`` vision), else the reference loop with the reasons in the
         summary's ``engine_note``; ``'reference'``:
         :func:`smcvs.sim.multirate.simulate_multirate` always. The summary's ``engine`` says
         which ran.
