@@ -157,3 +157,48 @@ def test_edge_parallel_views_give_the_reference_or_ask_for_it(geometry):
             else:
                 assert status == FP.POSE_FALLBACK
     assert seen == {FP.POSE_OK, FP.POSE_FALLBACK}
+
+
+# --- the compiled disc centroids (smcvs.sim._fast_discs) ------------------------------------------
+def test_compiled_disc_images_and_centroid_noise_are_the_references(geometry):
+    """``disc_images`` (centres and half-extents to 1e-9 px, areas to 1e-9 relative: an adjugate
+    inverse against NumPy's LU), and the centroid noise that the pixel noise gives
+    (``centroid_covariance``, Cholesky-applied to the same normals) to 1e-9 px, over random
+    views; a disc behind the camera refused by both."""
+    from smcvs.sim import _fast_discs as FD
+    from smcvs.vision.disc_centroids import centroid_covariance, disc_images
+    from smcvs.vision.markers import DetectionError
+    cam, mk, *_, cMo0 = geometry
+    camv = np.array([cam.px, cam.py, cam.u0, cam.v0])
+    wh = np.array([float(cam.width), float(cam.height)])
+    rng = np.random.default_rng(5)
+    for k in range(300):
+        cMo = transform(thetau_to_rotation(rng.normal(0, 0.2, 3)) @ cMo0[:3, :3],
+                        cMo0[:3, 3] + rng.normal(0, 0.05, 3))
+        ref = disc_images(cam, cMo, mk)
+        c, h, a = np.empty((4, 2)), np.empty((4, 2)), np.empty(4)
+        assert FD.disc_images(camv, cMo, mk.points, mk.dot_radius, c, h, a) == FD.D_OK
+        np.testing.assert_allclose(c, ref.centres, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(h, ref.half_extent, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(a, ref.area, rtol=1e-9)
+        z, zc = rng.standard_normal((4, 2)), rng.standard_normal((4, 2))
+        uv, lost = np.empty((4, 2)), np.zeros(4, dtype=bool)
+        st = FD.centroids(camv, wh, cMo, mk.points, mk.dot_radius, 5.0, 190.0, 5, 0.25, z, zc,
+                          uv, lost)
+        box = ref.blob_boxes()
+        ref_lost = ((box[:, 0] <= 0) | (box[:, 2] <= 0) | (box[:, 1] >= cam.width - 1)
+                    | (box[:, 3] >= cam.height - 1) | (ref.area < 8))
+        assert (st == FD.D_LOST) == bool(ref_lost.any())
+        if st == FD.D_OK:
+            cov = centroid_covariance(ref, cam, 5.0, margin=5)
+            l00 = np.sqrt(cov[:, 0, 0])
+            l10 = cov[:, 1, 0] / np.where(l00 > 0.0, l00, 1.0)
+            l11 = np.sqrt(np.maximum(cov[:, 1, 1] - l10 * l10, 0.0))
+            want = ref.centres + np.column_stack((l00 * z[:, 0], l10 * z[:, 0] + l11 * z[:, 1]))
+            np.testing.assert_allclose(uv, want + 0.25 * zc, rtol=0, atol=1e-9)
+    behind = cMo0.copy()
+    behind[2, 3] = -0.5
+    with pytest.raises(DetectionError):
+        disc_images(cam, behind, mk)
+    c, h, a = np.empty((4, 2)), np.empty((4, 2)), np.empty(4)
+    assert FD.disc_images(camv, behind, mk.points, mk.dot_radius, c, h, a) == FD.D_BEHIND
