@@ -202,3 +202,44 @@ def test_compiled_disc_images_and_centroid_noise_are_the_references(geometry):
         disc_images(cam, behind, mk)
     c, h, a = np.empty((4, 2)), np.empty((4, 2)), np.empty(4)
     assert FD.disc_images(camv, behind, mk.points, mk.dot_radius, c, h, a) == FD.D_BEHIND
+
+
+def test_without_a_guess_the_smaller_reprojection_error_is_kept(geometry):
+    """The reference's ``guess=None`` (the fast twin's first frame): of the two IPPE poses the
+    one of the smaller RMS pixel error; the compiled choice is the same (closed form to 1e-10)."""
+    cam, mk = geometry[:2]
+    for uv, guess in _views(geometry, 300, seed=7):
+        ref = estimate_pose(uv, cam, mk, refine=False, centroid_correction=False)
+        _, _, obj, half, camv, _ = geometry
+        out = np.empty((4, 4))
+        assert FP.estimate_square(np.ascontiguousarray(uv), obj, camv, half, np.eye(4), False,
+                                  False, out) == FP.POSE_OK
+        assert max(pose_error(out, ref)) < 1e-10
+
+
+def test_the_centroid_corrected_pose_is_the_references(geometry):
+    """``estimate_pose`` with its two centroid-correction steps (the fast twin's pose, from the
+    discs' centroids plus noise) against the compiled ``measure_pose``: within the LM's
+    reproducibility (max 2e-6 m / 2e-5 rad)."""
+    from smcvs.scenarios.experiment import build_experiment, experiment_from_dict, get_experiment
+    from smcvs.sim import _fast_twin as K
+    from smcvs.sim.fast_twin import twin_model
+    from smcvs.vision.disc_centroids import disc_images
+    sc = experiment_from_dict(get_experiment("experiment-positioning"), {"vision": "centroids"})
+    st = build_experiment(sc, "smc-acc-pinv")
+    model = twin_model(st.controller, st.task, st.q0, 1.0, st.timing, st.vision, st.errors, 0.4)
+    cam, mk, *_, cMo0 = geometry
+    rng = np.random.default_rng(11)
+    worst = 0.0
+    for k in range(300):
+        cMo = transform(thetau_to_rotation(rng.normal(0, 0.1, 3)) @ cMo0[:3, :3],
+                        cMo0[:3, 3] + rng.normal(0, 0.03, 3))
+        uv = disc_images(cam, cMo, mk).centres + 0.3 * rng.standard_normal((4, 2))
+        guess = None if k % 3 == 0 else cMo
+        ref = estimate_pose(uv, cam, mk, guess=guess, check=False)
+        out = np.empty((4, 4))
+        status = K.measure_pose(model.ip, model.fp, model.points, model.obj, uv,
+                                np.eye(4) if guess is None else guess, guess is not None, out)
+        assert status == FP.POSE_OK
+        worst = max(worst, *pose_error(out, ref))
+    assert worst < 2e-5
