@@ -221,3 +221,22 @@ def test_a_lost_blob_stops_both_centroid_runs_alike():
                           figures=False, engine=e)[1] for e in ("reference", "fast")]
     _same_outcome(*res)
     assert res[0].reason == "tracking-lost" and "lost dot(s)" in res[0].message
+
+
+@pytest.mark.parametrize("over, est", [
+    ({"ts": 0.2, "delay": 0.2}, "levant"), ({"vision_period": 0.2, "delay": 0.3}, "levant"),
+    ({"delay": 0.0}, "levant"), ({"axis_tau": 0.02}, "levant"),
+    ({"derivative_options": {"order": 2, "L": 0.05}}, "levant"),
+    ({"derivative_options": {"q": 1e-4, "r": 1e-3, "p0": [0.01, 0.5, 0.5]}}, "kalman")])
+def test_other_timings_and_estimator_options_agree(over, est):
+    """Control and vision periods that differ, other delays, an axis lag, Levant's
+    second-order differentiator, a Kalman filter's own options: the same outcome, and ``q``
+    within 1e-4 rad (the super-twisting law with Levant's second order: 1e-5 measured)."""
+    from smcvs.study.experiment import run_experiment
+    over = {**over, "vision": "exact", "centroid_noise": 0.25, "duration": 10.0,
+            "derivative": est}
+    res = [run_experiment("experiment-positioning", "sta-acc-pinv", overrides=over,
+                          figures=False, engine=e) for e in ("reference", "fast")]
+    assert res[1][0]["engine"] == "fast"
+    _same_outcome(res[0][1], res[1][1])
+    assert np.abs(res[0][1].q - res[1][1].q).max() < 1e-4
