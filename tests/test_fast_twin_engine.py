@@ -10,11 +10,13 @@ What is checked, on the same seed:
 * with 0.25 px of noise, the pose agrees only to OpenCV's own reproducibility (about 1e-7,
   tests/test_fast_twin_pose.py), and the laws amplify it (the SMC's ``sign(phi)``): until the
   first step where ``sign(phi)`` differs between the two runs, ``q`` agrees within 1e-5 rad and
-  ``e`` within 1e-5 (m, rad); the statuses, messages, frame counts and rejections are equal;
+  ``e`` within 1e-5 (m, rad) (1e-3 for the implicit super-twisting law, whose band of eq. H3
+  commands ``w = phi / h``: a gain of 1/h = 10 on the pose's differences, and a switch at the
+  band's edge); the statuses, messages, frame counts and rejections are equal;
 * the noise: the same draws (``uv - uv_true`` equal to 1e-9 px);
 * ``beyond.run_metrics`` (``e_T``, ``e_R``, ``e_Ti``, ``e_Ri``, ``tv_per_s``) within 1 % on
-  8 s runs, and (``slow``) over full 60 s runs and three seeds (0.1 %; 10 % for the
-  quasi-continuous law, see there);
+  8 s runs, and (``slow``) over full 60 s runs and three seeds (0.1 %; 10 % and 15 % for the
+  quasi-continuous and the implicit super-twisting laws, see there);
 * what the compiled twin does not cover raises ``Unsupported`` (an estimator it does not know,
   e.g. one added later, included) and ``run_experiment`` then runs the reference.
 """
@@ -85,8 +87,9 @@ def test_noisy_runs_agree_until_a_sign_flips_and_in_their_metrics(scen, law, est
     flip = np.flatnonzero((np.sign(a.phi) != np.sign(b.phi)).any(axis=1))
     n = flip[0] if flip.size else len(a.t)
     assert n > 10
-    assert np.abs(a.q[:n] - b.q[:n]).max() < 1e-5
-    assert np.abs(a.e[:n] - b.e[:n]).max() < 1e-5
+    tol = 1e-3 if law.startswith("ista") else 1e-5  # eq. H3's band: w = phi / h inside it
+    assert np.abs(a.q[:n] - b.q[:n]).max() < tol
+    assert np.abs(a.e[:n] - b.e[:n]).max() < tol
     np.testing.assert_allclose(a.extra["uv"] - a.extra["uv_true"],
                                b.extra["uv"] - b.extra["uv_true"], atol=1e-9)
     ma, mb = _metrics(a, scen), _metrics(b, scen)
@@ -167,8 +170,10 @@ def test_full_runs_metrics_over_seeds(law, est):
     whose steady state sits at its discontinuity ``e = e' = 0``: there the runs drift apart
     from the pose's 1e-7 (1e-6 rad at 7 s, 1e-4 at 35 s with Levant's differentiator) and
     single runs differ by up to 3 % (without the Jacobian error; 25 % with it, as much as the
-    reference's own seed-to-seed spread)."""
-    rel = 0.1 if law.startswith("qc2") else 1e-3
+    reference's own seed-to-seed spread); 15 % for the implicit super-twisting law (eq. H3's
+    band, see above): the reference itself, its q(0) moved by 1e-9 rad, drifts as far (1e-4
+    rad at 22 s) and its metrics by 1 %, up to 10 % measured between the engines."""
+    rel = {"qc2": 0.1, "ist": 0.15}.get(law[:3], 1e-3)
     for seed in range(3):
         a, b = _pair("experiment-tracking", law, est, 0.25, 60.0, seed=seed)
         _same_outcome(a, b)

@@ -25,8 +25,10 @@ feature, ``L_s``, ``J_s``     eq. 58 and ``J_s = L_s cVe eJe`` (eq. 3) of
                               :mod:`smcvs.sim._fast_camera_tasks`; Sec. 11.3's ``J + j_e P o |J|``
 estimators                    IIR (pole, Sec. 11.1 vii) + backward Euler (Sec. 7.1); Levant's
                               eq. D1, the Kalman filter of eq. K1, the model-based ``J_s q'``
-                              (eq. 2) with the eq. 44 residual (:mod:`smcvs.control.estimators`)
-laws                          ``smc-acc-*`` (eqs. 33-34), ``sta-acc-*`` (eq. H1), ``qc2-acc-*``
+                              (eq. 2) with the eq. 44 residual (:mod:`smcvs.control.estimators`),
+                              the joint Kalman observer (eqs. O1-O2, ``control.observer``)
+laws                          ``smc-acc-*`` (eqs. 33-34), ``sta-acc-*`` (eq. H1), ``ista-acc-*``
+                              (eq. H3), ``qc2-acc-*``
                               (eq. H2, :mod:`smcvs.sim._fast_hosm`), ``continuous-vel`` (eq. 43
                               with eq. 44 or the target's known motion)
 ============================  =================================================================
@@ -52,8 +54,8 @@ from ._fast_camera_tasks import (fkine_jacob0, interaction, inv_transform, mm, m
                                  pinv_from_jacobi, svd_jacobi, thetau)
 
 # laws, estimators, targets
-SMC, STA, QC2, CONT = 0, 1, 2, 3
-BE, LEVANT, KALMAN, MODEL = 0, 1, 2, 3
+SMC, STA, QC2, CONT, ISTA = 0, 1, 2, 3, 4
+BE, LEVANT, KALMAN, MODEL, OBSERVER = 0, 1, 2, 3, 4
 STATIC, CIRCLE = 0, 1
 EXACT, CENTROIDS = 0, 1
 VEL, ACC = 0, 1
@@ -65,8 +67,8 @@ N_IP = 15
 (F_DT, F_TV, F_POLE, F_UPLUS, F_K1, F_LG, F_SK1, F_SK2, F_STS, F_ALPHA, F_BETA, F_RCOND,
  F_MINSIG, F_AXIS, F_RAD, F_SPEED, F_ACC, F_TRAMP, F_STOP, F_PX, F_PY, F_U0, F_V0, F_W,
  F_HI, F_HALF, F_L, F_KQ, F_KR, F_P00, F_P11, F_P22, F_TPOLE, F_NSIG, F_CN, F_MARGIN,
- F_DOTR, F_CONTRAST) = range(38)
-N_FP = 38
+ F_DOTR, F_CONTRAST, F_K1SQH2, F_BAND, F_QE, F_QD, F_PD0) = range(43)
+N_FP = 43
 # 4x4 matrices
 M_BASE, M_TOOL, M_EMC, M_FMO0, M_CSMO, M_OMCS = range(6)
 N_M = 6
@@ -253,6 +255,63 @@ def model_update(x, tau, J, qd, pole, tpole, moving, st, n):
 
 
 @njit(cache=True)
+def observer_update(y, tau, J, q, qd, r2, q_e, q_d, p_d0, moving, x, P, qp, edp, first):
+    """``JointKalmanObserver.update(y, t, J=J, q=q, q_dot=qd)`` (eqs. O1-O2): the state ``x``
+    (m, 3: ``e`` and, with ``moving``, the target's part ``d``, ``d'``) predicted by the
+    joints' displacement ``J (q - q_prev)``, corrected by ``y``; ``e' = J q' + d``, ``e''`` the
+    backward difference of ``e'``. ``P`` (m, 3, 3), ``qp`` (previous ``q``), ``edp``
+    (previous ``e'``) are the state; ``r2`` the measurement variances."""
+    m = y.shape[0]
+    ns = 3 if moving else 1
+    if first:
+        x[:, :] = 0.0
+        P[:, :, :] = 0.0
+        for i in range(m):
+            x[i, 0] = y[i]
+            P[i, 0, 0] = r2[i]
+            if moving:
+                P[i, 1, 1] = P[i, 2, 2] = p_d0
+    else:
+        de = mv(J, q - qp)
+        if moving:
+            F = np.array([[1.0, tau, tau ** 2 / 2], [0.0, 1.0, tau], [0.0, 0.0, 1.0]])
+            Qm = np.array([[tau ** 5 / 20, tau ** 4 / 8, tau ** 3 / 6],
+                           [tau ** 4 / 8, tau ** 3 / 3, tau ** 2 / 2],
+                           [tau ** 3 / 6, tau ** 2 / 2, tau]])
+            Q = q_d * Qm
+            Q[0, 0] += q_e * tau
+            for i in range(m):
+                xi = mv(F, x[i, :3].copy())
+                x[i, :3] = xi
+                x[i, 0] += de[i]
+                P[i] = mm(mm(F, P[i].copy()), F.T.copy()) + Q
+        else:
+            for i in range(m):
+                x[i, 0] += de[i]
+                P[i, 0, 0] += q_e * tau
+        for i in range(m):
+            S = P[i, 0, 0] + r2[i]
+            K = np.empty(ns)
+            for a in range(ns):
+                K[a] = P[i, a, 0] / S
+            innov = y[i] - x[i, 0]
+            for a in range(ns):
+                x[i, a] += K[a] * innov
+            P0 = P[i, 0, :ns].copy()
+            for a in range(ns):
+                for b in range(ns):
+                    P[i, a, b] = P[i, a, b] - K[a] * P0[b]
+    qp[:] = q
+    e_hat = x[:, 0].copy()
+    ed = mv(J, qd)
+    if moving:
+        ed = ed + x[:, 1]
+    edd = np.zeros(m) if first else (ed - edp) / tau
+    edp[:] = ed
+    return e_hat, ed, edd
+
+
+@njit(cache=True)
 def _project(fp, points, cMo, uv):
     """Pixels of the dots (``vision_thread._project``, ``CameraParameters.contains``): status
     ``ST_BEHIND``, ``ST_OUTSIDE`` or ``ST_OK``."""
@@ -383,6 +442,10 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
     lz = np.zeros((ip[I_LORDER] + 1, 6))
     lsig = np.zeros(6)
     lz1 = np.zeros(6)
+    ox = np.zeros((6, 3))
+    oP = np.zeros((6, 3, 3))
+    oq = np.zeros(6)
+    oed = np.zeros(6)
     KX = np.zeros((3, 6))
     KP = np.zeros((3, 3))
     p0 = np.array([fp[F_P00], fp[F_P11], fp[F_P22]])
@@ -486,8 +549,14 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
             else:
                 fMe_k, J0_k = fkine_jacob0(p_q[k], dh, mats[M_BASE], mats[M_TOOL])
                 Jc = model_jacobian(ip, fMe_k, J0_k, l_aux, six, cp)
-                ef, ed, edd = model_update(l_e, tau, Jc, p_qd[k], pole, fp[F_TPOLE],
-                                           ip[I_MOVING] == 1, st_e, n_rel)
+                if est == MODEL:
+                    ef, ed, edd = model_update(l_e, tau, Jc, p_qd[k], pole, fp[F_TPOLE],
+                                               ip[I_MOVING] == 1, st_e, n_rel)
+                else:
+                    ef, ed, edd = observer_update(l_e, tau, Jc, p_q[k], p_qd[k], lam,
+                                                  fp[F_QE], fp[F_QD], fp[F_PD0],
+                                                  ip[I_MOVING] == 1, ox, oP, oq, oed,
+                                                  n_rel == 0)
             _, qdf, qddf = be_update(p_q[k], pole, tv, st_q, n_rel)
             t_prev = p_t[k]
             n_rel += 1
@@ -522,6 +591,10 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
                 phi = ef + fp[F_K1] * ed
                 if law == STA:
                     _H.sta_w(phi, v_sta, fp[F_SK1], fp[F_SK2], fp[F_STS], w)
+                    _H.hosm_apply(Jinv, w, fp[F_LG], u)
+                elif law == ISTA:
+                    _H.ista_w(phi, v_sta, fp[F_SK1], fp[F_SK2], fp[F_STS], fp[F_K1SQH2],
+                              fp[F_BAND], w)
                     _H.hosm_apply(Jinv, w, fp[F_LG], u)
                 else:
                     sg = np.sign(phi)

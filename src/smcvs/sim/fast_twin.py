@@ -15,10 +15,11 @@ without the centroid correction) or ``Vision(mode='centroids')`` (the discs' cen
 ``smcvs.sim._fast_discs``, the pixel noise's centroid noise, the pose with its two
 centroid-correction steps, no prior pose at the first frame); any server / control / vision
 periods and processing delay (up to 7 vision periods), the IIR pole, the estimators
-``backward-euler``, ``levant``, ``kalman`` and ``model`` of :mod:`smcvs.control.estimators`;
+``backward-euler``, ``levant``, ``kalman``, ``model`` and ``observer`` of
+:mod:`smcvs.control.estimators`;
 the Jacobian error of Sec. 11.3 (no other modelling error); the laws ``SlidingModeVS``
-(acceleration surface, ``pinv``, fixed ``u+``), ``SuperTwistingVS`` (acceleration, ``pinv``),
-``QuasiContinuous2VS`` (``pinv``) and ``ContinuousVS`` of velocity order with ``pinv`` (the
+(acceleration surface, ``pinv``, fixed ``u+``), ``SuperTwistingVS`` and
+``ImplicitSuperTwistingVS`` (acceleration, ``pinv``), ``QuasiContinuous2VS`` (``pinv``) and ``ContinuousVS`` of velocity order with ``pinv`` (the
 eq. 44 estimate or the feed-forward of the target's known motion, ``task.target_rate``).
 Anything else raises :class:`~smcvs.sim.fast.Unsupported` (an estimator name added later
 included: it is never replaced by another); :func:`twin_supported` says why, and callers fall
@@ -72,11 +73,11 @@ class TwinModel:
 
 
 def _controller(controller, ip, fp):
-    from ..control.hosm import QuasiContinuous2VS, SuperTwistingVS
+    from ..control.hosm import ImplicitSuperTwistingVS, QuasiContinuous2VS, SuperTwistingVS
     from ..control.laws import SlidingModeVS
     kind = getattr(getattr(controller, "inverse_option", None), "kind", None)
-    if type(controller) in (SlidingModeVS, SuperTwistingVS, QuasiContinuous2VS) \
-            and kind != "pinv":
+    if type(controller) in (SlidingModeVS, SuperTwistingVS, ImplicitSuperTwistingVS,
+                            QuasiContinuous2VS) and kind != "pinv":
         raise Unsupported(f"inverse {kind!r} (the compiled twin has pinv)")
     from ..control.laws import ContinuousVS
     if type(controller) is ContinuousVS and controller.order == "vel" \
@@ -102,6 +103,14 @@ def _controller(controller, ip, fp):
             raise Unsupported("a super-twisting law with a state v from an earlier run")
         ip[K.I_LAW] = K.STA
         fp[K.F_SK1], fp[K.F_SK2], fp[K.F_STS] = controller.k1, controller.k2, controller.ts
+    elif type(controller) is ImplicitSuperTwistingVS:
+        if controller.v is not None and np.any(controller.v != 0.0):
+            raise Unsupported("an implicit super-twisting law with a state v from an earlier "
+                              "run")
+        ip[K.I_LAW] = K.ISTA
+        h, k1, k2 = controller.ts, controller.k1, controller.k2
+        fp[K.F_SK1], fp[K.F_SK2], fp[K.F_STS] = k1, k2, h
+        fp[K.F_K1SQH2], fp[K.F_BAND] = h * h * k1 ** 2, h * h * k2  # as the reference's floats
     elif type(controller) is QuasiContinuous2VS:
         ip[K.I_LAW] = K.QC2
         fp[K.F_ALPHA], fp[K.F_BETA] = controller.alpha, controller.beta
@@ -118,6 +127,7 @@ def _estimator(derivative, derivative_options, timing, filter_pole, ip, fp):
     from ..control.derivatives import DerivativeEstimator
     from ..control.estimators import (BackwardEulerIIR, KalmanCA, LevantDifferentiator,
                                       ModelBasedDerivative, make_estimator)
+    from ..control.observer import JointKalmanObserver
     if derivative == "backward-euler" and not derivative_options:
         est = DerivativeEstimator(timing.vision, filter_pole)
     else:
@@ -133,6 +143,12 @@ def _estimator(derivative, derivative_options, timing, filter_pole, ip, fp):
     elif type(est) is KalmanCA:
         ip[K.I_EST], fp[K.F_KQ], fp[K.F_KR] = K.KALMAN, est.q, est.r
         fp[K.F_P00], fp[K.F_P11], fp[K.F_P22] = est.p0
+    elif type(est) is JointKalmanObserver:
+        ip[K.I_EST], ip[K.I_MOVING] = K.OBSERVER, int(est.moving)
+        fp[K.F_QE], fp[K.F_QD], fp[K.F_PD0] = est.q_e, est.q_d, est.p_d0
+        if est.r.size not in (1, 6):
+            raise Unsupported(f"an observer r of {est.r.size} components")
+        lam = np.ascontiguousarray(np.broadcast_to(est.r ** 2, (6,)), dtype=float)
     elif type(est) is ModelBasedDerivative:
         ip[K.I_EST], ip[K.I_MOVING] = K.MODEL, int(est.moving)
         fp[K.F_TPOLE] = est.target.pole
@@ -416,7 +432,7 @@ def simulate_twin_fast(controller, task, q0, duration, timing=None, vision=None,
         return res
     if progress is not None:
         progress(n, n)
-    if model.ip[K.I_LAW] == K.STA:
+    if model.ip[K.I_LAW] in (K.STA, K.ISTA):
         controller.v = sta_v.copy()  # the law's state after the run, as the reference's
     R = rec[:rows]
     col = lambda a, w: np.ascontiguousarray(R[:, a:a + w])
