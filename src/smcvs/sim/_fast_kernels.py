@@ -499,7 +499,8 @@ def control(ip, fp, M6, V):
     -(u+ / c) J_s^# sign(phi)``, ``c`` = 1, Ka, Kj2 (eqs. 27-28, 33-34, 39-40). Continuous:
     ``-J_s^+ (e / Ka + de/dt)`` (eq. 43), ``-J_s^+ (e / Kj2 + (Kj1 / Kj2) e' + J_s' q' + de'/dt)``
     (eq. 46), the target-motion terms given or estimated by eqs. 44 and 47. Super-twisting
-    and quasi-continuous (eqs. H1, H2): :func:`smcvs.sim._fast_hosm.hosm_control`.
+    (and its implicit discretization) and quasi-continuous (eqs. H1-H3):
+    :func:`smcvs.sim._fast_hosm.hosm_control`.
     """
     K1, K2 = fp[F_K1], fp[F_K2]
     surf = ip[I_SURFACE]
@@ -510,7 +511,7 @@ def control(ip, fp, M6, V):
             V[V_PHI, i] = V[V_S, i] + K1 * V[V_EDOT, i]
         else:
             V[V_PHI, i] = V[V_S, i] + K1 * V[V_EDOT, i] + K2 * V[V_EDDOT, i]
-    if ip[I_FAMILY] >= STA:  # eqs. H1, H2 (smcvs.sim._fast_hosm)
+    if ip[I_FAMILY] >= STA:  # eqs. H1-H3 (smcvs.sim._fast_hosm)
         return hosm_control(ip, fp, M6, V)
     transpose = ip[I_FAMILY] == SMC and ip[I_INVERSE] == TRANSPOSE
     if not transpose and not inverse(ip, fp, M6, V):
