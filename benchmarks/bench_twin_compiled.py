@@ -147,7 +147,8 @@ def main(argv=None):
         "what": ("beyond twin jobs (run_experiment + run_metrics)" if a.part == "beyond" else
                  "the experiment part's twin runs (run_experiment, vision 'centroids')")
         + ", Python loop vs compiled twin, CPU medians of interleaved runs in one process",
-        "part": a.part, "scenario": a.scenario if a.part == "beyond" else None, "duration": a.duration, "sigma": a.sigma,
+        "part": a.part, "scenario": a.scenario if a.part == "beyond" else None,
+        "duration": a.duration, "sigma": a.sigma,
         "repeats": a.repeats, "rows": rows,
         "speedup_cpu_median_full_runs": statistics.median(r["speedup_cpu"] for r in full)
         if full else None,

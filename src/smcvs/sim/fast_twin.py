@@ -1,4 +1,5 @@
-"""The compiled path of the Sec. 11 twin's multi-rate runs with exact dots and centroid noise.
+"""The compiled path of the Sec. 11 twin's multi-rate runs (exact dots with centroid noise, and
+the fast twin's disc centroids).
 
 :func:`simulate_twin_fast` takes the arguments of :func:`smcvs.sim.multirate.simulate_multirate`
 and returns the same :class:`~smcvs.sim.loop.SimResult` (same fields, ``extra`` arrays,
@@ -16,11 +17,11 @@ without the centroid correction) or ``Vision(mode='centroids')`` (the discs' cen
 centroid-correction steps, no prior pose at the first frame); any server / control / vision
 periods and processing delay (up to 7 vision periods), the IIR pole, the estimators
 ``backward-euler``, ``levant``, ``kalman``, ``model`` and ``observer`` of
-:mod:`smcvs.control.estimators`;
-the Jacobian error of Sec. 11.3 (no other modelling error); the laws ``SlidingModeVS``
+:mod:`smcvs.control.estimators`; the Jacobian error of Sec. 11.3 (no other modelling error); the laws ``SlidingModeVS``
 (acceleration surface, ``pinv``, fixed ``u+``), ``SuperTwistingVS`` and
-``ImplicitSuperTwistingVS`` (acceleration, ``pinv``), ``QuasiContinuous2VS`` (``pinv``) and ``ContinuousVS`` of velocity order with ``pinv`` (the
-eq. 44 estimate or the feed-forward of the target's known motion, ``task.target_rate``).
+``ImplicitSuperTwistingVS`` (acceleration, ``pinv``), ``QuasiContinuous2VS`` (``pinv``) and
+``ContinuousVS`` of velocity order with ``pinv`` (the eq. 44 estimate or the feed-forward of
+the target's known motion, ``task.target_rate``).
 Anything else raises :class:`~smcvs.sim.fast.Unsupported` (an estimator name added later
 included: it is never replaced by another); :func:`twin_supported` says why, and callers fall
 back to :func:`~smcvs.sim.multirate.simulate_multirate`. A frame for which the compiled IPPE
