@@ -245,3 +245,14 @@ def test_other_timings_and_estimator_options_agree(over, est):
     assert res[1][0]["engine"] == "fast"
     _same_outcome(res[0][1], res[1][1])
     assert np.abs(res[0][1].q - res[1][1].q).max() < 1e-4
+
+
+def test_the_kernels_cache_stamp_covers_what_they_call():
+    """Numba keys a cached kernel on its own file: the twin's digest must cover the pose, the
+    disc centroids, the laws and the camera-task kernels it calls (a change there flushes it)."""
+    from smcvs.sim import _fast_camera_tasks, _fast_discs, _fast_hosm, _fast_pose, _fast_twin
+    from smcvs.sim._fast_cache import sources_digest
+    for mod in (_fast_camera_tasks, _fast_discs, _fast_hosm, _fast_pose):
+        assert mod in _fast_twin._MODULES
+    assert _fast_twin.run_one is _fast_twin.run_twin and _fast_pose.run_one is not None
+    assert len(sources_digest(_fast_twin)) == 64

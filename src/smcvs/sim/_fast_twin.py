@@ -637,9 +637,9 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
     return ST_OK, n_srv, rows, vrows, frames
 
 
-SHARED_FORMULAS = ()
+SHARED_FORMULAS = _C.SHARED_FORMULAS  # sinc (thetau), compiled from smcvs.spatial
 #: the kernel modules these kernels call: a change to one makes them stale too
-_MODULES = (_C, _C._K, _D, _H, _P)
+_MODULES = tuple(dict.fromkeys((_C, _C._K, _D, _H, _P) + _C._K._MODULES + _H._MODULES))
 _FLUSH = (sys.modules[__name__],)
 run_one = run_twin          # the kernel whose cache directory holds the digest stamp
 flush_stale_cache(sys.modules[__name__])
