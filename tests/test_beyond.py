@@ -170,3 +170,25 @@ def test_noise_free_twin_rows_are_split_from_the_noisy_ones():
     assert not any(k.startswith("beyond-tv-twin-exact") for k in
                    (c.id for c in beyond_claims(_fake_result())))
 
+
+
+def test_held_out_seeds_judge_the_chosen_configuration_again():
+    """The configuration chosen on the study's seeds is judged again on fresh seeds; one
+    held-out seed failing the Jacobian bound makes the row mixed, and says which claim."""
+    from smcvs.study.beyond import all_three, best_configuration, twin_key
+    from smcvs.study.beyond_claims import beyond_claims
+    res = _fake_result()
+    assert best_configuration(res["twin"], ["smc-acc-pinv", "sta-acc-pinv", "qc2-acc-pinv"],
+                              res["estimators"]) == ("qc2-acc-pinv", "model")
+    ho = {}
+    for scen, jac in (("experiment-tracking", False), ("experiment-tracking", True),
+                      ("experiment-positioning", False)):
+        e = res["twin"][twin_key(scen, "qc2-acc-pinv", "model", 0.25, jac)]
+        ho[twin_key(scen, "qc2-acc-pinv", "model", 0.25, jac)] = {
+            **e, "values": {k: list(v) for k, v in e["values"].items()}}
+    ho[twin_key("experiment-tracking", "qc2-acc-pinv", "model", 0.25, True)]["values"][
+        "e_Ri_all"][1] = 0.025                                  # one seed above 20 mrad
+    res["held_out"] = {"configuration": ["qc2-acc-pinv", "model"], "seeds": [2, 3], "twin": ho}
+    assert all_three(ho, "qc2-acc-pinv", "model")["all"] == [True, False]
+    row = {c.id: c for c in beyond_claims(res)}["beyond-0.25px-one-configuration-held-out"]
+    assert row.verdict == "mixed" and "jacobian 1" in row.note and "seeds 2-3" in row.note

@@ -67,7 +67,8 @@ from .._io import write_json
 
 __all__ = ["beyond_study", "run_metrics", "must_hold_rows", "robustness_rows", "NOISE_PX",
            "TWIN_SCENARIOS", "TWIN_LAWS", "QUICK", "JACOBIAN_ERROR", "JACOBIAN_NOISE",
-           "SEC10_PAIRS", "ESTIMATOR_NAMES", "STEADY_FROM", "twin_key"]
+           "SEC10_PAIRS", "ESTIMATOR_NAMES", "STEADY_FROM", "twin_key", "all_three",
+           "best_configuration", "POSITIONING", "TRACKING", "JACOBIAN", "PAPER_NOISE"]
 
 #: The twin's scenarios (Sec. 11.1 ix tracking, viii positioning).
 TWIN_SCENARIOS = ("experiment-tracking", "experiment-positioning")
@@ -91,6 +92,11 @@ JACOBIAN_ERROR = 0.3
 JACOBIAN_NOISE = (0.25,)
 #: The must-hold's factors.
 TV_FACTOR, ACCURACY_FACTOR = 10.0, 1.5
+#: The paper's experimental bounds (Secs. 11.2-11.3), (translation m, rotation rad): positioning
+#: (last 5 s), tracking and tracking with the 30 % Jacobian error (whole run).
+POSITIONING, TRACKING, JACOBIAN = (5e-3, 2e-3), (0.01, 0.01), (0.010, 0.020)
+#: The centroid noise (px) at which the paper's claims are judged.
+PAPER_NOISE = 0.25
 #: ``--quick``: run lengths (s), noise levels, estimators, the Sec. 10 pairs (J+ only).
 QUICK = {"sec10": 1.5, "twin": 15.0, "noise": (0.0, 0.25),
          "estimators": ("backward-euler", "observer"), "inverses": ("pinv",),
@@ -115,6 +121,55 @@ def twin_key(scenario: str, law: str, estimator: str, sigma: float,
     str
     """
     return f"{scenario}{'+jacobian' if jacobian else ''}|{law}|{estimator}|{float(sigma):g}"
+
+
+def all_three(twin: dict, law: str, estimator: str, sigma: float = PAPER_NOISE) -> dict:
+    """Per seed, whether a configuration meets each of the paper's three Sec. 11 claims.
+
+    Parameters
+    ----------
+    twin : dict
+        ``{twin_key: ensemble summary}`` (the ``twin`` entry of :func:`beyond_study`).
+    law, estimator : str
+        The configuration.
+    sigma : float
+        Centroid noise (px).
+
+    Returns
+    -------
+    dict
+        ``positioning`` (true ``e_T,i``, ``e_R,i`` over the last 5 s below
+        :data:`POSITIONING`), ``tracking`` (whole run, :data:`TRACKING`), ``jacobian`` (whole
+        run with the 30 % Jacobian error, :data:`JACOBIAN`), each a list of bool by seed
+        (status ok included), and ``all`` (the three on the same seed). A task that did not
+        run is left out.
+    """
+    def passes(key, m1, m2, bound):
+        v = twin[key]["values"]
+        return [st == "ok" and a < bound[0] and b < bound[1]
+                for st, a, b in zip(twin[key]["status_each"], v[m1], v[m2])]
+
+    out = {}
+    tasks = (("positioning", twin_key(TWIN_SCENARIOS[1], law, estimator, sigma), "e_Ti", "e_Ri",
+              POSITIONING),
+             ("tracking", twin_key(TWIN_SCENARIOS[0], law, estimator, sigma), "e_Ti_all",
+              "e_Ri_all", TRACKING),
+             ("jacobian", twin_key(TWIN_SCENARIOS[0], law, estimator, sigma, True), "e_Ti_all",
+              "e_Ri_all", JACOBIAN))
+    for name, key, m1, m2, bound in tasks:
+        if key in twin:
+            out[name] = passes(key, m1, m2, bound)
+    if out:
+        out["all"] = [all(x) for x in zip(*out.values())]
+    return out
+
+
+def best_configuration(twin: dict, laws, estimators) -> tuple[str, str]:
+    """The configuration with the most seeds meeting all three claims (:func:`all_three`),
+    the first in ``laws x estimators`` order on a tie: one choice for every seed."""
+    configs = [(law, est) for law in laws for est in estimators]
+    score = {cfg: sum(all_three(twin, *cfg).get("all", [])) for cfg in configs}
+    return max(configs, key=lambda cfg: (score[cfg], -configs.index(cfg)))
 
 
 def run_metrics(t, e_true, command, steady_from: float, e_meas=None) -> dict:
@@ -346,7 +401,10 @@ def beyond_study(out, quick: bool = False, seeds: int | None = None,
         ``sec10`` (law -> ensemble summary), ``sec9`` (law -> metrics), ``twin``
         (:func:`twin_key` -> ``[median, min, max]`` per metric and ``values`` member by
         member), ``robustness`` (:func:`robustness_rows`), ``must_hold``
-        (:func:`must_hold_rows`), the conditions and the wall time.
+        (:func:`must_hold_rows`), ``held_out`` (the configuration of
+        :func:`best_configuration` run again at 0.25 px on the fresh noise seeds
+        ``seeds..2 seeds - 1``: ``configuration``, ``seeds``, ``twin``; None with ``quick``),
+        the conditions and the wall time.
 
     Raises
     ------
@@ -423,6 +481,21 @@ def beyond_study(out, quick: bool = False, seeds: int | None = None,
             "e_T_meas", "e_R_meas", "e_Ti_meas", "e_Ri_meas", "tv_per_s", "reaching_time",
             "tilt_noise", "pose_rotation_std")
     twin = {k: _summarise(v, keys) for k, v in groups.items()}
+    held_out = None
+    if not quick and set(TWIN_SCENARIOS) <= set(twin_scenarios) and PAPER_NOISE in noise:
+        # the configuration chosen on seeds 0..seeds-1, run again on fresh seeds
+        best = best_configuration(twin, TWIN_LAWS, ests)
+        jobs_ho = [{"scenario": scen, "law": best[0], "estimator": best[1],
+                    "sigma": PAPER_NOISE, "seed": seed, "duration": dtw, "jacobian": jac}
+                   for scen, jac in ((TWIN_SCENARIOS[0], False), (TWIN_SCENARIOS[0], True),
+                                     (TWIN_SCENARIOS[1], False))
+                   for seed in range(seeds, 2 * seeds)]
+        ho: dict = {}
+        for r in _map(_twin_job, jobs_ho, workers, log, "held-out seeds"):
+            ho.setdefault(twin_key(r["scenario"], r["law"], r["estimator"], r["sigma"],
+                                   r["jacobian"]), []).append(r)
+        held_out = {"configuration": list(best), "seeds": list(range(seeds, 2 * seeds)),
+                    "twin": {k: _summarise(v, keys) for k, v in ho.items()}}
     result = {
         "what": "issue 16: higher-order sliding modes and derivative estimators vs the sign law",
         "quick": quick, "seeds": seeds, "noise_px": list(noise), "estimators": list(ests),
@@ -442,6 +515,7 @@ def beyond_study(out, quick: bool = False, seeds: int | None = None,
         "must_hold": must_hold_rows(sec10, {k: v for k, v in twin.items()
                                             if "+jacobian" not in k}),
         "robustness": robust,
+        "held_out": held_out,
         "wall_time": time.perf_counter() - t0,
     }
     out = Path(out)

@@ -14,6 +14,8 @@ judged member by member (noise seeds on the twin, ``q(0)`` perturbations on Sec.
 ``beyond-0.25px-one-configuration``
     at least one configuration meets all three on every seed: the configuration with the most
     seeds meeting all three (a fixed choice over the seeds, not one per seed);
+``beyond-0.25px-one-configuration-held-out``
+    that configuration, run again on fresh noise seeds it was not chosen on (the full study);
 ``beyond-degrade-<sigma>px-<law>-<estimator>``
     the same claims at 0.5 and 1 px: how far each configuration degrades;
 ``beyond-tv-sec10-<law>``, ``beyond-tv-twin-<task>-<law>-<estimator>``
@@ -33,20 +35,16 @@ from __future__ import annotations
 
 import math
 
-from .beyond import (ACCURACY_FACTOR, JACOBIAN_ERROR, STEADY_FROM, TV_FACTOR, TWIN_LAWS,
-                     twin_key)
+from .beyond import (ACCURACY_FACTOR, JACOBIAN, JACOBIAN_ERROR, PAPER_NOISE, POSITIONING,
+                     STEADY_FROM, TRACKING, TV_FACTOR, TWIN_LAWS, all_three, twin_key)
 from .claims import Claim, Number
 
 __all__ = ["beyond_claims", "ISSUE_TILT_NOISE", "PAPER_NOISE", "PAPER_CONFIGURATION"]
 
 #: The issue's estimate of the per-frame tilt noise (rad) by centroid noise (px).
 ISSUE_TILT_NOISE = {0.1: 2e-3, 0.25: 5e-3, 0.5: 11e-3}
-#: The centroid noise (px) at which the paper's claims are judged.
-PAPER_NOISE = 0.25
 #: The paper's own configuration on the twin (law, estimator).
 PAPER_CONFIGURATION = ("smc-acc-pinv", "backward-euler")
-#: The paper's thresholds (Secs. 11.2-11.3): (translation m, rotation rad).
-POSITIONING, TRACKING, JACOBIAN = (5e-3, 2e-3), (0.01, 0.01), (0.010, 0.020)
 _T, _P = "experiment-tracking", "experiment-positioning"
 
 
@@ -187,6 +185,34 @@ def beyond_claims(res: dict) -> list:
             "seeds meeting all three, by configuration: " + ", ".join(
                 f"{a} + {b} {sum(allof[(a, b)])}/{len(allof[(a, b)])}" for a, b in configs)
             + "." + ens))
+    ho = res.get("held_out")
+    if ho:
+        law, est = ho["configuration"]
+        tho, seeds = ho["twin"], ho["seeds"]
+        per = all_three(tho, law, est)
+        Vh = lambda key, m: tho[key]["values"][m]
+        nums = [Number(f"held-out seeds, {law} + {est}: positioning steady true max |e_T,i|",
+                       Vh(twin_key(_P, law, est, s), "e_Ti"), "mm", 1e3, ".2f"),
+                Number("positioning steady true max |e_R,i|",
+                       Vh(twin_key(_P, law, est, s), "e_Ri"), "mrad", 1e3, ".2f"),
+                Number("tracking true max |e_T,i|", Vh(twin_key(_T, law, est, s), "e_Ti_all"),
+                       "mm", 1e3, ".2f"),
+                Number("tracking true max |e_R,i|", Vh(twin_key(_T, law, est, s), "e_Ri_all"),
+                       "mrad", 1e3, ".2f"),
+                Number("j_e = 30 % true max |e_T,i|",
+                       Vh(twin_key(_T, law, est, s, True), "e_Ti_all"), "mm", 1e3, ".2f"),
+                Number("j_e = 30 % true max |e_R,i|",
+                       Vh(twin_key(_T, law, est, s, True), "e_Ri_all"), "mrad", 1e3, ".2f")]
+        failed = {k: sum(not x for x in v) for k, v in per.items() if k != "all"}
+        out.append(Claim(
+            "beyond-0.25px-one-configuration-held-out", f"beyond / 11.2-11.3 ({s:g} px)",
+            "(issue 16) the same, for the configuration chosen on the study's seeds, on noise "
+            "seeds it was not chosen on",
+            nums, "each held-out seed: all three claims (the criteria of the rows above)",
+            per["all"],
+            f"{law} + {est}, chosen on seeds 0-{n - 1} (beyond-0.25px-one-configuration), run "
+            f"again on seeds {seeds[0]}-{seeds[-1]}; seeds failing each claim: "
+            + ", ".join(f"{k} {v}" for k, v in failed.items()) + "."))
     # --- degradation at 0.5 and 1 px
     for s in [x for x in noise if x > PAPER_NOISE]:
         for law, est in configs:
