@@ -165,8 +165,20 @@ def all_three(twin: dict, law: str, estimator: str, sigma: float = PAPER_NOISE) 
 
 
 def best_configuration(twin: dict, laws, estimators) -> tuple[str, str]:
-    """The configuration with the most seeds meeting all three claims (:func:`all_three`),
-    the first in ``laws x estimators`` order on a tie: one choice for every seed."""
+    """The configuration with the most seeds meeting all three claims (:func:`all_three`).
+
+    Parameters
+    ----------
+    twin : dict
+        ``{twin_key: ensemble summary}``.
+    laws, estimators : sequence of str
+        The candidates, in order (the first in ``laws x estimators`` order wins a tie).
+
+    Returns
+    -------
+    tuple of str
+        ``(law, estimator)``: one choice for every seed.
+    """
     configs = [(law, est) for law in laws for est in estimators]
     score = {cfg: sum(all_three(twin, *cfg).get("all", [])) for cfg in configs}
     return max(configs, key=lambda cfg: (score[cfg], -configs.index(cfg)))
