@@ -32,6 +32,9 @@ class ParameterError(SmcvsError, ValueError):
         self.reason = reason
         super().__init__(f"invalid {name}={_short(value)}: {reason}")
 
+    def __reduce__(self):  # picklable (a forked part's error reaches the parent intact)
+        return type(self), (self.name, self.value, self.reason)
+
 
 class SingularityError(SmcvsError, ArithmeticError):
     """A matrix that must be inverted is singular (or too ill-conditioned) at this configuration."""

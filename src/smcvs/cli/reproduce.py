@@ -31,6 +31,9 @@ def register(subparsers):
     rp.add_argument("--out", default="results/reproduce", help="output directory (checked "
                     "first; replaced as a whole when the reproduction ends)")
     rp.add_argument("--workers", type=int, default=None, help="parallel processes")
+    rp.add_argument("--lanes", type=int, default=None, metavar="N",
+                    help="parts run at the same time, each in its own process, the longest "
+                    "first (default 2; 1: one after the other)")
     rp.add_argument("--parts", default=None, metavar="A,B",
                     help="comma-separated subset of: simulation (Secs. 9-10.2), robustness "
                     "(10.3), experiment (11), torque (7.4), adaptive (7.3), beyond (beyond the paper: "
@@ -75,7 +78,8 @@ def command(args) -> int:
     with txn as stage:  # the folder changes as a whole at the end, or not at all
         def log(msg):
             print(str(msg).replace(str(stage), str(out)), file=sys.stderr, flush=True)
-        res = reproduce(stage, quick=args.quick, workers=args.workers, parts=parts, log=log)
+        res = reproduce(stage, quick=args.quick, workers=args.workers, parts=parts, log=log,
+                        lanes=args.lanes)
     print_notes(txn)
     bad = [r["id"] for r in res["claims"] if r["verdict"] in ("does not", "mixed")]
     print(f"claims table: {out / 'claims.md'}"

@@ -583,13 +583,19 @@ def simulate_batch(setups, ts=None, duration=None, *, reduce=None, threads: int 
         res.extra["_out"] = out
         return res
 
+    chunks = []
+    while todo:
+        chunk, rows = [], 0
+        while todo and (not chunk or rows + steps[todo[0]] <= max_rows):
+            rows += steps[todo[0]]
+            chunk.append(todo.pop(0))
+        chunks.append((chunk, rows))
+    # one record buffer for every chunk: a fresh one a chunk (hundreds of MB) is paged in by
+    # the kernel each time; the results copy their columns out of it (_result)
+    whole = np.empty((max((rows for _, rows in chunks), default=0), K.N_REC))
     with ThreadPoolExecutor(max_workers=threads) as pool:
-        while todo:
-            chunk, rows = [], 0
-            while todo and (not chunk or rows + steps[todo[0]] <= max_rows):
-                rows += steps[todo[0]]
-                chunk.append(todo.pop(0))
-            buf = np.empty((rows, K.N_REC))
+        for chunk, rows in chunks:
+            buf = whole[:rows]
             offsets = np.concatenate(([0], np.cumsum([steps[r] for r in chunk])))
             jobs = [(r, buf[offsets[i]:offsets[i + 1]]) for i, r in enumerate(chunk)]
             for (r, rec), sim in zip(jobs, pool.map(one, jobs)):

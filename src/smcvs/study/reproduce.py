@@ -26,7 +26,7 @@ from ..scenarios.paper import get_scenario, scenario_from_dict
 from .comparison import COMPARISON
 from .runner import load_signals
 
-__all__ = ["COMPARISON", "PARTS", "reproduce", "QUICK_DURATIONS"]
+__all__ = ["COMPARISON", "PARTS", "PART_ORDER", "reproduce", "QUICK_DURATIONS"]
 
 #: Shortened run lengths of ``--quick`` (s).
 QUICK_DURATIONS = {"positioning": 6.0, "tracking": 4.0}
@@ -362,8 +362,122 @@ def _tagged(rows: list, part: str) -> list[dict]:
 PARTS = ("simulation", "robustness", "experiment", "torque", "adaptive", "beyond")
 
 
+#: The order in which the lanes take the parts: the longest first (full run on the 2-core
+#: reference machine: robustness 40 s, torque 21 s, beyond 15 s, simulation 14 s, experiment
+#: 9 s, adaptive 4 s), so that the short ones fill the other lane's tail.
+PART_ORDER = ("robustness", "torque", "beyond", "simulation", "experiment", "adaptive")
+
+
+def _part(name: str, out: Path, quick: bool, workers, log) -> tuple[list, dict]:
+    """Run one part; return its tagged claim rows and (for ``simulation``) the summaries."""
+    if name == "simulation":
+        summ, ensemble = run_all(out, quick, workers, log)
+        got = claims(ensemble, quick)
+        from ..scenarios.paper import make_oracle
+        from .theory import claim_rows as theory_rows
+        scen = _base_scenarios(quick)
+        got += theory_rows([{(s, c): sig[s][c] for s in scen
+                             for c in ("smc-acc-pinv", "smc-jerk-pinv")}
+                            for _, sig in ensemble],
+                           scen, {s: make_oracle(scen[s]) for s in scen})
+        nominal = {s: {c: load_signals(out / "runs" / s / c) for c in COMPARISON}
+                   for s in ("positioning", "tracking")}
+        figures(out, nominal)
+        write_text(out / "summaries.json", json.dumps(summ, indent=2) + "\n")
+        return _tagged(got, name), summ
+    if name == "robustness":
+        from .robustness import robustness_study
+        robust = robustness_study(out, quick=quick, workers=workers, log=log)
+        write_text(out / "robustness.json", json.dumps(
+            {"single": robust["single"], "combined": robust["combined"]}, indent=2) + "\n")
+        return _tagged(robust["claims"], name), {}
+    if name == "experiment":
+        from .experiment import reproduce_experiments as fn
+    elif name == "torque":
+        from .torque import torque_study as fn
+    elif name == "adaptive":
+        from .adaptive import adaptive_study as fn
+    else:
+        from .beyond_claims import reproduce_beyond as fn
+    return _tagged(fn(out, quick=quick, workers=workers, log=log), name), {}
+
+
+def _timed_part(name, out, quick, workers, log):
+    t0 = time.perf_counter()
+    rows, summ = _part(name, out, quick, workers, log)
+    dt = time.perf_counter() - t0
+    log(f"reproduce: {name} done in {dt:.0f} s")
+    return rows, dt, summ
+
+
+def _lane(conn, name, out, quick, workers, log):  # a forked part: its result or its error
+    try:
+        conn.send((True, _timed_part(name, out, quick, workers, log)))
+    except BaseException as exc:  # noqa: BLE001 - raised again in the parent
+        import pickle
+        import traceback
+        tb = traceback.format_exc()
+        try:  # the exception itself when it survives the pipe (its type, name and value)
+            pickle.loads(pickle.dumps(exc))
+        except Exception:  # noqa: BLE001 - e.g. an __init__ that pickle cannot call again
+            exc = None
+        conn.send((False, (exc, tb)))
+    finally:
+        conn.close()
+
+
+def _run_parts(out, quick, workers, log, parts, lanes) -> dict:
+    """``{part: (rows, wall time, summaries)}``: the parts one after the other, or ``lanes``
+    at a time in forked processes (see :func:`reproduce`)."""
+    import multiprocessing
+    todo = [p for p in PART_ORDER if p in parts]
+    if lanes is None:
+        lanes = 1 if os.environ.get("SMCVS_LANES") == "1" else 2
+    try:
+        ctx = multiprocessing.get_context("fork")
+    except ValueError:
+        ctx = None
+    if isinstance(lanes, bool) or not isinstance(lanes, int) or lanes < 1:
+        from ..errors import ParameterError
+        raise ParameterError("lanes", lanes, "must be an integer >= 1")
+    if lanes == 1 or ctx is None or len(todo) < 2:
+        return {p: _timed_part(p, out, quick, workers, log) for p in todo}
+    from multiprocessing.connection import wait
+    done, running = {}, {}
+    try:
+        while todo or running:
+            while todo and len(running) < lanes:
+                name = todo.pop(0)
+                parent, child = ctx.Pipe(duplex=False)
+                proc = ctx.Process(target=_lane, args=(child, name, out, quick, workers, log),
+                                   name=f"smcvs-{name}")
+                proc.start()
+                child.close()
+                running[parent] = (name, proc)
+            for conn in wait(list(running)):
+                name, proc = running.pop(conn)
+                try:
+                    ok, payload = conn.recv()
+                except EOFError:
+                    proc.join()
+                    raise RuntimeError(f"the {name} part's process ended without a result "
+                                       f"(exit code {proc.exitcode})") from None
+                proc.join()
+                if not ok:
+                    exc, tb = payload
+                    log(f"reproduce: {name} failed:\n{tb}")
+                    raise exc if exc is not None else RuntimeError(
+                        f"the {name} part failed:\n{tb}")
+                done[name] = payload
+    finally:
+        for _, proc in running.values():
+            proc.terminate()
+            proc.join()
+    return done
+
+
 def reproduce(out, quick: bool = False, workers: int | None = None, log=None,
-              parts=PARTS) -> dict:
+              parts=PARTS, lanes: int | None = None) -> dict:
     """Run the reproduction into ``out``; return the claims table, summaries and metadata.
 
     ``parts`` selects among :data:`PARTS`; the claims table covers the parts that ran. Every
@@ -387,6 +501,13 @@ def reproduce(out, quick: bool = False, workers: int | None = None, log=None,
         Which parts run, among :data:`PARTS` (``"simulation"``: Secs. 9-10.2,
         ``"robustness"``: Sec. 10.3, ``"experiment"``: Sec. 11, ``"torque"``: Sec. 7.4,
         ``"adaptive"``: Sec. 7.3, ``"beyond"``: beyond the paper, issue 16); default all.
+    lanes : int, optional
+        How many parts run at the same time, each in its own forked process, the longest
+        first (:data:`PART_ORDER`): the serial phases and tails of one part (its figures, its
+        last runs) overlap another's runs. Default 2 where ``fork`` exists (1 elsewhere, or
+        with ``SMCVS_LANES=1``); 1 runs the parts one after the other in this process. The
+        claims table is the same bytes either way (the rows are gathered in
+        :data:`PARTS` order); ``timing.json``'s part times are each part's own wall time.
 
     Returns
     -------
@@ -414,56 +535,13 @@ def reproduce(out, quick: bool = False, workers: int | None = None, log=None,
             from ..errors import ParameterError
             raise ParameterError("parts", p, f"must be among {', '.join(PARTS)}")
     start = time.perf_counter()
+    done = _run_parts(out, quick, workers, log, parts, lanes)
     rows, times, summaries = [], {}, {}
-
-    def timed(name, fn):
-        t0 = time.perf_counter()
-        result = fn()
-        times[name] = time.perf_counter() - t0
-        log(f"reproduce: {name} done in {times[name]:.0f} s")
-        return result
-
-    if "simulation" in parts:
-        def simulation():
-            summ, ensemble = run_all(out, quick, workers, log)
-            got = claims(ensemble, quick)
-            from ..scenarios.paper import make_oracle
-            from .theory import claim_rows as theory_rows
-            scen = _base_scenarios(quick)
-            got += theory_rows([{(s, c): sig[s][c] for s in scen
-                                 for c in ("smc-acc-pinv", "smc-jerk-pinv")}
-                                for _, sig in ensemble],
-                               scen, {s: make_oracle(scen[s]) for s in scen})
-            nominal = {s: {c: load_signals(out / "runs" / s / c) for c in COMPARISON}
-                       for s in ("positioning", "tracking")}
-            figures(out, nominal)
-            write_text(out / "summaries.json", json.dumps(summ, indent=2) + "\n")
-            return summ, got
-        summaries, got = timed("simulation", simulation)
-        rows += _tagged(got, "simulation")
-    if "robustness" in parts:
-        from .robustness import robustness_study
-        robust = timed("robustness", lambda: robustness_study(out, quick=quick, workers=workers,
-                                                              log=log))
-        rows += _tagged(robust["claims"], "robustness")
-        write_text(out / "robustness.json", json.dumps(
-            {"single": robust["single"], "combined": robust["combined"]}, indent=2) + "\n")
-    if "experiment" in parts:
-        from .experiment import reproduce_experiments
-        rows += _tagged(timed("experiment", lambda: reproduce_experiments(
-            out, quick=quick, workers=workers, log=log)), "experiment")
-    if "torque" in parts:
-        from .torque import torque_study
-        rows += _tagged(timed("torque", lambda: torque_study(
-            out, quick=quick, workers=workers, log=log)), "torque")
-    if "adaptive" in parts:
-        from .adaptive import adaptive_study
-        rows += _tagged(timed("adaptive", lambda: adaptive_study(
-            out, quick=quick, workers=workers, log=log)), "adaptive")
-    if "beyond" in parts:
-        from .beyond_claims import reproduce_beyond
-        rows += _tagged(timed("beyond", lambda: reproduce_beyond(
-            out, quick=quick, workers=workers, log=log)), "beyond")
+    for name in PARTS:  # the fixed order: claims.json does not depend on the schedule
+        if name in done:
+            got, times[name], summ = done[name]
+            rows += got
+            summaries = summ if name == "simulation" else summaries
     from .report import environment, write_report
     env = environment()
     members = QUICK_ENSEMBLE if quick else ENSEMBLE
