@@ -173,7 +173,25 @@ class _HOSMBase:
         return -(1.0 / self.surface.lg_scale) * (self.inverse_option(J) @ w)
 
 
-class SuperTwistingVS(_HOSMBase):
+class _TwistingBase(_HOSMBase):
+    """Shared parts of eqs. H1 and H3: the surface check, the gains, the integral ``v``."""
+
+    def __init__(self, surface: SlidingSurface, k1: float, k2: float, ts: float,
+                 inverse: str = "pinv", **inverse_options):
+        if surface.order not in ("vel", "acc"):
+            raise ParameterError("surface", surface.order, "super-twisting is built on phi_v "
+                                 "(velocity command) or phi_a (acceleration command)")
+        super().__init__(surface, ts, inverse, **inverse_options)
+        self.k1, self.k2 = positive("k1", k1), positive("k2", k2)
+        self.order = surface.order
+        self.v = None
+
+    def reset(self):
+        """Clear the integral term ``v`` (the next command starts from ``v = 0``)."""
+        self.v = None
+
+
+class SuperTwistingVS(_TwistingBase):
     """Super-twisting law (eq. H1) on ``phi_v`` (velocity command) or ``phi_a`` (acceleration).
 
     ``u = -(1/c) J_s^# (k1 |phi|^(1/2) sign(phi) - v)``, ``v_{k+1} = v_k - Ts k2 sign(phi_k)``
@@ -199,20 +217,6 @@ class SuperTwistingVS(_HOSMBase):
     smcvs.errors.ParameterError
         When a gain or ``ts`` is not a finite number > 0, or the surface is the jerk one.
     """
-
-    def __init__(self, surface: SlidingSurface, k1: float, k2: float, ts: float,
-                 inverse: str = "pinv", **inverse_options):
-        if surface.order not in ("vel", "acc"):
-            raise ParameterError("surface", surface.order, "super-twisting is built on phi_v "
-                                 "(velocity command) or phi_a (acceleration command)")
-        super().__init__(surface, ts, inverse, **inverse_options)
-        self.k1, self.k2 = positive("k1", k1), positive("k2", k2)
-        self.order = surface.order
-        self.v = None
-
-    def reset(self):
-        """Clear the integral term ``v`` (the next command starts from ``v = 0``)."""
-        self.v = None
 
     def command(self, m) -> np.ndarray:
         """Commanded joint velocity (``phi_v``) or acceleration (``phi_a``); advances ``v``.
@@ -244,14 +248,15 @@ class SuperTwistingVS(_HOSMBase):
         return u
 
 
-class ImplicitSuperTwistingVS(_HOSMBase):
+class ImplicitSuperTwistingVS(_TwistingBase):
     """Implicitly discretized super-twisting law (eq. H3) on ``phi_v`` or ``phi_a``.
 
     The gains and the structure of :class:`SuperTwistingVS`; the term ``k1 |phi|^(1/2)
     sign(phi)`` and the integral's sign are evaluated at the next ``phi`` of the nominal
     ``phi' = -w`` (implicit Euler, Brogliato, Polyakov & Efimov 2020), which removes the
     sampled law's numerical chattering. Deliberately not a subclass of
-    :class:`SuperTwistingVS`: code that handles the sampled law must not take this one for it.
+    :class:`SuperTwistingVS` (both share ``_TwistingBase``): code that handles the sampled law
+    must not take this one for it.
 
     Parameters
     ----------
@@ -271,20 +276,6 @@ class ImplicitSuperTwistingVS(_HOSMBase):
     smcvs.errors.ParameterError
         When a gain or ``ts`` is not a finite number > 0, or the surface is the jerk one.
     """
-
-    def __init__(self, surface: SlidingSurface, k1: float, k2: float, ts: float,
-                 inverse: str = "pinv", **inverse_options):
-        if surface.order not in ("vel", "acc"):
-            raise ParameterError("surface", surface.order, "super-twisting is built on phi_v "
-                                 "(velocity command) or phi_a (acceleration command)")
-        super().__init__(surface, ts, inverse, **inverse_options)
-        self.k1, self.k2 = positive("k1", k1), positive("k2", k2)
-        self.order = surface.order
-        self.v = None
-
-    def reset(self):
-        """Clear the integral term ``v`` (the next command starts from ``v = 0``)."""
-        self.v = None
 
     def step(self, phi) -> tuple[np.ndarray, np.ndarray]:
         """Eq. H3 for one sample: ``(w_k, phi_{k+1})``; advances ``v``.
