@@ -50,6 +50,7 @@ from . import _fast_discs as _D
 from . import _fast_hosm as _H
 from . import _fast_pose as _P
 from ._fast_cache import flush_stale_cache
+from ._fast_camera_tasks import finite as _finite
 from ._fast_camera_tasks import (fkine_jacob0, interaction, inv_transform, mm, mv,
                                  pinv_from_jacobi, svd_jacobi, thetau)
 
@@ -334,13 +335,6 @@ def _project(fp, points, cMo, uv):
             return ST_OUTSIDE
     return ST_OK
 
-
-@njit(cache=True)
-def _finite(x):
-    for v in x.ravel():
-        if not math.isfinite(v):
-            return False
-    return True
 
 
 @njit(cache=True)
