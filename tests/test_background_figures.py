@@ -58,3 +58,10 @@ def test_inline_without_fork_and_when_the_child_is_gone(tmp_path, monkeypatch):
     fp.draw("smcvs.plots.figures", "run_figure", _sig(), "t", tmp_path / "z.png")
     assert (tmp_path / "z.png").exists() and not fp.forked
     fp.close()
+
+
+def test_no_fork_off_linux(monkeypatch):
+    """macOS and Windows draw in-process (a forked child must not use Accelerate there)."""
+    monkeypatch.setattr("sys.platform", "darwin")
+    with FigureProcess() as fp:
+        assert not fp.forked

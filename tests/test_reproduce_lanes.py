@@ -42,3 +42,12 @@ def test_a_lane_error_is_raised_as_itself_and_a_dead_lane_is_an_error(tmp_path, 
     with pytest.raises(ParameterError) as info:
         R._run_parts(tmp_path, True, 1, lambda m: None, ("beyond",), 0)
     assert info.value.name == "lanes"
+
+
+def test_lanes_default_to_one_off_linux(tmp_path, monkeypatch):
+    seen = []
+    monkeypatch.setattr(R, "_timed_part",
+                        lambda name, *a: seen.append(os.getpid()) or ([], 0.0, {}))
+    monkeypatch.setattr("sys.platform", "darwin")
+    R._run_parts(tmp_path, True, 1, lambda m: None, ("experiment", "beyond"), None)
+    assert seen == [os.getpid(), os.getpid()]                 # in this process, one by one

@@ -33,7 +33,7 @@ def register(subparsers):
     rp.add_argument("--workers", type=int, default=None, help="parallel processes")
     rp.add_argument("--lanes", type=int, default=None, metavar="N",
                     help="parts run at the same time, each in its own process, the longest "
-                    "first (default 2; 1: one after the other)")
+                    "first (default 2 on Linux, 1 elsewhere; 1: one after the other)")
     rp.add_argument("--parts", default=None, metavar="A,B",
                     help="comma-separated subset of: simulation (Secs. 9-10.2), robustness "
                     "(10.3), experiment (11), torque (7.4), adaptive (7.3), beyond (beyond the paper: "

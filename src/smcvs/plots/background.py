@@ -8,10 +8,11 @@ then draws what the parent sends it. The parent waits for each figure's answer, 
 file exists (or its error is raised) when :meth:`FigureProcess.draw` returns, exactly as when
 drawn in-process.
 
-Where ``fork`` is not available (Windows, or ``SMCVS_INLINE_FIGURES=1`` in the environment),
-or the child is gone, the figures are drawn in the calling process: the same files, only
-later. Nothing is drawn twice and no error is swallowed: an exception in the child comes back
-as :class:`FigureError` with the child's traceback.
+Off Linux (no ``fork`` on Windows; on macOS a forked child must not use the system's
+Accelerate BLAS or Objective-C frameworks), with ``SMCVS_INLINE_FIGURES=1`` in the
+environment, or when the child is gone, the figures are drawn in the calling process: the
+same files, only later. Nothing is drawn twice and no error is swallowed: an exception in the
+child comes back as :class:`FigureError` with the child's traceback.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import importlib
 import multiprocessing
 import os
+import sys
 import traceback
 
 from ..errors import SmcvsError
@@ -88,7 +90,8 @@ class FigureProcess:
 
     def __init__(self, modules=("smcvs.plots.figures",), enabled: bool = True):
         self._conn = self._proc = None
-        if not enabled or os.environ.get("SMCVS_INLINE_FIGURES") == "1":
+        if not enabled or os.environ.get("SMCVS_INLINE_FIGURES") == "1" \
+                or not sys.platform.startswith("linux"):
             return
         try:
             ctx = multiprocessing.get_context("fork")

@@ -431,8 +431,9 @@ def _run_parts(out, quick, workers, log, parts, lanes) -> dict:
     at a time in forked processes (see :func:`reproduce`)."""
     import multiprocessing
     todo = [p for p in PART_ORDER if p in parts]
-    if lanes is None:
-        lanes = 1 if os.environ.get("SMCVS_LANES") == "1" else 2
+    if lanes is None:  # fork only on Linux (macOS: a forked child must not use Accelerate)
+        lanes = 1 if (os.environ.get("SMCVS_LANES") == "1"
+                      or not sys.platform.startswith("linux")) else 2
     try:
         ctx = multiprocessing.get_context("fork")
     except ValueError:
@@ -504,8 +505,8 @@ def reproduce(out, quick: bool = False, workers: int | None = None, log=None,
     lanes : int, optional
         How many parts run at the same time, each in its own forked process, the longest
         first (:data:`PART_ORDER`): the serial phases and tails of one part (its figures, its
-        last runs) overlap another's runs. Default 2 where ``fork`` exists (1 elsewhere, or
-        with ``SMCVS_LANES=1``); 1 runs the parts one after the other in this process. The
+        last runs) overlap another's runs. Default 2 on Linux (1 elsewhere, or with
+        ``SMCVS_LANES=1``); 1 runs the parts one after the other in this process. The
         claims table is the same bytes either way (the rows are gathered in
         :data:`PARTS` order); ``timing.json``'s part times are each part's own wall time.
 
