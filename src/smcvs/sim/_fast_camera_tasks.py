@@ -178,9 +178,11 @@ def poses(ip, q, dh, mats):
 
 
 @njit(cache=True)
-def project(fp, points, cMo, uv):
-    """Pixels of ``points`` at ``cMo`` into ``uv`` (N, 2); the status ``ST_BEHIND`` (a dot at or
-    behind the camera plane), ``ST_OUTSIDE`` (a dot outside the image) or ``ST_OK``."""
+def project_pixels(points, cMo, u0, v0, px, py, width, height, uv):
+    """Pixels ``u = u0 + px X / Z``, ``v = v0 + py Y / Z`` of ``points`` (N, 3) at ``cMo`` into
+    ``uv`` (N, 2), for the camera tasks and the Sec. 11 twin alike; the status ``ST_BEHIND`` (a
+    dot at or behind the camera plane), ``ST_OUTSIDE`` (a pixel outside ``[-0.5, width - 0.5] x
+    [-0.5, height - 0.5]``, ``CameraParameters.contains``) or ``ST_OK``."""
     n = points.shape[0]
     Z = np.zeros(n)
     for p in range(n):
@@ -190,16 +192,24 @@ def project(fp, points, cMo, uv):
             + cMo[1, 3]
         Z[p] = points[p, 0] * cMo[2, 0] + points[p, 1] * cMo[2, 1] + points[p, 2] * cMo[2, 2] \
             + cMo[2, 3]
-        uv[p, 0] = fp[F_U0] + fp[F_PX] * X / Z[p]
-        uv[p, 1] = fp[F_V0] + fp[F_PY] * Y / Z[p]
+        uv[p, 0] = u0 + px * X / Z[p]
+        uv[p, 1] = v0 + py * Y / Z[p]
     for p in range(n):
         if Z[p] <= 0.0:
             return ST_BEHIND
     for p in range(n):
         u, v = uv[p, 0], uv[p, 1]
-        if not (u >= -0.5 and u <= fp[F_W] - 0.5 and v >= -0.5 and v <= fp[F_HI] - 0.5):
+        if not (u >= -0.5 and u <= width - 0.5 and v >= -0.5 and v <= height - 0.5):
             return ST_OUTSIDE
     return ST_OK
+
+
+@njit(cache=True)
+def project(fp, points, cMo, uv):
+    """Pixels of ``points`` at ``cMo`` into ``uv`` (N, 2) with this module's camera slots of
+    ``fp``: :func:`project_pixels`."""
+    return project_pixels(points, cMo, fp[F_U0], fp[F_V0], fp[F_PX], fp[F_PY], fp[F_W],
+                          fp[F_HI], uv)
 
 
 @njit(cache=True)

@@ -313,31 +313,6 @@ def observer_update(y, tau, J, q, qd, r2, q_e, q_d, p_d0, moving, x, P, qp, edp,
 
 
 @njit(cache=True)
-def _project(fp, points, cMo, uv):
-    """Pixels of the dots (``vision_thread._project``, ``CameraParameters.contains``): status
-    ``ST_BEHIND``, ``ST_OUTSIDE`` or ``ST_OK``."""
-    Z = np.zeros(4)
-    for p in range(4):
-        X = points[p, 0] * cMo[0, 0] + points[p, 1] * cMo[0, 1] + points[p, 2] * cMo[0, 2] \
-            + cMo[0, 3]
-        Y = points[p, 0] * cMo[1, 0] + points[p, 1] * cMo[1, 1] + points[p, 2] * cMo[1, 2] \
-            + cMo[1, 3]
-        Z[p] = points[p, 0] * cMo[2, 0] + points[p, 1] * cMo[2, 1] + points[p, 2] * cMo[2, 2] \
-            + cMo[2, 3]
-        uv[p, 0] = fp[F_U0] + fp[F_PX] * X / Z[p]
-        uv[p, 1] = fp[F_V0] + fp[F_PY] * Y / Z[p]
-    for p in range(4):
-        if Z[p] <= 0.0:
-            return ST_BEHIND
-    for p in range(4):
-        u, v = uv[p, 0], uv[p, 1]
-        if not (u >= -0.5 and u <= fp[F_W] - 0.5 and v >= -0.5 and v <= fp[F_HI] - 0.5):
-            return ST_OUTSIDE
-    return ST_OK
-
-
-
-@njit(cache=True)
 def measure_pose(ip, fp, points, obj, uv, guess, use_guess, cMo):
     """``estimate_pose`` of the vision thread into ``cMo``: IPPE + LM from ``uv`` (exact mode:
     no centroid correction), then (``centroids`` mode) ``I_ITER`` fixed-point steps that
@@ -462,7 +437,8 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
         # --- vision thread
         if is_v:
             frames += 1
-            code = _project(fp, points, cMo_true, uvt)
+            code = _C.project_pixels(points, cMo_true, fp[F_U0], fp[F_V0], fp[F_PX], fp[F_PY],
+                                       fp[F_W], fp[F_HI], uvt)
             if ip[I_MODE] == CENTROIDS:
                 st = _D.centroids(fp[F_PX:F_V0 + 1], fp[F_W:F_HI + 1], cMo_true, points,
                                   fp[F_DOTR], fp[F_NSIG], fp[F_CONTRAST], fp[F_MARGIN],
