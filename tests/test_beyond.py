@@ -69,15 +69,24 @@ def test_quick_study_writes_its_json(tmp_path):
     assert all(len(v["values"]["e_T"]) == len(v["seeds"]) for v in saved["twin"].values())
 
 
-def test_robustness_rows_apply_the_x3_rule():
+def test_robustness_rows_apply_the_x3_rule_member_by_member():
     from smcvs.study.beyond import robustness_rows
-    res = [{"law": "a", "case": "ideal", "status": "ok", "max_error_norm": 1e-3},
-           {"law": "a", "case": "dh", "status": "ok", "max_error_norm": 2.9e-3},
-           {"law": "a", "case": "joint", "status": "ok", "max_error_norm": 3.1e-3},
-           {"law": "a", "case": "camera", "status": "left-workspace", "max_error_norm": 1e-3}]
+    res = [{"law": "a", "case": "ideal", "member": 0, "status": "ok", "max_error_norm": 1e-3},
+           {"law": "a", "case": "ideal", "member": 1, "status": "ok", "max_error_norm": 2e-3},
+           {"law": "a", "case": "dh", "member": 1, "status": "ok", "max_error_norm": 6.2e-3},
+           {"law": "a", "case": "dh", "member": 0, "status": "ok", "max_error_norm": 2.9e-3},
+           {"law": "a", "case": "joint", "member": 0, "status": "ok", "max_error_norm": 3.1e-3},
+           {"law": "a", "case": "camera", "member": 0, "status": "left-workspace",
+            "max_error_norm": 1e-3},
+           {"law": "a", "case": "camera", "member": 5, "status": "ok",  # no ideal member 5
+            "max_error_norm": 1e-3}]
     rows = {r["case"]: r for r in robustness_rows(res)}
-    assert rows["dh"]["holds"] and not rows["joint"]["holds"] and not rows["camera"]["holds"]
-    assert rows["joint"]["ratio"] == pytest.approx(3.1)
+    # each member against its own error-free run (member 1: 6.2 / 2.0, not 6.2 / 1.0)
+    assert rows["dh"]["members"] == [0, 1]
+    assert rows["dh"]["ratio"] == pytest.approx([2.9, 3.1])
+    assert rows["dh"]["holds"] == [True, False]
+    assert rows["joint"]["holds"] == [False] and rows["joint"]["ratio"] == pytest.approx([3.1])
+    assert rows["camera"]["members"] == [0] and rows["camera"]["holds"] == [False]
 
 
 def _fake_result(quick=False, exact=False):
@@ -117,8 +126,14 @@ def _fake_result(quick=False, exact=False):
             "twin": twin, "conditions": {"sec10": "x"},
             "sec9": {law: {"tv_per_s": tv, "reaching_time": 3.0, "e_T": 1e-4, "status": "ok"}
                      for law, tv in (("sta-acc-pinv", 2.0), ("smc-acc-pinv", 50.0))},
-            "robustness": [{"law": "sta-acc-pinv", "case": "dh", "ratio": 1.2,
-                            "max_error_norm": 1.2e-5, "ideal": 1e-5, "holds": True}]}
+            "robustness": [{"law": "sta-acc-pinv", "case": "dh", "members": [0, 1],
+                            "ratio": [1.2, 1.3], "max_error_norm": [1.2e-5, 1.3e-5],
+                            "ideal": [1e-5, 1e-5], "status": ["ok", "ok"],
+                            "holds": [True, True]},
+                           {"law": "qc2-acc-pinv", "case": "dh", "members": [0, 1],
+                            "ratio": [1.2, 4.0], "max_error_norm": [1.2e-5, 4e-5],
+                            "ideal": [1e-5, 1e-5], "status": ["ok", "ok"],
+                            "holds": [True, False]}]}
 
 
 def test_beyond_claims_judge_each_must_hold_case_per_member():
@@ -139,6 +154,7 @@ def test_beyond_claims_judge_each_must_hold_case_per_member():
     assert rows["beyond-tv-twin-tracking-qc2-acc-pinv-model"].verdict == "holds"  # x20, e 1/30
     assert rows["beyond-tv-twin-tracking-sta-acc-pinv-model"].verdict == "does not"
     assert rows["beyond-robust-sta-acc-pinv-dh"].verdict == "holds"
+    assert rows["beyond-robust-qc2-acc-pinv-dh"].verdict == "mixed"  # one member of two
     sec9 = rows["beyond-tv-sec9-sta-acc-pinv"]
     assert sec9.verdict == "reported" and sec9.numbers[0].values == [25.0]
     assert "beyond-tv-sec9-qc2-acc-pinv" not in rows  # no Sec. 9 run of it

@@ -44,7 +44,8 @@ the metrics of one run (:func:`run_metrics`):
 and, on the Sec. 10 task, the robustness of every higher-order law (:func:`robustness_rows`):
 its max ``||e||`` under each modelling error of Sec. 10.3 alone at the paper's magnitudes
 (:data:`smcvs.study.robustness.CASES`) against its error-free run, the issue-16 must-hold
-"within x3".
+"within x3", on every member of the Sec. 10 ensemble (the same ``q(0)`` perturbations with and
+without the error: the quasi-continuous runs are chaotic, one run would decide by chance).
 
 An ensemble is summarised per metric as ``[median, min, max]`` and kept member by member
 (``values``). The claims of the part (:func:`smcvs.study.beyond_claims.beyond_claims`) are
@@ -338,29 +339,44 @@ def must_hold_rows(sec10: dict, twin: dict) -> list[dict]:
 
 
 def robustness_rows(results) -> list[dict]:
-    """Max ``||e||`` under each Sec. 10.3 error against the law's error-free run (x3 rule).
+    """Max ``||e||`` under each Sec. 10.3 error against the law's error-free run (x3 rule),
+    member by member of the ensemble (``q(0)`` perturbations, as the Sec. 10 runs).
 
     Parameters
     ----------
     results : list of dict
-        ``_paper_job`` outputs: ``law``, ``case``, ``status``, ``max_error_norm``.
+        ``_paper_job`` outputs: ``law``, ``case``, ``member`` (0 when absent), ``status``,
+        ``max_error_norm``; the ``case == 'ideal'`` runs are the error-free ones.
 
     Returns
     -------
     list of dict
-        One row per law and error case: ``law``, ``case``, ``max_error_norm``, ``ideal``,
-        ``ratio`` and ``holds`` (status ok and ratio <= 3).
+        One row per law and error case, each value a list over the members that have both
+        runs (in member order): ``members``, ``max_error_norm``, ``ideal``, ``ratio``,
+        ``status`` and ``holds`` (both runs ok and ratio <= 3).
     """
-    ideal = {r["law"]: r for r in results if r["case"] == "ideal"}
-    rows = []
+    ideal = {(r["law"], r.get("member", 0)): r for r in results if r["case"] == "ideal"}
+    groups: dict = {}
     for r in results:
-        if r["case"] == "ideal" or r["law"] not in ideal:
+        key = (r["law"], r.get("member", 0))
+        if r["case"] == "ideal" or key not in ideal:
             continue
-        i = ideal[r["law"]]
-        ratio = r["max_error_norm"] / i["max_error_norm"] if i["max_error_norm"] > 0 else math.inf
-        rows.append({"law": r["law"], "case": r["case"], "max_error_norm": r["max_error_norm"],
-                     "ideal": i["max_error_norm"], "ratio": ratio, "status": r["status"],
-                     "holds": bool(r["status"] == i["status"] == "ok" and ratio <= 3.0)})
+        groups.setdefault((r["law"], r["case"]), []).append((r.get("member", 0), r))
+    rows = []
+    for (law, case), members in groups.items():
+        row = {"law": law, "case": case, "members": [], "max_error_norm": [], "ideal": [],
+               "ratio": [], "status": [], "holds": []}
+        for k, r in sorted(members, key=lambda x: x[0]):
+            i = ideal[(law, k)]
+            ratio = (r["max_error_norm"] / i["max_error_norm"] if i["max_error_norm"] > 0
+                     else math.inf)
+            row["members"].append(k)
+            row["max_error_norm"].append(r["max_error_norm"])
+            row["ideal"].append(i["max_error_norm"])
+            row["ratio"].append(ratio)
+            row["status"].append(r["status"])
+            row["holds"].append(bool(r["status"] == i["status"] == "ok" and ratio <= 3.0))
+        rows.append(row)
     return rows
 
 
@@ -457,9 +473,10 @@ def beyond_study(out, quick: bool = False, seeds: int | None = None,
         jobs += [{"kind": "sec9", "task": "positioning", "law": law, "member": 0,
                   "duration": d9, "case": "ideal", "errors": {}} for law in laws10]
     if robustness:
-        jobs += [{"kind": "robust", "task": "tracking", "law": law, "member": 0,
+        jobs += [{"kind": "robust", "task": "tracking", "law": law, "member": k,
                   "duration": d10, "case": case, "errors": errs}
-                 for law in hosm_laws for case, errs in CASES.items() if case != "ideal"]
+                 for law in hosm_laws for case, errs in CASES.items() if case != "ideal"
+                 for k in range(seeds)]
     jobs_tw = [{"scenario": scen, "law": law, "estimator": est, "sigma": s, "seed": seed,
                 "duration": dtw, "jacobian": jac}
                for scen in twin_scenarios for jac in (False, True) for s in noise
@@ -483,7 +500,7 @@ def beyond_study(out, quick: bool = False, seeds: int | None = None,
     sec9 = {r["law"]: {k: r[k] for k in (*keys10, "status")} for r in r_paper
             if r["kind"] == "sec9"}
     robust = robustness_rows(
-        [{**r, "case": "ideal"} for r in r_paper if r["kind"] == "sec10" and r["member"] == 0
+        [{**r, "case": "ideal"} for r in r_paper if r["kind"] == "sec10"
          and r["law"] in hosm_laws] + [r for r in r_paper if r["kind"] == "robust"])
     groups: dict = {}
     for r in rtw:

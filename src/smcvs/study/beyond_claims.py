@@ -313,12 +313,13 @@ def beyond_claims(res: dict) -> list:
             f"beyond-robust-{r['law']}-{r['case']}", "beyond / 10.3 (tracking)",
             f"(issue 16) every new law keeps the paper's robustness result: under the "
             f"'{r['case']}' error its max ||e|| stays within x3 of its error-free run",
-            [Number(f"max ||e|| with / without the error, {r['law']}", [r["ratio"]], fmt=".2f"),
-             Number("max ||e|| with the error", [r["max_error_norm"]], "mm", 1e3, ".4f"),
-             Number("max ||e|| without", [r["ideal"]], "mm", 1e3, ".4f")],
-            "nominal run: status ok and ratio <= 3", [r["holds"]],
+            [Number(f"max ||e|| with / without the error, {r['law']}", r["ratio"], fmt=".2f"),
+             Number("max ||e|| with the error", r["max_error_norm"], "mm", 1e3, ".4f"),
+             Number("max ||e|| without", r["ideal"], "mm", 1e3, ".4f")],
+            "each member: both runs ok and ratio <= 3", r["holds"],
             "each error alone at the paper's magnitude (smcvs.study.robustness.CASES); "
-            "judged on the nominal run only (one run a law and error)"
+            f"ensemble of {len(r['members'])} runs with q(0) perturbed at the 1e-9 rad level, "
+            "each paired with its error-free run"
             + (f"; --quick: {res['conditions']['sec10']}" if quick else "") + "."))
     return out
 
