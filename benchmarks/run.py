@@ -81,6 +81,7 @@ def _law_loop(ip, fp, DH, mats, cve, vecs, jepp, n):
     sample (its ``e`` nudged by 1e-18 each time so that nothing is hoisted)."""
     M3, M4, M6, V = K.new_workspace(mats, cve, jepp, vecs)
     K.oracle_eval(0.0, ip, fp, DH, M3, M4, M6, V)
+    K.singular_configuration(ip, fp, M6, V)  # as in the step: its bounds certify J_s^-1
     K.belief_eval(ip, fp, DH, M3, M4, M6, V)
     acc = 0.0
     for i in range(n):

@@ -19,7 +19,6 @@ calls ``pow`` with a run-time exponent (``fp[F_TWO]``) so that LLVM keeps the ca
 
 from __future__ import annotations
 
-import math
 
 from llvmlite import ir
 from numba import njit
@@ -120,17 +119,44 @@ def gemv6_t(M, a, V, x, y):
 
 
 
+@intrinsic
+def _bits(typingctx, x):
+    """The IEEE-754 bits of a float64, as an int64 (a bit cast, no call)."""
+    sig = types.int64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return sig, codegen
+
+
+@intrinsic
+def _from_bits(typingctx, b):
+    """The float64 of IEEE-754 bits ``b`` (int64; a bit cast)."""
+    sig = types.float64(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return sig, codegen
+
+
 @njit(cache=True, inline="always")
 def square(x, two):
     """``x ** 2`` as NumPy computes it for a scalar: libm's ``pow(x, 2)``. That is the correctly
     rounded ``x * x`` except (glibc: error < 0.52 ulp) when ``x^2`` lies within 0.02 ulp of a
-    rounding tie; there, and near powers of two or outside the normal range, call ``pow``."""
+    rounding tie; there, and at powers of two or outside the normal range, call ``pow``.
+
+    The power of two and the ulp ``2^(E - 1075)`` of ``p = x * x`` (biased exponent ``E``) come
+    from the bits of ``p``, as ``math.frexp`` would give them (``p = m 2^e``, ``m = 0.5`` iff
+    the mantissa bits are zero, ``ulp = 2^(e - 53)``, ``e = E - 1022``), without its call."""
     p = x * x
     if not 1e-290 < p < 1e290:
         return x ** two
     err = fma(x, x, -p)  # x^2 = p + err exactly
-    m, e = math.frexp(p)
-    if m == 0.5 or abs(err) > 0.46 * ((p / m) * 1.1102230246251565e-16):  # ulp = 2^(e-53)
+    b = _bits(p)
+    ulp = _from_bits(((b >> 52) - 52) << 52)  # p > 0: no sign bit; 2^(E - 1075) is normal
+    if (b & 0xFFFFFFFFFFFFF) == 0 or abs(err) > 0.46 * ulp:
         return x ** two
     return p
 

@@ -18,7 +18,7 @@ Semantics are exactly :class:`~smcvs.control.hosm.SuperTwistingVS`,
 where ``|e'| + beta |e|^(1/2) = 0`` (or is NaN: NumPy's ``where=den > 0``), and the command
 ``-(1/c) (J_s^# w)`` with ``c`` the surface's ``lg_scale`` (1 for ``phi_v``, ``Ka`` for
 ``phi_a``, eqs. 25, 31). ``J_s^#`` is ``J_s^+`` by the fast path's rules
-(:func:`smcvs.sim._fast_linalg.inverse`: LU, Jacobi or LAPACK, the reference's ``rcond``) or
+(:func:`smcvs.sim._fast_linalg.apply_inverse`: LU, Jacobi or LAPACK, the reference's ``rcond``) or
 ``J_s^T``; on a singular ``J_s`` the STA's ``v`` is left unchanged and the implicit STA's
 advanced, as the reference's ``SingularityError`` leaves them (``SuperTwistingVS.command``
 inverts before it advances ``v``, ``ImplicitSuperTwistingVS.command`` after).
@@ -35,9 +35,9 @@ from . import _fast_blas, _fast_layout, _fast_linalg
 from ._fast_blas import gemv6, gemv6_t
 from ._fast_cache import flush_stale_cache
 from ._fast_layout import (F_HBAND, F_HG1, F_HG2, F_HK1SQ, F_HTS, F_LG, I_FAMILY, I_INVERSE,
-                           ISTA, M6_JB, M6_JINV, STA, TRANSPOSE, V_EDOT, V_HCALLS, V_PHI, V_S,
-                           V_STA, V_U, V_W, V_X)
-from ._fast_linalg import inverse
+                           ISTA, M6_JB, STA, TRANSPOSE, V_EDOT, V_HCALLS, V_PHI, V_S, V_STA,
+                           V_T1, V_U, V_W, V_X)
+from ._fast_linalg import apply_inverse
 
 
 @njit(cache=True, inline="always")
@@ -229,27 +229,25 @@ def hosm_control(ip, fp, M6, V):
     transpose = ip[I_INVERSE] == TRANSPOSE
     g1, g2 = fp[F_HG1], fp[F_HG2]
     fam = ip[I_FAMILY]
-    if fam == STA:  # SuperTwistingVS.command: J^+ before v advances
-        if not transpose and not inverse(ip, fp, M6, V):
-            return False
+    if fam == STA:  # SuperTwistingVS.command: J^+ before v advances (the next v kept aside)
         ts = fp[F_HTS]
         for i in range(6):
-            V[V_W, i], V[V_STA, i] = sta_component(V[V_PHI, i], V[V_STA, i], g1, g2, ts)
-    else:  # ImplicitSuperTwistingVS.command: v advances (step) before J^+; QC2: stateless
-        if fam == ISTA:
-            ts, c, band = fp[F_HTS], fp[F_HK1SQ], fp[F_HBAND]
-            for i in range(6):
-                V[V_W, i], V[V_STA, i] = ista_component(V[V_PHI, i], V[V_STA, i], g1, g2, ts,
-                                                        c, band)
-        else:
-            for i in range(6):
-                V[V_W, i] = qc2_component(V[V_S, i], V[V_EDOT, i], g1, g2)
-        if not transpose and not inverse(ip, fp, M6, V):
-            return False
+            V[V_W, i], V[V_T1, i] = sta_component(V[V_PHI, i], V[V_STA, i], g1, g2, ts)
+    elif fam == ISTA:  # ImplicitSuperTwistingVS.command: v advances (step) before J^+
+        ts, c, band = fp[F_HTS], fp[F_HK1SQ], fp[F_HBAND]
+        for i in range(6):
+            V[V_W, i], V[V_STA, i] = ista_component(V[V_PHI, i], V[V_STA, i], g1, g2, ts,
+                                                    c, band)
+    else:  # QC2: stateless
+        for i in range(6):
+            V[V_W, i] = qc2_component(V[V_S, i], V[V_EDOT, i], g1, g2)
     if transpose:
         gemv6_t(M6, M6_JB, V, V_W, V_X)
-    else:
-        gemv6(M6, M6_JINV, V, V_W, V_X)
+    elif not apply_inverse(ip, fp, M6, V, V_W, V_X):
+        return False
+    if fam == STA:
+        for i in range(6):
+            V[V_STA, i] = V[V_T1, i]
     coef = -(1.0 / fp[F_LG])
     for i in range(6):
         V[V_U, i] = coef * V[V_X, i]

@@ -61,7 +61,7 @@ from ._fast_blas import dot6, fma, gemv6, gemv6_t, mm3, mm4, mm4h, mm6, square  
 from ._fast_layout import *  # noqa: F403 (the slot constants, frozen into the kernels)
 from ._fast_adaptive import adaptive_gain
 from ._fast_hosm import hosm_control
-from ._fast_linalg import inverse, singular_configuration
+from ._fast_linalg import apply_inverse, singular_configuration
 
 # The scalar formulas the reference path also calls (plain Python there), compiled here: one
 # source for both paths, the same IEEE operations in the same order.
@@ -513,17 +513,14 @@ def control(ip, fp, M6, V):
             V[V_PHI, i] = V[V_S, i] + K1 * V[V_EDOT, i] + K2 * V[V_EDDOT, i]
     if ip[I_FAMILY] >= STA:  # eqs. H1-H3 (smcvs.sim._fast_hosm)
         return hosm_control(ip, fp, M6, V)
-    transpose = ip[I_FAMILY] == SMC and ip[I_INVERSE] == TRANSPOSE
-    if not transpose and not inverse(ip, fp, M6, V):
-        return False
     if ip[I_FAMILY] == SMC:
         for i in range(6):
             p = V[V_PHI, i]
             V[V_SGN, i] = 1.0 if p > 0.0 else (-1.0 if p < 0.0 else (0.0 if p == 0.0 else p))
-        if transpose:
+        if ip[I_INVERSE] == TRANSPOSE:
             gemv6_t(M6, M6_JB, V, V_SGN, V_X)
-        else:
-            gemv6(M6, M6_JINV, V, V_SGN, V_X)
+        elif not apply_inverse(ip, fp, M6, V, V_SGN, V_X):
+            return False
         gain = fp[F_UPLUS] if ip[I_ADAPT] == ADAPT_NONE else adaptive_gain(ip, fp, V, V_PHI)
         coef = -(gain / fp[F_LG])
         for i in range(6):
@@ -550,7 +547,8 @@ def control(ip, fp, M6, V):
         r = K1 / K2
         for i in range(6):
             V[V_X, i] = V[V_S, i] / K2 + r * V[V_EDOT, i] + V[V_JDQB, i] + V[V_T2, i]
-    gemv6(M6, M6_JINV, V, V_X, V_U)
+    if not apply_inverse(ip, fp, M6, V, V_X, V_U):
+        return False
     for i in range(6):
         V[V_U, i] = -V[V_U, i]
     return True
@@ -589,8 +587,9 @@ def finite_row(V, r):
 @njit(cache=True)
 def step(k, ip, fp, DH, M3, M4, M6, V, rec):
     """Sample ``t_k = k Ts`` (``simulate``'s order): state checks, oracle, singularity check,
-    belief, law, low-level loop ``u + c_e p o |u| + c_g p o u`` (eqs. 59-60), hold, record row
-    ``k`` of ``rec``, forward Euler. Returns a status."""
+    belief, law, low-level loop ``u + c_e p o |u| + c_g p o u`` (eqs. 59-60), hold, record
+    sample ``k`` into ``rec`` (field-major, see :func:`run_one`), forward Euler. Returns a
+    status."""
     ts = fp[F_TS]
     t = k * ts
     if not (finite_row(V, V_Q) and finite_row(V, V_QD) and finite_row(V, V_QDD)):
@@ -617,21 +616,24 @@ def step(k, ip, fp, DH, M3, M4, M6, V, rec):
         elif order == ACC:
             V[V_QDD, i] = V[V_UA, i]
     gemv6(M6, M6_J, V, V_QD, V_X)
+    n = rec.shape[0] // N_REC  # field-major record (see run_one): column c, width w at n c
+    k6 = 6 * k
     for i in range(6):
-        rec[k, R_Q + i] = V[V_Q, i]
-        rec[k, R_QD + i] = V[V_QD, i]
-        rec[k, R_QDD + i] = V[V_QDD, i]
-        rec[k, R_CMD + i] = V[V_U, i]
-        rec[k, R_E + i] = V[V_S, i]
-        rec[k, R_PHI + i] = V[V_PHI, i]
-        rec[k, R_EDOT + i] = V[V_X, i] + V[V_DEDT, i]
+        rec[n * R_Q + k6 + i] = V[V_Q, i]
+        rec[n * R_QD + k6 + i] = V[V_QD, i]
+        rec[n * R_QDD + k6 + i] = V[V_QDD, i]
+        rec[n * R_CMD + k6 + i] = V[V_U, i]
+        rec[n * R_E + k6 + i] = V[V_S, i]
+        rec[n * R_PHI + k6 + i] = V[V_PHI, i]
+        rec[n * R_EDOT + k6 + i] = V[V_X, i] + V[V_DEDT, i]
     adapt = ip[I_ADAPT] != ADAPT_NONE
-    rec[k, R_UPLUS] = V[V_ADAPT, 1] if adapt else fp[F_UPLUS]
-    rec[k, R_EPS] = V[V_ADAPT, 3] if adapt else np.nan
+    rec[n * R_UPLUS + k] = V[V_ADAPT, 1] if adapt else fp[F_UPLUS]
+    rec[n * R_EPS + k] = V[V_ADAPT, 3] if adapt else np.nan
+    cam = n * R_CAM + k6
     for i in range(3):
-        rec[k, R_CAM + i] = M4[M4_FMC, i, 3]
-        rec[k, R_TGT + i] = M4[M4_FMCS, i, 3]  # F_M_C*(t), as the oracle evaluated it
-    rec[k, R_CAM + 3], rec[k, R_CAM + 4], rec[k, R_CAM + 5] = thetau(M4, M4_FMC, fp[F_TWO], M3)
+        rec[cam + i] = M4[M4_FMC, i, 3]
+        rec[n * R_TGT + 3 * k + i] = M4[M4_FMCS, i, 3]  # F_M_C*(t), as the oracle evaluated it
+    rec[cam + 3], rec[cam + 4], rec[cam + 5] = thetau(M4, M4_FMC, fp[F_TWO], M3)
     for i in range(6):  # forward Euler (KinematicPlant.step)
         if order == VEL:
             V[V_Q, i] = V[V_Q, i] + ts * V[V_QD, i]
@@ -647,11 +649,14 @@ def step(k, ip, fp, DH, M3, M4, M6, V, rec):
 
 @njit(cache=True, nogil=True)
 def run_one(ip, fp, DH, mats, cve, vecs, jepp, n_steps, rec, out):
-    """A whole fixed-step run (``simulate``): rows ``0..k-1`` of ``rec`` (shape ``(n_steps,
-    N_REC)``) are the samples. ``out`` (``N_OUT``) receives the joint state at the stop, the
-    true and believed ``J_s`` of the last evaluated sample (for the stop message), the number
-    of exact SVDs of the singularity check, the super-twisting ``v`` and the number of calls of
-    a higher-order law (``N_OUT`` of ``_fast_layout``). Returns ``(status, k)``."""
+    """A whole fixed-step run (``simulate``): samples ``0..k-1`` are recorded into ``rec``
+    (shape ``(n_steps * N_REC,)``), field-major: the signal of record columns ``c..c+w-1``
+    (``R_Q``: 6 columns, ``R_TGT``: 3, ``R_UPLUS``: 1, ...) is the C-ordered ``(n_steps, w)``
+    block ``rec[n_steps c : n_steps (c + w)]``, so that each signal is a view, not a copy.
+    ``out`` (``N_OUT``) receives the joint state at the stop, the true and believed ``J_s`` of
+    the last evaluated sample (for the stop message), the number of exact SVDs of the
+    singularity check, the super-twisting ``v`` and the number of calls of a higher-order law
+    (``N_OUT`` of ``_fast_layout``). Returns ``(status, k)``."""
     M3, M4, M6, V = new_workspace(mats, cve, jepp, vecs)
     V[V_ADAPT, 0] = fp[F_U0]
     for i in range(6):

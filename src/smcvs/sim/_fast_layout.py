@@ -56,7 +56,8 @@ V_Q, V_QD, V_QDD, V_S, V_SP, V_SM, V_EDOT, V_EDDOT, V_DEDT, V_DDEDT, V_JDQ, V_QH
     V_PHI, V_SGN, V_U, V_UA, V_T1, V_T2, V_X, V_JDQB, V_DEDTB, V_DDEDTB, V_SIG, V_PIV, \
     V_CHECK, V_ADAPT, V_STA, V_W, V_HCALLS = range(8, 39)
 N_V = 39
-# V_CHECK holds the singularity-check state: [valid, sigma_lo, sigma_hi, exact SVDs, 0, 0]
+# V_CHECK holds the singularity-check state: [valid, sigma_lo, sigma_hi of the last exact SVD,
+# exact SVDs, and bounds lo, hi on the singular values of this step's J (for apply_inverse)]
 # V_ADAPT the adaptive gain's: [u+ of the next step, u+ used, sigma, eps, 0, 0]
 # V_STA the super-twisting integral v (eqs. H1, H3), V_W the higher-order law's w (eqs. H1, H2),
 # V_HCALLS [number of calls of the higher-order law, 0, 0, 0, 0, 0]

@@ -23,9 +23,9 @@ import math
 import numpy as np
 from numba import njit
 
-from ._fast_blas import fma
-from ._fast_layout import (F_MINSIG, F_RCOND, I_PINV_METHOD, M6_J, M6_JB, M6_JINV, M6_JPREV,
-                           M6_LU, M6_SVV, M6_SVW, V_CHECK, V_PIV, V_SIG, V_X)
+from ._fast_blas import fma, gemv6
+from ._fast_layout import (F_MINSIG, F_RCOND, I_ANY_MODEL, I_PINV_METHOD, M6_J, M6_JB, M6_JINV,
+                           M6_JPREV, M6_LU, M6_SVV, M6_SVW, V_CHECK, V_PIV, V_SIG)
 
 
 @njit(cache=True)
@@ -111,8 +111,9 @@ def svd_lapack(M6, a, out, want_pinv):
 
 @njit(cache=True)
 def lu_inverse(M6, a, out, V):
-    """``M6[out] = M6[a]^-1`` by LU with partial pivoting (the pivots' reciprocals multiply);
-    returns ``(ok, |A|_F |A^-1|_F)``, ``ok`` False on an exact zero pivot."""
+    """``M6[out] = M6[a]^-1`` by LU with partial pivoting (the pivots' reciprocals, kept on the
+    diagonal of ``M6_LU``, multiply); returns ``(ok, |A|_F |A^-1|_F)``, ``ok`` False on an
+    exact zero pivot. Touches no vector slot but ``V_PIV``."""
     LU = M6_LU
     nrm = 0.0
     for i in range(6):
@@ -133,7 +134,7 @@ def lu_inverse(M6, a, out, V):
                 M6[LU, c, j], M6[LU, p, j] = M6[LU, p, j], M6[LU, c, j]
             V[V_PIV, c], V[V_PIV, p] = V[V_PIV, p], V[V_PIV, c]
         rp = 1.0 / M6[LU, c, c]
-        V[V_X, c] = rp  # reciprocal pivots, used by the back substitution
+        M6[LU, c, c] = rp  # the reciprocal pivots, used by the back substitution
         for r in range(c + 1, 6):
             f = M6[LU, r, c] * rp
             M6[LU, r, c] = f
@@ -150,7 +151,7 @@ def lu_inverse(M6, a, out, V):
             y = M6[out, r, col]
             for k in range(r + 1, 6):
                 y -= M6[LU, r, k] * M6[out, k, col]
-            y *= V[V_X, r]
+            y *= M6[LU, r, r]
             M6[out, r, col] = y
             inrm += y * y
     return True, math.sqrt(nrm) * math.sqrt(inrm)
@@ -178,6 +179,96 @@ def inverse(ip, fp, M6, V):
     return not lo <= rcond * hi
 
 
+@njit(cache=True, inline="always")
+def lu_factor(M6, a, V):
+    """``M6_LU`` = the LU factors of ``M6[a]`` with partial pivoting (the pivots and operations
+    of :func:`lu_inverse`), the reciprocal pivots on its diagonal, the row permutation in
+    ``V_PIV``; False on an exact zero pivot."""
+    LU = M6_LU
+    for i in range(6):
+        V[V_PIV, i] = i
+        for j in range(6):
+            M6[LU, i, j] = M6[a, i, j]
+    for c in range(6):
+        p, big = c, abs(M6[LU, c, c])
+        for r in range(c + 1, 6):
+            if abs(M6[LU, r, c]) > big:
+                p, big = r, abs(M6[LU, r, c])
+        if big == 0.0:
+            return False
+        if p != c:
+            for j in range(6):
+                M6[LU, c, j], M6[LU, p, j] = M6[LU, p, j], M6[LU, c, j]
+            V[V_PIV, c], V[V_PIV, p] = V[V_PIV, p], V[V_PIV, c]
+        rp = 1.0 / M6[LU, c, c]
+        M6[LU, c, c] = rp
+        for r in range(c + 1, 6):
+            f = M6[LU, r, c] * rp
+            M6[LU, r, c] = f
+            for j in range(c + 1, 6):
+                M6[LU, r, j] -= f * M6[LU, c, j]
+    return True
+
+
+@njit(cache=True, inline="always")
+def lu_solve(M6, V, x, y):
+    """``V[y] = A^-1 V[x]`` from :func:`lu_factor`'s ``M6_LU`` and ``V_PIV`` (``x`` not ``y``):
+    ``L z = P x``, then ``U y = z``."""
+    LU = M6_LU
+    for r in range(6):
+        acc = V[x, int(V[V_PIV, r])]
+        for k in range(r):
+            acc -= M6[LU, r, k] * V[y, k]
+        V[y, r] = acc
+    for r in range(5, -1, -1):
+        acc = V[y, r]
+        for k in range(r + 1, 6):
+            acc -= M6[LU, r, k] * V[y, k]
+        V[y, r] = acc * M6[LU, r, r]
+
+
+@njit(cache=True, inline="always")
+def certified_regular(ip, fp, M6, V):
+    """True when the bounds of this step's singularity check (``V_CHECK[4:6]``, for the true
+    ``M6_J``) show ``sigma_min / sigma_max > 2 rcond`` for the believed ``M6_JB``: Weyl's
+    inequality, ``|sigma_i(J_B) - sigma_i(J)| <= |J_B - J|_F`` (0 without modelling errors,
+    where ``J_B`` is a copy of ``J``). False means undecided."""
+    lo, hi = V[V_CHECK, 4], V[V_CHECK, 5]
+    if not lo > 0.0:
+        return False
+    if ip[I_ANY_MODEL] != 0:
+        dd = 0.0
+        for i in range(6):
+            for j in range(6):
+                z = M6[M6_JB, i, j] - M6[M6_J, i, j]
+                dd += z * z
+        d = math.sqrt(dd) * (1.0 + 1e-12)
+        lo, hi = lo - d, hi + d
+    # 1e-12 hi: the rounding of the singular values the bounds start from
+    return lo - 1e-12 * hi > 2.0 * fp[F_RCOND] * hi and hi < np.inf
+
+
+@njit(cache=True)
+def apply_inverse(ip, fp, M6, V, x, y):
+    """``V[y] = J_B^+ V[x]`` for the believed ``M6_JB`` (eq. 21: the laws' ``J_s^+ w``);
+    False when the reference's ``pinv`` raises ``SingularityError`` (``sigma_min / sigma_max
+    <= rcond``). ``x`` is not ``y``.
+
+    ``pinv_method = 0``: LU factorisation and one solve when :func:`certified_regular` (the
+    singularity check of the same step) shows ``J_B`` regular; otherwise, and for methods 1
+    and 2, ``J^+`` of :func:`inverse` (which decides the rule), then the product (for
+    ``pinv_method = 2`` the reference's ``pinv(J) @ x`` bit for bit).
+    """
+    if ip[I_PINV_METHOD] == 0 and certified_regular(ip, fp, M6, V) \
+            and lu_factor(M6, M6_JB, V):
+        lu_solve(M6, V, x, y)
+        return True
+    if not inverse(ip, fp, M6, V):
+        return False
+    gemv6(M6, M6_JINV, V, x, y)
+    return True
+
+
 @njit(cache=True)
 def singular_configuration(ip, fp, M6, V):
     """The loop's check ``sigma_min / sigma_max < min_sigma_ratio`` on the true ``M6_J``.
@@ -198,6 +289,7 @@ def singular_configuration(ip, fp, M6, V):
         d = math.sqrt(dd) * (1.0 + 1e-12)
         lo, hi = V[C, 1] - d, V[C, 2] + d
         if lo >= 4.0 * ratio * hi and hi < np.inf:
+            V[C, 4], V[C, 5] = lo, hi  # bounds on this J's singular values (apply_inverse)
             return False
     if ip[I_PINV_METHOD] == 2:
         lo, hi = svd_lapack(M6, M6_J, M6_J, False)
@@ -208,5 +300,6 @@ def singular_configuration(ip, fp, M6, V):
             M6[M6_JPREV, i, j] = M6[M6_J, i, j]
     V[C, 0], V[C, 1], V[C, 2] = 1.0, lo, hi
     V[C, 3] += 1.0
+    V[C, 4], V[C, 5] = lo, hi
     return lo < ratio * hi
 

@@ -33,10 +33,12 @@ from numba import njit
 
 from . import _fast_dynamics, _fast_kernels as K
 from ._fast_cache import flush_stale_cache
+from ._fast_linalg import inverse
 from ._fast_dynamics import bias, cholesky_solve, crba, frames, friction, friction_slope, \
     new_dyn_workspace
 from ._fast_layout import (F_TS, F_UPLUS, I_ADAPT, ADAPT_NONE, M4_FMC, M4_FMCS, M6_JINV, R_CAM,
                            R_CMD, R_E, R_EDOT, R_PHI, R_Q, R_QD, R_QDD, R_TGT, R_UPLUS, ST_OK,
+                           I_INVERSE, TRANSPOSE,
                            ST_NONFINITE_CMD, ST_NONFINITE_STATE, ST_SINGULAR, ST_SINGULAR_CONFIG,
                            ST_SPEED, I_SPEED, V_ADAPT, V_EDOT, V_PHI, V_Q, V_QD, V_QDD, V_QDSTOP,
                            V_S, V_SGN, V_U, F_TWO)
@@ -166,6 +168,10 @@ def step(k, ip, fp, DH, M3, M4, M6, V, D, tip, tfp, tvec, Wd, MT, MB, MH, X, rec
     # the law: phi, J_s^+, the gain and sign(phi) (the kinematic law's command in V_U)
     if not K.control(ip, fp, M6, V):
         return ST_SINGULAR
+    if (law == EQ53 or law == EQ57) and ip[I_INVERSE] != TRANSPOSE:
+        # the laws' J_s^+ itself (K.control applies J_s^+ by an LU solve and leaves no inverse)
+        if not inverse(ip, fp, M6, V):
+            return ST_SINGULAR
     gain = fp[F_UPLUS] if ip[I_ADAPT] == ADAPT_NONE else V[V_ADAPT, 1]
     if law == EQ53 or law == EQ57:
         for i in range(6):

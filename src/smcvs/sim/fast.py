@@ -205,7 +205,24 @@ def record_hosm(ctrl, out: np.ndarray) -> None:
         ctrl.v = out[93:99].copy()
 
 
-def record_gain(gain, rec: np.ndarray, k: int, out: np.ndarray) -> None:
+#: The recorded signals of :class:`~smcvs.sim.loop.SimResult`: record column, width.
+_SIGNALS = {"q": (K.R_Q, 6), "qd": (K.R_QD, 6), "qdd": (K.R_QDD, 6), "camera": (K.R_CAM, 6),
+            "target": (K.R_TGT, 3), "e": (K.R_E, 6), "e_dot": (K.R_EDOT, 6),
+            "phi": (K.R_PHI, 6), "command": (K.R_CMD, 6), "u_plus": (K.R_UPLUS, 1),
+            "eps": (K.R_EPS, 1)}
+
+
+def record_columns(rec: np.ndarray, n_steps: int) -> dict:
+    """The signals of a kinematic run's record as views: ``rec`` of shape ``(n_steps *
+    N_REC,)`` is field-major (``_fast_kernels.run_one``), the signal of columns ``c..c+w-1``
+    the C-ordered ``(n_steps, w)`` block at ``n_steps c`` (``u_plus`` and ``eps``: shape
+    ``(n_steps,)``)."""
+    n = n_steps
+    return {name: rec[n * c:n * (c + w)].reshape(n, w) if w > 1 else rec[n * c:n * (c + 1)]
+            for name, (c, w) in _SIGNALS.items()}
+
+
+def record_gain(gain, cols: dict, k: int, out: np.ndarray) -> None:
     """Leave an adaptive gain as the reference loop would: its history extended by the ``k``
     recorded steps (gain used, ``sigma = ||phi||_inf``, ``eps``) and its state at the
     kernel's final value. Nothing for a fixed gain.
@@ -214,8 +231,10 @@ def record_gain(gain, rec: np.ndarray, k: int, out: np.ndarray) -> None:
     ----------
     gain : AdaptiveGain or None
         The controller's ``u_plus_schedule``.
-    rec : ndarray (n_steps, N_REC)
-        The kernel's record (rows ``0..k-1`` valid).
+    cols : dict or ndarray
+        The record's signals (:func:`record_columns`; samples ``0..k-1`` valid), or a
+        row-major record with the kinematic columns ``R_PHI``, ``R_UPLUS``, ``R_EPS`` (the
+        torque path's, shape ``(n_steps, N_REC_T)``).
     k : int
         Number of recorded samples.
     out : ndarray (N_OUT,)
@@ -223,11 +242,13 @@ def record_gain(gain, rec: np.ndarray, k: int, out: np.ndarray) -> None:
     """
     if gain is None or k == 0:
         return
-    phi = rec[:k, K.R_PHI:K.R_PHI + 6]
-    sigma = np.abs(phi).max(axis=1)
-    gain._hist.extend(zip(rec[:k, K.R_UPLUS].tolist(), sigma.tolist(),
-                          rec[:k, K.R_EPS].tolist()))
-    gain.last = float(rec[k - 1, K.R_UPLUS])
+    if isinstance(cols, np.ndarray):
+        cols = {"phi": cols[:, K.R_PHI:K.R_PHI + 6], "u_plus": cols[:, K.R_UPLUS],
+                "eps": cols[:, K.R_EPS]}
+    sigma = np.abs(cols["phi"][:k]).max(axis=1)
+    gain._hist.extend(zip(cols["u_plus"][:k].tolist(), sigma.tolist(),
+                          cols["eps"][:k].tolist()))
+    gain.last = float(cols["u_plus"][k - 1])
     gain.value = float(out[92])
 
 
@@ -429,17 +450,18 @@ def _message(code: int, k: int, ts: float, model: FastModel, out: np.ndarray) ->
 
 
 def _result(model: FastModel, rec: np.ndarray, n_steps: int, code: int, k: int,
-            out: np.ndarray, wall: float, pinv: str) -> SimResult:
+            out: np.ndarray, wall: float, pinv: str, copy: bool = False) -> SimResult:
+    """The run's :class:`~smcvs.sim.loop.SimResult`: its signals are views of ``rec`` (each
+    C-contiguous, :func:`record_columns`), or copies with ``copy`` (a reused buffer)."""
     ts = model.ts
     t_arr = np.arange(n_steps) * ts
     if code != K.ST_OK:
         t_arr = t_arr[:k]
     else:
         k = n_steps
-    cols = {"q": (K.R_Q, 6), "qd": (K.R_QD, 6), "qdd": (K.R_QDD, 6), "camera": (K.R_CAM, 6),
-            "target": (K.R_TGT, 3), "e": (K.R_E, 6), "e_dot": (K.R_EDOT, 6),
-            "phi": (K.R_PHI, 6), "command": (K.R_CMD, 6)}
-    arrays = {name: np.ascontiguousarray(rec[:k, c:c + w]) for name, (c, w) in cols.items()}
+    cols = record_columns(rec, n_steps)
+    arrays = {name: cols[name][:k].copy() if copy else cols[name][:k]
+              for name in _SIGNALS if name not in ("u_plus", "eps")}
     return SimResult(t=t_arr, status=STATUS_CODES[code], message=_message(code, k, ts, model, out),
                      wall_time=wall, extra={"engine": "fast", "pinv": pinv},
                      reason=STOP_REASON_CODES[code], **arrays)
@@ -483,7 +505,7 @@ def simulate_fast(setup, ts: float | None = None, duration: float | None = None,
     duration = setup.scenario.duration if duration is None else duration
     model = fast_model(setup, ts, min_sigma_ratio, speed_factor, pinv)
     n_steps = _n_steps(ts, duration)
-    rec = np.empty((n_steps, K.N_REC))
+    rec = np.empty(n_steps * K.N_REC)
     out = np.zeros(K.N_OUT)
     if progress is not None:
         progress(0, n_steps)
@@ -491,8 +513,8 @@ def simulate_fast(setup, ts: float | None = None, duration: float | None = None,
     code, k = K.run_one(model.ip, model.fp, model.dh, model.mats, model.cve, model.vecs,
                         model.jepp, n_steps, rec, out)
     wall = time.perf_counter() - start
-    record_gain(getattr(setup.controller, "u_plus_schedule", None), rec,
-                int(k) if code else n_steps, out)
+    record_gain(getattr(setup.controller, "u_plus_schedule", None),
+                record_columns(rec, n_steps), int(k) if code else n_steps, out)
     record_hosm(setup.controller, out)
     if progress is not None:
         progress(n_steps, n_steps)
@@ -579,7 +601,7 @@ def simulate_batch(setups, ts=None, duration=None, *, reduce=None, threads: int 
         start = time.perf_counter()
         code, k = K.run_one(m.ip, m.fp, m.dh, m.mats, m.cve, m.vecs, m.jepp, steps[r], rec, out)
         res = _result(m, rec, steps[r], int(code), int(k), out, time.perf_counter() - start,
-                      pinv)
+                      pinv, copy=True)
         res.extra["_out"] = out
         return res
 
@@ -592,16 +614,17 @@ def simulate_batch(setups, ts=None, duration=None, *, reduce=None, threads: int 
         chunks.append((chunk, rows))
     # one record buffer for every chunk: a fresh one a chunk (hundreds of MB) is paged in by
     # the kernel each time; the results copy their columns out of it (_result)
-    whole = np.empty((max((rows for _, rows in chunks), default=0), K.N_REC))
+    whole = np.empty(max((rows for _, rows in chunks), default=0) * K.N_REC)
     with ThreadPoolExecutor(max_workers=threads) as pool:
         for chunk, rows in chunks:
-            buf = whole[:rows]
+            buf = whole[:rows * K.N_REC]
             offsets = np.concatenate(([0], np.cumsum([steps[r] for r in chunk])))
-            jobs = [(r, buf[offsets[i]:offsets[i + 1]]) for i, r in enumerate(chunk)]
+            jobs = [(r, buf[K.N_REC * offsets[i]:K.N_REC * offsets[i + 1]])
+                    for i, r in enumerate(chunk)]
             for (r, rec), sim in zip(jobs, pool.map(one, jobs)):
                 out = sim.extra.pop("_out")
-                record_gain(getattr(setups[r].controller, "u_plus_schedule", None), rec,
-                            len(sim.t), out)
+                record_gain(getattr(setups[r].controller, "u_plus_schedule", None),
+                            record_columns(rec, steps[r]), len(sim.t), out)
                 record_hosm(setups[r].controller, out)
                 results[r] = sim if reduce is None else reduce(sim, setups[r])
             del buf, jobs
