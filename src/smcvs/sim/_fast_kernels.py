@@ -158,7 +158,7 @@ def fkine_all(V, qr, DH, d, M4):
         M4[i + 1, 3, 3] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def kinematics(V, qr, DH, d, M4, M6, fmc, eje, want_pose, want_jac):
     """Tool pose ``F_M_E`` (``M4_FE``), camera pose ``F_M_C = F_M_E eMc`` (``M4[fmc]``,
     ``PBVSTask.camera_pose``) and ``eJe`` (``M6[eje]``, ``DHRobot.jacobe``: ``R^T`` applied to
@@ -323,7 +323,7 @@ def desired_pose(ip, t, M3, M4, out):
 # --------------------------------------------------------------------------------------------
 # Task Jacobians at a configuration (PBVSTask.jacobian, ModelBelief.jacobian)
 # --------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def jacobian_at(V, qr, inv, ip, fp, DH, dh_jac, cve, M3, M4, M6, out):
     """``M6[out] = J_s`` at joints ``V[qr]`` for the desired pose ``inv(M4[inv])``: ``L_s`` of
     the true kinematics' feature, ``eJe`` of the chain ``DH[dh_jac]``, ``cVe = M6[cve]``."""
@@ -339,7 +339,7 @@ def jacobian_at(V, qr, inv, ip, fp, DH, dh_jac, cve, M3, M4, M6, out):
     task_jacobian(M6, M6_L, cve, M6_EJE_H, out, ur0)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def belief_jacobian(V, qr, inv, truth_feature, ip, fp, DH, M3, M4, M6, out):
     """The controller's ``J_s`` at the true joints ``V[qr]`` (``ModelBelief.jacobian``).
 
@@ -397,7 +397,7 @@ def jdot_qdot(V, qr, qdr, inv, belief, ip, fp, DH, M3, M4, M6, out):
 # --------------------------------------------------------------------------------------------
 # The true task (smcvs.sim.oracle.TaskOracle) and the controller's belief (ModelBelief)
 # --------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def oracle_eval(t, ip, fp, DH, M3, M4, M6, V):
     """Exact ``e, J_s, e', e''`` and target partials at ``(q, q', q'', t)`` (``TaskOracle.
     evaluate``, eqs. 2 and 4: ``e' = J_s q' + de/dt``, ``e'' = J_s q'' + J_s' q' + de'/dt``).
@@ -459,7 +459,7 @@ def oracle_eval(t, ip, fp, DH, M3, M4, M6, V):
         V[V_EDDOT, i] = V[V_EDDOT, i] + V[V_JDQ, i] + V[V_DDEDT, i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def belief_eval(ip, fp, DH, M3, M4, M6, V):
     """The controller's ``J_s`` (``M6_JB``), ``J_s' q'`` (``V_JDQB``) and target-motion
     estimates (``V_DEDTB``, ``V_DDEDTB``: eq. 61 on the true ones): the truth without model
@@ -490,7 +490,7 @@ def belief_eval(ip, fp, DH, M3, M4, M6, V):
 # --------------------------------------------------------------------------------------------
 # The control laws (smcvs.control.laws)
 # --------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def control(ip, fp, M6, V):
     """The command ``V_U`` and ``V_PHI`` of the law; False when the pseudoinverse meets a
     singular ``J_s`` (the reference's ``SingularityError``).
@@ -576,7 +576,7 @@ def new_workspace(mats, cve, jepp, vecs):
     return M3, M4, M6, V
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def finite_row(V, r):
     for i in range(6):
         if not np.isfinite(V[r, i]):
@@ -584,7 +584,7 @@ def finite_row(V, r):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def step(k, ip, fp, DH, M3, M4, M6, V, rec):
     """Sample ``t_k = k Ts`` (``simulate``'s order): state checks, oracle, singularity check,
     belief, law, low-level loop ``u + c_e p o |u| + c_g p o u`` (eqs. 59-60), hold, record

@@ -5,6 +5,9 @@ model's matrices and vectors, copied into reserved slots) is kept apart from the
 workspace is four arrays of named slots, ``M4`` (4x4), ``M6`` (6x6), ``M3`` (3x3) and ``V``
 (vectors of 6); kernels address slots by index (``M4[M4_FE, i, j]``) rather than by views,
 because every view costs a reference count (about 10 ns) and a step makes hundreds of them.
+For the same reason the kernels of the step allocate nothing and are compiled without Numba's
+reference counting (``_nrt=False``): otherwise each array argument of each call costs an
+atomic increment and decrement (some 80 a step, a third of its time, measured on this machine).
 Numba freezes these module constants into the compiled kernels.
 """
 

@@ -28,7 +28,7 @@ from ._fast_layout import (F_MINSIG, F_RCOND, I_ANY_MODEL, I_PINV_METHOD, M6_J, 
                            M6_JPREV, M6_LU, M6_SVV, M6_SVW, V_CHECK, V_PIV, V_SIG)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def svd_jacobi(M6, a, V):
     """One-sided (Hestenes) Jacobi SVD of ``M6[a]``: ``M6[a] M6_SVV = M6_SVW`` with orthogonal
     columns, ``V_SIG[j] = |M6_SVW[:, j]|`` (so ``U = W / sigma``). Rotations until every pair of
@@ -80,7 +80,7 @@ def svd_jacobi(M6, a, V):
     return lo, hi
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def pinv_from_svd(M6, V, out):
     """``M6[out] = V diag(1/sigma) U^T`` from :func:`svd_jacobi` (the reference's
     ``(Vt.T / S) @ U.T`` with ``U = W / sigma``)."""
@@ -93,7 +93,7 @@ def pinv_from_svd(M6, V, out):
             M6[out, i, l] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=True)  # allocates (the callers, compiled without NRT, inherit theirs)
 def svd_lapack(M6, a, out, want_pinv):
     """Singular values of ``M6[a]`` by LAPACK (``np.linalg.svd``, as the reference; allocates)
     and, with ``want_pinv``, ``M6[out] = (Vt.T / S) @ U.T`` bit for bit. Returns
@@ -109,7 +109,7 @@ def svd_lapack(M6, a, out, want_pinv):
     return S[5], S[0]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def lu_inverse(M6, a, out, V):
     """``M6[out] = M6[a]^-1`` by LU with partial pivoting (the pivots' reciprocals, kept on the
     diagonal of ``M6_LU``, multiply); returns ``(ok, |A|_F |A^-1|_F)``, ``ok`` False on an
@@ -157,7 +157,7 @@ def lu_inverse(M6, a, out, V):
     return True, math.sqrt(nrm) * math.sqrt(inrm)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def inverse(ip, fp, M6, V):
     """``M6_JINV = J_s^+`` of the believed ``M6_JB`` (eq. 21); False when the reference's
     ``pinv`` raises ``SingularityError`` (``sigma_min / sigma_max <= rcond``)."""
@@ -248,7 +248,7 @@ def certified_regular(ip, fp, M6, V):
     return lo - 1e-12 * hi > 2.0 * fp[F_RCOND] * hi and hi < np.inf
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def apply_inverse(ip, fp, M6, V, x, y):
     """``V[y] = J_B^+ V[x]`` for the believed ``M6_JB`` (eq. 21: the laws' ``J_s^+ w``);
     False when the reference's ``pinv`` raises ``SingularityError`` (``sigma_min / sigma_max
@@ -269,7 +269,7 @@ def apply_inverse(ip, fp, M6, V, x, y):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # no reference counting: see _fast_layout
 def singular_configuration(ip, fp, M6, V):
     """The loop's check ``sigma_min / sigma_max < min_sigma_ratio`` on the true ``M6_J``.
 
