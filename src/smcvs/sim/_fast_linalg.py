@@ -180,51 +180,190 @@ def inverse(ip, fp, M6, V):
 
 
 @njit(cache=True, inline="always")
-def lu_factor(M6, a, V):
-    """``M6_LU`` = the LU factors of ``M6[a]`` with partial pivoting (the pivots and operations
-    of :func:`lu_inverse`), the reciprocal pivots on its diagonal, the row permutation in
-    ``V_PIV``; False on an exact zero pivot."""
-    LU = M6_LU
-    for i in range(6):
-        V[V_PIV, i] = i
-        for j in range(6):
-            M6[LU, i, j] = M6[a, i, j]
-    for c in range(6):
-        p, big = c, abs(M6[LU, c, c])
-        for r in range(c + 1, 6):
-            if abs(M6[LU, r, c]) > big:
-                p, big = r, abs(M6[LU, r, c])
-        if big == 0.0:
-            return False
-        if p != c:
-            for j in range(6):
-                M6[LU, c, j], M6[LU, p, j] = M6[LU, p, j], M6[LU, c, j]
-            V[V_PIV, c], V[V_PIV, p] = V[V_PIV, p], V[V_PIV, c]
-        rp = 1.0 / M6[LU, c, c]
-        M6[LU, c, c] = rp
-        for r in range(c + 1, 6):
-            f = M6[LU, r, c] * rp
-            M6[LU, r, c] = f
-            for j in range(c + 1, 6):
-                M6[LU, r, j] -= f * M6[LU, c, j]
+def gauss_solve(M6, a, V, x, y):
+    """``V[y] = A^-1 V[x]`` for ``A = M6[a]``: Gaussian elimination with partial pivoting on
+    ``[A | x]`` (the largest ``|pivot|``, the first on a tie), unrolled on scalars that stay in
+    registers (an in-place LU in the workspace costs a load and a store an update); the
+    pivots' reciprocals multiply. False on an exact zero pivot. Writes only ``V[y]``.
+    Generated (row swaps as tuple assignments): each ``if`` swaps the remaining entries of
+    rows ``c`` and ``r`` and of the right-hand side."""
+    a00, a01, a02 = M6[a, 0, 0], M6[a, 0, 1], M6[a, 0, 2]
+    a03, a04, a05 = M6[a, 0, 3], M6[a, 0, 4], M6[a, 0, 5]
+    a10, a11, a12 = M6[a, 1, 0], M6[a, 1, 1], M6[a, 1, 2]
+    a13, a14, a15 = M6[a, 1, 3], M6[a, 1, 4], M6[a, 1, 5]
+    a20, a21, a22 = M6[a, 2, 0], M6[a, 2, 1], M6[a, 2, 2]
+    a23, a24, a25 = M6[a, 2, 3], M6[a, 2, 4], M6[a, 2, 5]
+    a30, a31, a32 = M6[a, 3, 0], M6[a, 3, 1], M6[a, 3, 2]
+    a33, a34, a35 = M6[a, 3, 3], M6[a, 3, 4], M6[a, 3, 5]
+    a40, a41, a42 = M6[a, 4, 0], M6[a, 4, 1], M6[a, 4, 2]
+    a43, a44, a45 = M6[a, 4, 3], M6[a, 4, 4], M6[a, 4, 5]
+    a50, a51, a52 = M6[a, 5, 0], M6[a, 5, 1], M6[a, 5, 2]
+    a53, a54, a55 = M6[a, 5, 3], M6[a, 5, 4], M6[a, 5, 5]
+    b0, b1, b2 = V[x, 0], V[x, 1], V[x, 2]
+    b3, b4, b5 = V[x, 3], V[x, 4], V[x, 5]
+    # column 0
+    if abs(a10) > abs(a00):
+        a00, a01, a02, a03, a04, a05, b0, a10, a11, a12, a13, a14, a15, b1 = \
+            a10, a11, a12, a13, a14, a15, b1, a00, a01, a02, a03, a04, a05, b0
+    if abs(a20) > abs(a00):
+        a00, a01, a02, a03, a04, a05, b0, a20, a21, a22, a23, a24, a25, b2 = \
+            a20, a21, a22, a23, a24, a25, b2, a00, a01, a02, a03, a04, a05, b0
+    if abs(a30) > abs(a00):
+        a00, a01, a02, a03, a04, a05, b0, a30, a31, a32, a33, a34, a35, b3 = \
+            a30, a31, a32, a33, a34, a35, b3, a00, a01, a02, a03, a04, a05, b0
+    if abs(a40) > abs(a00):
+        a00, a01, a02, a03, a04, a05, b0, a40, a41, a42, a43, a44, a45, b4 = \
+            a40, a41, a42, a43, a44, a45, b4, a00, a01, a02, a03, a04, a05, b0
+    if abs(a50) > abs(a00):
+        a00, a01, a02, a03, a04, a05, b0, a50, a51, a52, a53, a54, a55, b5 = \
+            a50, a51, a52, a53, a54, a55, b5, a00, a01, a02, a03, a04, a05, b0
+    if a00 == 0.0:
+        return False
+    p0 = 1.0 / a00
+    f = a10 * p0
+    a11 -= f * a01
+    a12 -= f * a02
+    a13 -= f * a03
+    a14 -= f * a04
+    a15 -= f * a05
+    b1 -= f * b0
+    f = a20 * p0
+    a21 -= f * a01
+    a22 -= f * a02
+    a23 -= f * a03
+    a24 -= f * a04
+    a25 -= f * a05
+    b2 -= f * b0
+    f = a30 * p0
+    a31 -= f * a01
+    a32 -= f * a02
+    a33 -= f * a03
+    a34 -= f * a04
+    a35 -= f * a05
+    b3 -= f * b0
+    f = a40 * p0
+    a41 -= f * a01
+    a42 -= f * a02
+    a43 -= f * a03
+    a44 -= f * a04
+    a45 -= f * a05
+    b4 -= f * b0
+    f = a50 * p0
+    a51 -= f * a01
+    a52 -= f * a02
+    a53 -= f * a03
+    a54 -= f * a04
+    a55 -= f * a05
+    b5 -= f * b0
+    # column 1
+    if abs(a21) > abs(a11):
+        a11, a12, a13, a14, a15, b1, a21, a22, a23, a24, a25, b2 = \
+            a21, a22, a23, a24, a25, b2, a11, a12, a13, a14, a15, b1
+    if abs(a31) > abs(a11):
+        a11, a12, a13, a14, a15, b1, a31, a32, a33, a34, a35, b3 = \
+            a31, a32, a33, a34, a35, b3, a11, a12, a13, a14, a15, b1
+    if abs(a41) > abs(a11):
+        a11, a12, a13, a14, a15, b1, a41, a42, a43, a44, a45, b4 = \
+            a41, a42, a43, a44, a45, b4, a11, a12, a13, a14, a15, b1
+    if abs(a51) > abs(a11):
+        a11, a12, a13, a14, a15, b1, a51, a52, a53, a54, a55, b5 = \
+            a51, a52, a53, a54, a55, b5, a11, a12, a13, a14, a15, b1
+    if a11 == 0.0:
+        return False
+    p1 = 1.0 / a11
+    f = a21 * p1
+    a22 -= f * a12
+    a23 -= f * a13
+    a24 -= f * a14
+    a25 -= f * a15
+    b2 -= f * b1
+    f = a31 * p1
+    a32 -= f * a12
+    a33 -= f * a13
+    a34 -= f * a14
+    a35 -= f * a15
+    b3 -= f * b1
+    f = a41 * p1
+    a42 -= f * a12
+    a43 -= f * a13
+    a44 -= f * a14
+    a45 -= f * a15
+    b4 -= f * b1
+    f = a51 * p1
+    a52 -= f * a12
+    a53 -= f * a13
+    a54 -= f * a14
+    a55 -= f * a15
+    b5 -= f * b1
+    # column 2
+    if abs(a32) > abs(a22):
+        a22, a23, a24, a25, b2, a32, a33, a34, a35, b3 = \
+            a32, a33, a34, a35, b3, a22, a23, a24, a25, b2
+    if abs(a42) > abs(a22):
+        a22, a23, a24, a25, b2, a42, a43, a44, a45, b4 = \
+            a42, a43, a44, a45, b4, a22, a23, a24, a25, b2
+    if abs(a52) > abs(a22):
+        a22, a23, a24, a25, b2, a52, a53, a54, a55, b5 = \
+            a52, a53, a54, a55, b5, a22, a23, a24, a25, b2
+    if a22 == 0.0:
+        return False
+    p2 = 1.0 / a22
+    f = a32 * p2
+    a33 -= f * a23
+    a34 -= f * a24
+    a35 -= f * a25
+    b3 -= f * b2
+    f = a42 * p2
+    a43 -= f * a23
+    a44 -= f * a24
+    a45 -= f * a25
+    b4 -= f * b2
+    f = a52 * p2
+    a53 -= f * a23
+    a54 -= f * a24
+    a55 -= f * a25
+    b5 -= f * b2
+    # column 3
+    if abs(a43) > abs(a33):
+        a33, a34, a35, b3, a43, a44, a45, b4 = \
+            a43, a44, a45, b4, a33, a34, a35, b3
+    if abs(a53) > abs(a33):
+        a33, a34, a35, b3, a53, a54, a55, b5 = \
+            a53, a54, a55, b5, a33, a34, a35, b3
+    if a33 == 0.0:
+        return False
+    p3 = 1.0 / a33
+    f = a43 * p3
+    a44 -= f * a34
+    a45 -= f * a35
+    b4 -= f * b3
+    f = a53 * p3
+    a54 -= f * a34
+    a55 -= f * a35
+    b5 -= f * b3
+    # column 4
+    if abs(a54) > abs(a44):
+        a44, a45, b4, a54, a55, b5 = \
+            a54, a55, b5, a44, a45, b4
+    if a44 == 0.0:
+        return False
+    p4 = 1.0 / a44
+    f = a54 * p4
+    a55 -= f * a45
+    b5 -= f * b4
+    # column 5
+    if a55 == 0.0:
+        return False
+    p5 = 1.0 / a55
+    y5 = b5 * p5
+    y4 = (b4 - a45 * y5) * p4
+    y3 = (b3 - a34 * y4 - a35 * y5) * p3
+    y2 = (b2 - a23 * y3 - a24 * y4 - a25 * y5) * p2
+    y1 = (b1 - a12 * y2 - a13 * y3 - a14 * y4 - a15 * y5) * p1
+    y0 = (b0 - a01 * y1 - a02 * y2 - a03 * y3 - a04 * y4 - a05 * y5) * p0
+    V[y, 0], V[y, 1], V[y, 2] = y0, y1, y2
+    V[y, 3], V[y, 4], V[y, 5] = y3, y4, y5
     return True
-
-
-@njit(cache=True, inline="always")
-def lu_solve(M6, V, x, y):
-    """``V[y] = A^-1 V[x]`` from :func:`lu_factor`'s ``M6_LU`` and ``V_PIV`` (``x`` not ``y``):
-    ``L z = P x``, then ``U y = z``."""
-    LU = M6_LU
-    for r in range(6):
-        acc = V[x, int(V[V_PIV, r])]
-        for k in range(r):
-            acc -= M6[LU, r, k] * V[y, k]
-        V[y, r] = acc
-    for r in range(5, -1, -1):
-        acc = V[y, r]
-        for k in range(r + 1, 6):
-            acc -= M6[LU, r, k] * V[y, k]
-        V[y, r] = acc * M6[LU, r, r]
 
 
 @njit(cache=True, inline="always")
@@ -254,14 +393,13 @@ def apply_inverse(ip, fp, M6, V, x, y):
     False when the reference's ``pinv`` raises ``SingularityError`` (``sigma_min / sigma_max
     <= rcond``). ``x`` is not ``y``.
 
-    ``pinv_method = 0``: LU factorisation and one solve when :func:`certified_regular` (the
-    singularity check of the same step) shows ``J_B`` regular; otherwise, and for methods 1
-    and 2, ``J^+`` of :func:`inverse` (which decides the rule), then the product (for
+    ``pinv_method = 0``: Gaussian elimination (:func:`gauss_solve`) when
+    :func:`certified_regular` (the singularity check of the same step) shows ``J_B`` regular;
+    otherwise, and for methods 1 and 2, ``J^+`` of :func:`inverse` (which decides the rule), then the product (for
     ``pinv_method = 2`` the reference's ``pinv(J) @ x`` bit for bit).
     """
     if ip[I_PINV_METHOD] == 0 and certified_regular(ip, fp, M6, V) \
-            and lu_factor(M6, M6_JB, V):
-        lu_solve(M6, V, x, y)
+            and gauss_solve(M6, M6_JB, V, x, y):
         return True
     if not inverse(ip, fp, M6, V):
         return False
