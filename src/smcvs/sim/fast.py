@@ -33,9 +33,11 @@ own compiled path, :mod:`smcvs.sim.fast_multirate`.
 Agreement with the reference: the kernels round like NumPy's OpenBLAS products (see
 ``smcvs.sim._fast_kernels``; :func:`blas_compatible` checks it on this machine), so the
 trajectories are the reference's up to the inverse of the law. ``J_s`` is square and, past the
-loop's singularity check, nonsingular: by default (``pinv="lu"``) ``J_s^+ = J_s^-1`` comes from
-an LU factorisation, the reference's rule ``sigma_min / sigma_max <= rcond`` from a bound on the
-condition number (an exact SVD when the bound cannot decide); ``pinv="jacobi"`` computes the
+loop's singularity check, nonsingular: by default (``pinv="lu"``) the law's ``J_s^+ x =
+J_s^-1 x`` is solved by Gaussian elimination with partial pivoting, the reference's rule
+``sigma_min / sigma_max <= rcond`` decided from the singular-value bounds of that check (else
+from a bound on the condition number of the LU inverse, else by an exact SVD:
+``smcvs.sim._fast_linalg.apply_inverse``); ``pinv="jacobi"`` computes the
 pseudoinverse by a Jacobi SVD every step, ``pinv="lapack"`` by LAPACK's ``gesdd`` as the
 reference does (bit-for-bit trajectories, but it allocates and is slower). The three agree to
 rounding; SMC trajectories, discontinuous in the sign of ``phi``, stay equal over short runs
@@ -488,8 +490,9 @@ def simulate_fast(setup, ts: float | None = None, duration: float | None = None,
     min_sigma_ratio, speed_factor : float
         The stop rules of :func:`~smcvs.sim.loop.simulate`.
     pinv : {'lu', 'jacobi', 'lapack'}
-        How ``J_s^+`` is computed: LU inverse of the square nonsingular ``J_s`` (default), a
-        Jacobi SVD, or LAPACK's SVD as the reference (bit for bit; allocates, slower).
+        How ``J_s^+`` is computed: ``J_s^-1 x`` by Gaussian elimination (LU) for the square
+        nonsingular ``J_s`` (default), a Jacobi SVD, or LAPACK's SVD as the reference (bit for
+        bit; allocates, slower).
 
     Returns
     -------
