@@ -454,11 +454,13 @@ def _message(code: int, k: int, ts: float, model: FastModel, out: np.ndarray) ->
 def _result(model: FastModel, rec: np.ndarray, n_steps: int, code: int, k: int,
             out: np.ndarray, wall: float, pinv: str, copy: bool = False) -> SimResult:
     """The run's :class:`~smcvs.sim.loop.SimResult`: its signals are views of ``rec`` (each
-    C-contiguous, :func:`record_columns`), or copies with ``copy`` (a reused buffer)."""
+    C-contiguous, :func:`record_columns`), or copies with ``copy`` (a reused buffer) and for a
+    run that stopped early (so that its unused rows are not kept alive)."""
     ts = model.ts
     t_arr = np.arange(n_steps) * ts
     if code != K.ST_OK:
         t_arr = t_arr[:k]
+        copy = True
     else:
         k = n_steps
     cols = record_columns(rec, n_steps)
