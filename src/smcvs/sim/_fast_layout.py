@@ -5,6 +5,9 @@ model's matrices and vectors, copied into reserved slots) is kept apart from the
 workspace is four arrays of named slots, ``M4`` (4x4), ``M6`` (6x6), ``M3`` (3x3) and ``V``
 (vectors of 6); kernels address slots by index (``M4[M4_FE, i, j]``) rather than by views,
 because every view costs a reference count (about 10 ns) and a step makes hundreds of them.
+For the same reason the kernels of the step allocate nothing and are compiled without Numba's
+reference counting (``_nrt=False``): otherwise each array argument of each call costs an
+atomic increment and decrement (some 80 a step, a third of its time, measured on this machine).
 Numba freezes these module constants into the compiled kernels.
 """
 
@@ -56,7 +59,8 @@ V_Q, V_QD, V_QDD, V_S, V_SP, V_SM, V_EDOT, V_EDDOT, V_DEDT, V_DDEDT, V_JDQ, V_QH
     V_PHI, V_SGN, V_U, V_UA, V_T1, V_T2, V_X, V_JDQB, V_DEDTB, V_DDEDTB, V_SIG, V_PIV, \
     V_CHECK, V_ADAPT, V_STA, V_W, V_HCALLS = range(8, 39)
 N_V = 39
-# V_CHECK holds the singularity-check state: [valid, sigma_lo, sigma_hi, exact SVDs, 0, 0]
+# V_CHECK holds the singularity-check state: [valid, sigma_lo, sigma_hi of the last exact SVD,
+# exact SVDs, and bounds lo, hi on the singular values of this step's J (for apply_inverse)]
 # V_ADAPT the adaptive gain's: [u+ of the next step, u+ used, sigma, eps, 0, 0]
 # V_STA the super-twisting integral v (eqs. H1, H3), V_W the higher-order law's w (eqs. H1, H2),
 # V_HCALLS [number of calls of the higher-order law, 0, 0, 0, 0, 0]
