@@ -10,13 +10,26 @@ Trajectories (every recorded signal: q, q', q'', e, e', phi, the command, camera
 
 * up to the first sample ``k*`` where some component of ``sign(phi)`` differs between the two
   paths (sliding-mode laws only: they switch on it), everything within :data:`ATOL` = 1e-9.
-  Measured here (300 samples, every scenario x controller x modelling error): at most
-  4.6e-13, except for the laws whose ``phi`` contains ``e''`` (the jerk laws, continuous-acc)
-  on the tracking task: there the target's term of ``e''`` is a second central difference with
-  ``h_t = 1e-4`` (rounding noise / h_t^2), and the jerk laws' phi differ by 1.8e-8 (their
-  signs, hence commands, agree), continuous-acc's command and q'' by 2.0e-7; the reference
-  itself moves the latter by 1.7e-7 when q(0) moves by 1e-12 rad. Those three have
-  :data:`ATOL_TARGET_DIFF` = 1e-6.
+  Measured here (300 samples, every scenario x controller x modelling error) with the
+  reference's central differences for ``J_s' q'`` and the target partials
+  (``derivatives="difference"``, the default of ``pinv="lapack"``): at most 4.6e-13, except
+  for the laws whose ``phi`` contains ``e''`` (the jerk laws, continuous-acc) on the tracking
+  task: there the target's term of ``e''`` is a second central difference with ``h_t = 1e-4``
+  (rounding noise / h_t^2), and the jerk laws' phi differ by 1.8e-8 (their signs, hence
+  commands, agree), continuous-acc's command and q'' by 2.0e-7; the reference itself moves the
+  latter by 1.7e-7 when q(0) moves by 1e-12 rad. Those three have :data:`ATOL_TARGET_DIFF` =
+  1e-6. With the closed forms (``derivatives="analytic"``, the default otherwise), the fast path
+  is exact where the reference differentiates numerically, so the two part by the reference's
+  own error (tests/test_fast_second_order.py measures both against Richardson extrapolations:
+  the closed forms agree to 1e-11, the reference's differences are off by ~1e-10 for ``J_s'
+  q'`` and ~3.5e-9 for ``de/dt``): on the positioning task at most 8.6e-11 (continuous-acc's
+  phi), on the tracking task 4.5e-10 (the sliding-mode laws' e') but for continuous-vel, whose
+  command ``-J^+ (e / lambda + de/dt)`` and q' differ by 2.0e-9: it has
+  :data:`ATOL_TARGET_PARTIAL` = 1e-8 with the closed forms. (Not the other tracking laws: a
+  0.1 % wrong u+ of smc-acc-pinv, which starts on its surface, shows before k* only as 1e-9.)
+* the camera's orientation is compared as a rotation: it starts at an angle of pi, where
+  ``theta u`` and ``-theta u`` are the same rotation and the sign of the recorded one is
+  decided by rounding (a 1e-12 rad change of q flips it at sample 1).
 * at ``k*`` itself the state recorded before the command (q, e, phi, camera, target) is still
   within the same tolerance: a legitimate sign difference is one of two phi that agree to
   rounding and straddle 0. (A trigger on the command's sign pattern would let a bug that flips
@@ -49,6 +62,7 @@ from smcvs.scenarios.paper import build_run, get_scenario, scenario_from_dict
 from smcvs.sim import fast
 from smcvs.sim.model_errors import ERROR_NAMES, ModelErrors
 from smcvs.sim.loop import simulate
+from smcvs.spatial import thetau_to_rotation
 from smcvs.study.metrics import summarize
 
 SHORT = 300
@@ -60,6 +74,9 @@ ATOL = 1e-9
 #: ... for the laws with e'' in phi on the tracking task (e'' differentiates the target twice)
 ATOL_TARGET_DIFF = 1e-6
 TARGET_DIFF = {("tracking", c) for c in ("continuous-acc", "smc-jerk-pinv", "smc-jerk-transpose")}
+#: ... for continuous-vel on the tracking task with the closed-form de/dt (module notes)
+ATOL_TARGET_PARTIAL = 1e-8
+TARGET_PARTIAL = {("tracking", "continuous-vel")}
 #: after the first sign difference of a 300-sample run: |fast - reference| bounds of q (rad)
 #: and e (m and rad), 5 x the reference's own spread under rounding-level changes of q(0)
 DIVERGENCE = {"q": 0.05, "e": 0.1}
@@ -161,6 +178,8 @@ def assert_equivalent(got, ref, controller, *, atol=ATOL, divergence=DIVERGENCE)
     for name in SIGNALS:
         x, y = getattr(got, name), getattr(ref, name)
         assert x.shape == y.shape, name
+        if name == "camera":  # theta u as a rotation (module notes)
+            x, y = _as_rotations(x), _as_rotations(y)
         upto = k + 1 if name in STATE else k  # the state at k* still agrees
         a, b = x[:upto], y[:upto]
         fin = np.isfinite(a) & np.isfinite(b)
@@ -173,8 +192,21 @@ def assert_equivalent(got, ref, controller, *, atol=ATOL, divergence=DIVERGENCE)
     return k
 
 
-def _atol(scenario, controller):
-    return ATOL_TARGET_DIFF if (scenario, controller) in TARGET_DIFF else ATOL
+def _as_rotations(camera):
+    """``[t, theta u]`` rows as ``[t, R (9 entries)]`` (NaN rows stay NaN)."""
+    rows = [np.concatenate((c[:3], thetau_to_rotation(c[3:]).ravel())) if np.all(np.isfinite(c))
+            else np.full(12, np.nan) for c in camera]
+    return np.array(rows).reshape(len(camera), 12)
+
+
+def _atol(scenario, controller, derivatives="analytic"):
+    """The tolerance of a run (module notes); ``derivatives`` as the fast path's (its default
+    is ``'analytic'`` but with ``pinv='lapack'``)."""
+    if (scenario, controller) in TARGET_DIFF:
+        return ATOL_TARGET_DIFF
+    if (scenario, controller) in TARGET_PARTIAL and derivatives == "analytic":
+        return ATOL_TARGET_PARTIAL
+    return ATOL
 
 
 # --- equivalence on every machine -------------------------------------------------------------
@@ -190,7 +222,9 @@ def test_short_runs_are_equivalent_to_the_reference(scenario, controller, pool):
             got, _ = _fast(sc, controller, errors, pinv=pinv)
             assert got.extra["engine"] == "fast"
             try:
-                assert_equivalent(got, ref, controller, atol=_atol(scenario, controller))
+                derivatives = "difference" if pinv == "lapack" else "analytic"
+                assert_equivalent(got, ref, controller,
+                                  atol=_atol(scenario, controller, derivatives))
             except AssertionError as exc:
                 raise AssertionError(f"errors {errors}, pinv {pinv}: {exc}") from None
 
@@ -240,7 +274,8 @@ def test_the_criterion_accepts_what_rounding_alone_does(scenario, pool):
     for (_, controller, errors), moved in zip(cases, pool.map(_moved_reference, cases)):
         ref = _short_reference(scenario, controller, _key(errors))
         try:
-            k = assert_equivalent(moved, ref, controller, atol=_atol(scenario, controller))
+            k = assert_equivalent(moved, ref, controller, atol=_atol(scenario, controller,
+                                                                         "difference"))
         except AssertionError as exc:
             raise AssertionError(f"{controller}, errors {errors}: {exc}") from None
         parted += controller in ON_SURFACE and k < len(ref.t)
@@ -278,11 +313,16 @@ def test_the_criterion_catches_a_wrong_gain_or_sign(scenario, controller, bug):
     error: 1.5e-6, caught; the flipped sign: 1.3e-3)."""
     sc = _short(scenario)
     ref = _short_reference(scenario, controller)
-    assert_equivalent(_fast(sc, controller)[0], ref, controller,
-                      atol=_atol(scenario, controller))  # the correct path passes
-    got, _ = _fast(sc, controller, mutate=bug)
+    for derivatives in ("analytic", "difference"):  # the correct path passes
+        assert_equivalent(_fast(sc, controller, derivatives=derivatives)[0], ref, controller,
+                          atol=_atol(scenario, controller, derivatives))
+    # the bugs with the reference's differences: the closed forms make phi(0) of the tracking
+    # task, which starts on its surface, exactly 0 where the reference's is its differences'
+    # noise (1.8e-10 for smc-acc), so the runs part at k* = 0 and the criterion sees only the
+    # state there (the divergence bounds then, which a 0.1 % error does not exceed)
+    got, _ = _fast(sc, controller, mutate=bug, derivatives="difference")
     with pytest.raises(AssertionError, match=r"max \|fast - reference\|"):
-        assert_equivalent(got, ref, controller, atol=_atol(scenario, controller))
+        assert_equivalent(got, ref, controller, atol=_atol(scenario, controller, "difference"))
 
 
 # --- bit for bit where the BLAS rounds alike ----------------------------------------------------
@@ -435,10 +475,19 @@ def test_leaving_the_workspace_stops_both_paths_at_the_same_sample():
     assert ref.status == "left-workspace" and 17.0 < ref.t[-1] < 18.5
     # near the boundary J_s is ill-conditioned: the inverse's rounding grows, the stop does not
     for pinv in ("lu", "lapack"):
-        got, _ = _fast(sc, "smc-acc-pinv", pinv=pinv)
+        got, _ = _fast(sc, "smc-acc-pinv", pinv=pinv, derivatives="difference")
         assert got.status == ref.status and got.message == ref.message
         assert len(got.t) == len(ref.t)
         assert np.abs(got.q - ref.q).max() < 1e-6
+    # with the closed forms the SMC parts from the reference at its first samples (phi(0) is
+    # exactly 0, the reference's its differences' noise): the same stop sample, q within 5 x
+    # the reference's own spread there (q(0) moved by 1e-15 rad: the same stop, the joint
+    # speed in the message 18.9 rad/s for 14.5, |dq| up to 7.2e-4 rad in the last samples;
+    # the closed forms: 15.1 rad/s, 1.5e-4 rad)
+    got, _ = _fast(sc, "smc-acc-pinv")
+    assert got.status == ref.status and len(got.t) == len(ref.t)
+    assert got.message.split(":")[0] == ref.message.split(":")[0]
+    assert np.abs(got.q - ref.q).max() < 3.6e-3
     if fast.blas_compatible():
         _assert_identical(_fast(sc, "smc-acc-pinv", pinv="lapack")[0], ref)
 
@@ -516,5 +565,9 @@ def test_runner_uses_the_fast_engine_and_falls_back():
     s_fast, r_fast = run(sc, "smc-acc-pinv")
     s_ref, r_ref = run(sc, "smc-acc-pinv", engine="reference")
     assert s_fast["engine"] == "fast" and s_ref["engine"] == "reference"
-    assert_equivalent(r_fast, r_ref, "smc-acc-pinv")
-    assert s_fast["max_error_norm"] == pytest.approx(s_ref["max_error_norm"], rel=1e-9)
+    assert_equivalent(r_fast, r_ref, "smc-acc-pinv", atol=_atol("tracking", "smc-acc-pinv"))
+    # the SMC starts on its surface, so the runs part at the first samples (phi(0) is exactly 0
+    # with the closed forms, the reference's differences' noise there): the reference itself
+    # moves this metric by up to 1.7e-7 relative when q(0) moves by 1e-15 rad (the fast path:
+    # 1.7e-8; 1.7e-15 with derivatives="difference")
+    assert s_fast["max_error_norm"] == pytest.approx(s_ref["max_error_norm"], rel=5e-7)

@@ -18,8 +18,8 @@ kernel                        reference
 :func:`feature`               :class:`smcvs.vision.pbvs.FeaturePBVS` (``s``, eq. 58)
 :func:`interaction`           ``FeaturePBVS.interaction`` and ``interaction_thetau``
 :func:`task_jacobian`         ``J_s = L_s cVe eJe`` (eq. 3, ``PBVSTask.jacobian``)
-:func:`desired_pose`          ``TaskOracle.desired_pose`` with the targets of Sec. 9.1 / 10.1 v
-:func:`oracle_eval`           :meth:`smcvs.sim.oracle.TaskOracle.evaluate` (eqs. 2, 4)
+:func:`oracle_eval`           :meth:`smcvs.sim.oracle.TaskOracle.evaluate` (eqs. 2, 4); its
+                              second-order terms in closed form: :mod:`smcvs.sim._fast_rates`
 :func:`belief_eval`           :class:`smcvs.sim.model_errors.ModelBelief` (eqs. 61-64, Sec. 11.3)
 :func:`control`               :mod:`smcvs.control.laws` (eqs. 27-28, 33-34, 39-40, 43-47)
 :func:`step`, :func:`run_one` :func:`smcvs.sim.loop.simulate`, plant of eqs. 7-9 (forward Euler)
@@ -38,9 +38,12 @@ The parts: :mod:`smcvs.sim._fast_layout` (the model's and workspace's slots),
 :func:`smcvs.sim.fast.blas_compatible` checks), :mod:`smcvs.sim._fast_linalg` (singular values,
 the law's inverse, the singularity check), :mod:`smcvs.sim._fast_adaptive` (the adaptive gains of
 :mod:`smcvs.control.adaptive`), :mod:`smcvs.sim._fast_hosm` (the higher-order laws of
-:mod:`smcvs.control.hosm`, eqs. H1-H2) and this module (everything else, and the loop).
-Everything keeps the reference's order of operations (no fast-math: LLVM neither reorders nor
-contracts). ``x ** 2`` on a NumPy scalar is libm's ``pow`` (not always correctly rounded):
+:mod:`smcvs.control.hosm`, eqs. H1-H2), :mod:`smcvs.sim._fast_target` (the desired camera pose
+``F_M_C*(t)``, ``TaskOracle.desired_pose``, and its twist), :mod:`smcvs.sim._fast_rates` (``J_s'
+q'`` and the target partials in closed form: the exception to the rule below, the reference
+takes them by central differences, which ``derivatives="difference"`` keeps) and this module
+(everything else, and the loop). Everything keeps the reference's order of operations (no
+fast-math: LLVM neither reorders nor contracts). ``x ** 2`` on a NumPy scalar is libm's ``pow`` (not always correctly rounded):
 :func:`thetau` calls ``pow`` with a run-time exponent (``fp[F_TWO]``) so that LLVM keeps the call.
 """
 
@@ -53,7 +56,8 @@ import numpy as np
 from numba import njit
 
 from .. import spatial
-from . import _fast_adaptive, _fast_blas, _fast_hosm, _fast_layout, _fast_linalg
+from . import _fast_adaptive, _fast_blas, _fast_hosm, _fast_layout, _fast_linalg, _fast_rates
+from . import _fast_target
 from . import model_errors as _errors
 from . import targets as _targets
 from ._fast_cache import flush_stale_cache
@@ -62,13 +66,14 @@ from ._fast_layout import *  # noqa: F403 (the slot constants, frozen into the k
 from ._fast_adaptive import adaptive_gain
 from ._fast_hosm import hosm_control
 from ._fast_linalg import inverse, singular_configuration
+from ._fast_rates import belief_rates, chain_jacobian_rate, chain_rates, oracle_rates
+from ._fast_target import desired_pose, ellipsoidal_compact_pose, ellipsoidal_pose, rot_xyz  # noqa
 
 # The scalar formulas the reference path also calls (plain Python there), compiled here: one
 # source for both paths, the same IEEE operations in the same order.
 _shared = njit(cache=True, inline="always")
 rate_step = _shared(spatial.rate_step)               # J_s' q' (eq. 4): step and denominator
 rate_points = _shared(spatial.rate_points)           # J_s' q': q +- d q'
-ellipsoidal_compact_pose = _shared(_targets.ellipsoidal_compact_pose)   # Sec. 10.1 v
 signed_error = _shared(_errors.signed_error)         # x + c p o |x| (eqs. 61, Sec. 11.3)
 executed_command = _shared(_errors.executed_command)  # u + c_e p o |u| + c_g p o u (59-60)
 
@@ -268,59 +273,6 @@ def task_jacobian(M6, l, cve, eje, out, ur_zero):
 
 
 # --------------------------------------------------------------------------------------------
-# Targets (smcvs.sim.targets) and the desired camera pose
-# --------------------------------------------------------------------------------------------
-@njit(cache=True, inline="always")
-def rot_xyz(a, b, g, M3, M4, out):
-    """``M4[out][:3, :3] = Rx(a) Ry(b) Rz(g)`` (:func:`smcvs.spatial.pose_to_matrix`)."""
-    c, s = math.cos(a), math.sin(a)
-    M3[M3_RX, 0, 0], M3[M3_RX, 0, 1], M3[M3_RX, 0, 2] = 1.0, 0.0, 0.0
-    M3[M3_RX, 1, 0], M3[M3_RX, 1, 1], M3[M3_RX, 1, 2] = 0.0, c, -s
-    M3[M3_RX, 2, 0], M3[M3_RX, 2, 1], M3[M3_RX, 2, 2] = 0.0, s, c
-    c, s = math.cos(b), math.sin(b)
-    M3[M3_RY, 0, 0], M3[M3_RY, 0, 1], M3[M3_RY, 0, 2] = c, 0.0, s
-    M3[M3_RY, 1, 0], M3[M3_RY, 1, 1], M3[M3_RY, 1, 2] = 0.0, 1.0, 0.0
-    M3[M3_RY, 2, 0], M3[M3_RY, 2, 1], M3[M3_RY, 2, 2] = -s, 0.0, c
-    c, s = math.cos(g), math.sin(g)
-    M3[M3_RZ, 0, 0], M3[M3_RZ, 0, 1], M3[M3_RZ, 0, 2] = c, -s, 0.0
-    M3[M3_RZ, 1, 0], M3[M3_RZ, 1, 1], M3[M3_RZ, 1, 2] = s, c, 0.0
-    M3[M3_RZ, 2, 0], M3[M3_RZ, 2, 1], M3[M3_RZ, 2, 2] = 0.0, 0.0, 1.0
-    mm3(M3, M3_RX, M3_RY, M3_RXY)
-    for i in range(3):
-        x0, x1, x2 = M3[M3_RXY, i, 0], M3[M3_RXY, i, 1], M3[M3_RXY, i, 2]
-        for j in range(3):
-            M4[out, i, j] = fma(x2, M3[M3_RZ, 2, j], fma(x1, M3[M3_RZ, 1, j],
-                                fma(x0, M3[M3_RZ, 0, j], 0.0)))
-
-
-@njit(cache=True, inline="always")
-def ellipsoidal_pose(t, M3, M4, out):
-    """``M4[out] = F_M_O(t)``, the moving object of Sec. 10.1 v (``EllipsoidalTarget.pose``,
-    the compact pose from :func:`smcvs.sim.targets.ellipsoidal_compact_pose`)."""
-    x, y, z, a, b, g = ellipsoidal_compact_pose(t)
-    rot_xyz(a, b, g, M3, M4, out)
-    M4[out, 0, 3] = x
-    M4[out, 1, 3] = y
-    M4[out, 2, 3] = z
-    M4[out, 3, 0] = 0.0
-    M4[out, 3, 1] = 0.0
-    M4[out, 3, 2] = 0.0
-    M4[out, 3, 3] = 1.0
-
-
-@njit(cache=True, inline="always")
-def desired_pose(ip, t, M3, M4, out):
-    """``M4[out] = F_M_C*(t) = F_M_O(t) inv(C*_M_O)`` (``TaskOracle.desired_pose``)."""
-    if ip[I_TARGET] == STATIC:
-        for i in range(4):
-            for j in range(4):
-                M4[out, i, j] = M4[M4_FMCS0, i, j]  # fMo @ oMcs, computed once by NumPy
-    else:
-        ellipsoidal_pose(t, M3, M4, M4_POSE)
-        mm4h(M4, M4_POSE, M4_OMCS, out)
-
-
-# --------------------------------------------------------------------------------------------
 # Task Jacobians at a configuration (PBVSTask.jacobian, ModelBelief.jacobian)
 # --------------------------------------------------------------------------------------------
 @njit(cache=True)
@@ -366,12 +318,49 @@ def belief_jacobian(V, qr, inv, truth_feature, ip, fp, DH, M3, M4, M6, out):
 
 
 @njit(cache=True)
+def belief_rate(V, inv, ip, fp, DH, M3, M4, M6, out):
+    """The controller's ``J_s' q'`` in closed form (``ModelBelief.jdot_qdot``, eq. 4): the true
+    camera at ``q_hat`` (the oracle's chain and feature without a joint error), the controller's
+    chain at ``q_hat`` (the true one without DH and Jacobian errors), then
+    :func:`smcvs.sim._fast_rates.belief_rates`."""
+    r, s, nut, nudt = M3_CSR, V_S, V_NU, V_NUD      # left by oracle_rates (truth at q)
+    qh = V_Q
+    if ip[I_JOINT_ERR] != 0:
+        qh = V_QH
+        for i in range(6):
+            V[V_QH, i] = V[V_Q, i] + V[V_QEP, i]
+        kinematics(V, V_QH, DH, DH_TRUE, M4, M6, M4_FMC_H, M6_EJE_H, True, False)
+        feature(M4, inv, M4_FMC_H, fp[F_TWO], M3, V, V_SH)
+        for i in range(3):
+            for j in range(3):
+                M3[M3_CSRB, i, j] = M4[M4_CSMC, i, j]
+        chain_rates(V, V_QD, M4, V_NUB, V_NUDB)
+        r, s, nut, nudt = M3_CSRB, V_SH, V_NUB, V_NUDB
+    num, nudm = nut, nudt
+    jac = ip[I_JAC_ERR] != 0
+    if ip[I_DH_ERR] != 0 or jac:
+        kinematics(V, qh, DH, DH_MODEL, M4, M6, M4_FMC_H, M6_EJE_H, False, jac)
+        if jac:
+            chain_jacobian_rate(V, V_QD, M4, M6, M6_EJED)
+        else:
+            chain_rates(V, V_QD, M4, V_NUM, V_NUDM)
+            num, nudm = V_NUM, V_NUDM
+    belief_rates(ip, M3, M4, M6, V, r, s, nut, num, nudm, out)
+
+
+@njit(cache=True)
 def jdot_qdot(V, qr, qdr, inv, belief, ip, fp, DH, M3, M4, M6, out):
-    """``V[out] = J_s' q'`` with the target frozen (eq. 4): central difference of ``J_s`` along
-    ``q'``, step ``h / |q'|``, ``h = 1e-6`` (``PBVSTask.jdot_qdot``; ``ModelBelief.jdot_qdot``
-    with ``belief``): :func:`smcvs.spatial.jacobian_rate`'s :func:`~smcvs.spatial.rate_step`
-    and :func:`~smcvs.spatial.rate_points`, with ``|q'|`` and the product in the rounding of
-    NumPy's BLAS (:func:`dot6`, :func:`gemv6`)."""
+    """``V[out] = J_s' q'`` with the target frozen (eq. 4), ``PBVSTask.jdot_qdot`` (the true
+    task; ``oracle_eval`` calls it with ``derivatives="difference"`` only) or, with
+    ``belief``, ``ModelBelief.jdot_qdot``. ``ip[I_DERIV]``: ``DIFFERENCE``, the reference's
+    central difference of ``J_s`` along ``q'``, step ``h / |q'|``, ``h = 1e-6``
+    (:func:`smcvs.spatial.jacobian_rate`'s :func:`~smcvs.spatial.rate_step` and
+    :func:`~smcvs.spatial.rate_points`, with ``|q'|`` and the product in the rounding of
+    NumPy's BLAS: :func:`dot6`, :func:`gemv6`); ``ANALYTIC``, the closed form of
+    :func:`smcvs.sim._fast_rates.belief_rates` (:func:`belief_rate`)."""
+    if belief and ip[I_DERIV] == ANALYTIC:
+        belief_rate(V, inv, ip, fp, DH, M3, M4, M6, out)
+        return
     nrm = math.sqrt(dot6(V, qdr, qdr))
     if nrm == 0.0:
         for i in range(6):
@@ -398,23 +387,13 @@ def jdot_qdot(V, qr, qdr, inv, belief, ip, fp, DH, M3, M4, M6, out):
 # The true task (smcvs.sim.oracle.TaskOracle) and the controller's belief (ModelBelief)
 # --------------------------------------------------------------------------------------------
 @njit(cache=True)
-def oracle_eval(t, ip, fp, DH, M3, M4, M6, V):
-    """Exact ``e, J_s, e', e''`` and target partials at ``(q, q', q'', t)`` (``TaskOracle.
-    evaluate``, eqs. 2 and 4: ``e' = J_s q' + de/dt``, ``e'' = J_s q'' + J_s' q' + de'/dt``).
-
-    Into the workspace: ``V_S`` (= ``e``), ``M6_J``, ``M6_LT`` (its ``L_s``), ``M6_EJE``,
-    ``V_EDOT``, ``V_EDDOT``, ``V_DEDT``, ``V_DDEDT``, ``V_JDQ`` (NaN without second order),
-    ``M4_FMC``, ``M4_FMCS`` (``F_M_C*(t)``) and ``M4_INV`` (its inverse). The target partials are
-    central differences in t (step ``h_t``); static targets give exact zeros.
-    """
+def oracle_differences(t, ip, fp, DH, M3, M4, M6, V):
+    """``V_JDQ`` (:func:`jdot_qdot`), ``V_DEDT`` and ``V_DDEDT`` as the reference takes them
+    (``derivatives="difference"``): central differences in t of the feature and of ``J_s``
+    (step ``h_t``, ``l_tt`` the second difference), exact zeros for a still target, NaN for
+    the second-order terms when they are not needed."""
     second = ip[I_SECOND] != 0
     two = fp[F_TWO]
-    desired_pose(ip, t, M3, M4, M4_FMCS)
-    inv_transform(M4, M4_FMCS, M4_INV)
-    kinematics(V, V_Q, DH, DH_TRUE, M4, M6, M4_FMC, M6_EJE, True, True)
-    feature(M4, M4_INV, M4_FMC, two, M3, V, V_S)
-    interaction(M4, V, V_S, M3, M6, M6_LT)
-    task_jacobian(M6, M6_LT, M6_CVE, M6_EJE, M6_J, ip[I_CVE_UR0] != 0)
     if second:
         jdot_qdot(V, V_Q, V_QD, M4_INV, False, ip, fp, DH, M3, M4, M6, V_JDQ)
     else:
@@ -452,6 +431,31 @@ def oracle_eval(t, ip, fp, DH, M3, M4, M6, V):
         for i in range(6):
             V[V_DEDT, i] = 0.0
             V[V_DDEDT, i] = 0.0
+
+
+@njit(cache=True)
+def oracle_eval(t, ip, fp, DH, M3, M4, M6, V):
+    """Exact ``e, J_s, e', e''`` and target partials at ``(q, q', q'', t)`` (``TaskOracle.
+    evaluate``, eqs. 2 and 4: ``e' = J_s q' + de/dt``, ``e'' = J_s q'' + J_s' q' + de'/dt``).
+
+    Into the workspace: ``V_S`` (= ``e``), ``M6_J``, ``M6_LT`` (its ``L_s``), ``M6_EJE``,
+    ``V_EDOT``, ``V_EDDOT``, ``V_DEDT``, ``V_DDEDT``, ``V_JDQ`` (NaN without second order),
+    ``M4_FMC``, ``M4_FMCS`` (``F_M_C*(t)``) and ``M4_INV`` (its inverse). ``J_s' q'`` and the
+    target partials by ``ip[I_DERIV]``: closed forms (``ANALYTIC``,
+    :func:`smcvs.sim._fast_rates.oracle_rates`) or the reference's central differences
+    (``DIFFERENCE``, :func:`oracle_differences`); static targets give exact zeros.
+    """
+    two = fp[F_TWO]
+    desired_pose(ip, t, M3, M4, M4_FMCS)
+    inv_transform(M4, M4_FMCS, M4_INV)
+    kinematics(V, V_Q, DH, DH_TRUE, M4, M6, M4_FMC, M6_EJE, True, True)
+    feature(M4, M4_INV, M4_FMC, two, M3, V, V_S)
+    interaction(M4, V, V_S, M3, M6, M6_LT)
+    task_jacobian(M6, M6_LT, M6_CVE, M6_EJE, M6_J, ip[I_CVE_UR0] != 0)
+    if ip[I_DERIV] == ANALYTIC:  # closed forms (smcvs.sim._fast_rates)
+        oracle_rates(t, ip, M3, M4, M6, V)
+    else:
+        oracle_differences(t, ip, fp, DH, M3, M4, M6, V)
     gemv6(M6, M6_J, V, V_QD, V_EDOT)
     gemv6(M6, M6_J, V, V_QDD, V_EDDOT)
     for i in range(6):
@@ -686,7 +690,8 @@ SHARED_FORMULAS = (spatial.sinc, spatial.rate_step, spatial.rate_points,
                    _targets.ellipsoidal_compact_pose, _errors.signed_error,
                    _errors.executed_command) + _fast_adaptive.SHARED_FORMULAS
 #: The modules of the kernels; a kernel compiled from one of them inlines or links the others.
-_MODULES = (_fast_layout, _fast_blas, _fast_linalg, _fast_adaptive, _fast_hosm)
+_MODULES = (_fast_layout, _fast_blas, _fast_linalg, _fast_adaptive, _fast_hosm, _fast_target,
+            _fast_rates)
 
 
 # Numba keys a cached kernel on its own source file only: see smcvs.sim._fast_cache.

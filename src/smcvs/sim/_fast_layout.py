@@ -12,7 +12,10 @@ Numba freezes these module constants into the compiled kernels.
 I_ORDER, I_FAMILY, I_INVERSE, I_SURFACE, I_SECOND, I_TARGET, I_ESTIMATE, I_ANY_MODEL, \
     I_JOINT_ERR, I_JAC_ERR, I_TM_ERR, I_LOWLEVEL, I_SPEED, I_PINV_METHOD, I_DH_ERR, \
     I_CVE_UR0, I_CVEB_UR0, I_ADAPT = range(18)
-N_IP = 18
+#: ... and how the second-order terms (``J_s' q'``, eq. 4, and the target partials) are
+#: computed: the reference's central differences or closed forms (smcvs.sim._fast_rates)
+I_DERIV = 18
+N_IP = 19
 #: fp, float64 parameters
 F_TS, F_UPLUS, F_K1, F_K2, F_LG, F_RCOND, F_HT, F_HJ, F_MINSIG, F_TWO = range(10)
 #: ... and the adaptive gain's (smcvs.sim._fast_adaptive): K_bar, c of eps = c u+ Ts, a fixed
@@ -32,6 +35,7 @@ SMC, CONTINUOUS, STA, QC2, ISTA = 0, 1, 2, 3, 4
 PINV, TRANSPOSE = 0, 1
 STATIC, ELLIPSOIDAL = 0, 1
 ADAPT_NONE, ADAPT_PLESTAN, ADAPT_HUANG = 0, 1, 2
+DIFFERENCE, ANALYTIC = 0, 1
 ST_OK, ST_NONFINITE_STATE, ST_SPEED, ST_SINGULAR_CONFIG, ST_SINGULAR, ST_NONFINITE_CMD = range(6)
 
 # --- 4x4 slots: frames F_M_0..F_M_6 (0..6), the model's transforms, scratch
@@ -45,17 +49,24 @@ M6_CVE, M6_CVE_B, M6_JEPP = 0, 1, 2
 N_MODEL_M6 = 3
 M6_L, M6_LT, M6_LC, M6_EJE, M6_EJE_H, M6_J0, M6_J, M6_JP, M6_JM, M6_D, M6_JB, M6_JINV, \
     M6_SVW, M6_SVV, M6_JPREV, M6_LU = range(3, 19)
-N_M6 = 19
+M6_EJED = 19                        # eJe' (smcvs.sim._fast_rates, with a Jacobian error)
+N_M6 = 20
 # --- 3x3 scratch
 M3_RX, M3_RY, M3_RZ, M3_RXY, M3_S, M3_SS, M3_B = range(7)
-N_M3 = 7
+M3_CSR, M3_CSRB = 7, 8              # c*R_c of the truth at q and of the belief at q_hat
+N_M3 = 9
 # --- vectors: the model's (initial state, speed stop, error patterns), then scratch
 V_Q0, V_QD0, V_QDD0, V_QDSTOP, V_QEP, V_TMP, V_CEP, V_CGP = range(8)
 N_MODEL_V = 8
 V_Q, V_QD, V_QDD, V_S, V_SP, V_SM, V_EDOT, V_EDDOT, V_DEDT, V_DDEDT, V_JDQ, V_QH, V_QP, V_QM, \
     V_PHI, V_SGN, V_U, V_UA, V_T1, V_T2, V_X, V_JDQB, V_DEDTB, V_DDEDTB, V_SIG, V_PIV, \
     V_CHECK, V_ADAPT, V_STA, V_W, V_HCALLS = range(8, 39)
-N_V = 39
+# the closed-form second-order terms (smcvs.sim._fast_rates): body twists [v; w] of the tool
+# (eJe q') and their rates at q'' = 0 (eJe' q') of the true chain at q (oracle), at q_hat and of
+# the controller's chain (belief); the belief's feature at q_hat; the camera's twist and rate;
+# the desired camera frame's twist and rate
+V_NU, V_NUD, V_NUB, V_NUDB, V_NUM, V_NUDM, V_SH, V_XI, V_XID, V_TW, V_TWD = range(39, 50)
+N_V = 50
 # V_CHECK holds the singularity-check state: [valid, sigma_lo, sigma_hi, exact SVDs, 0, 0]
 # V_ADAPT the adaptive gain's: [u+ of the next step, u+ used, sigma, eps, 0, 0]
 # V_STA the super-twisting integral v (eqs. H1, H3), V_W the higher-order law's w (eqs. H1, H2),

@@ -32,7 +32,9 @@ own compiled path, :mod:`smcvs.sim.fast_multirate`.
 
 Agreement with the reference: the kernels round like NumPy's OpenBLAS products (see
 ``smcvs.sim._fast_kernels``; :func:`blas_compatible` checks it on this machine), so the
-trajectories are the reference's up to the inverse of the law. ``J_s`` is square and, past the
+trajectories are the reference's up to the inverse of the law and, by default
+(``derivatives="analytic"``), the reference's numerical differentiation: ``J_s' q'`` and the
+target partials of eqs. 2 and 4 are exact here. ``J_s`` is square and, past the
 loop's singularity check, nonsingular: by default (``pinv="lu"``) ``J_s^+ = J_s^-1`` comes from
 an LU factorisation, the reference's rule ``sigma_min / sigma_max <= rcond`` from a bound on the
 condition number (an exact SVD when the bound cannot decide); ``pinv="jacobi"`` computes the
@@ -71,6 +73,16 @@ STOP_REASON_CODES = {K.ST_OK: "", K.ST_NONFINITE_STATE: "non-finite-state",
 STATUS_CODES = {code: STOP_REASONS[r] if r else "ok" for code, r in STOP_REASON_CODES.items()}
 
 _PINV = {"lu": 0, "jacobi": 1, "lapack": 2}
+_DERIVATIVES = {"difference": K.DIFFERENCE, "analytic": K.ANALYTIC}
+
+
+def _derivatives(derivatives: str | None, pinv: str) -> str:
+    """The ``derivatives`` option: None is ``'difference'`` with ``pinv='lapack'`` (the
+    reference's floats, bit for bit), else ``'analytic'``."""
+    if derivatives is None:
+        return "difference" if pinv == "lapack" else "analytic"
+    choice("derivatives", derivatives, _DERIVATIVES)
+    return derivatives
 _ORDER = {"vel": K.VEL, "acc": K.ACC, "jerk": K.JERK}
 
 
@@ -87,10 +99,11 @@ class FastModel:
 
     Parameters
     ----------
-    ip : ndarray, shape (17,), dtype int64
+    ip : ndarray, shape (19,), dtype int64
         Integer flags: command order, law family, inverse, surface order, second-order terms,
         target kind, target-motion estimate, which modelling errors are active, speed check,
-        ``pinv`` method, DH error, and whether each ``cVe`` has a zero upper-right block.
+        ``pinv`` method, DH error, whether each ``cVe`` has a zero upper-right block, the
+        adaptive gain, and how the second-order terms are computed (``derivatives``).
     fp : ndarray, shape (10,)
         Float parameters: ``Ts`` (s), ``u+``, the surface gains ``K1``, ``K2``, the scalar
         ``c`` of ``L_g phi = c J_s`` (1, ``Ka`` or ``Kj2``, eqs. 25, 31, 37; 1 for the
@@ -239,7 +252,7 @@ def _dh_table(robot) -> np.ndarray:
 
 
 def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: float = 2.0,
-               pinv: str = "lu") -> FastModel:
+               pinv: str = "lu", derivatives: str | None = None) -> FastModel:
     """Read the model arrays of one run from a :class:`~smcvs.scenarios.paper.RunSetup`.
 
     Parameters
@@ -257,6 +270,10 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
         limit; default 2.
     pinv : {'lu', 'jacobi', 'lapack'}, optional
         How the kernels compute ``J_s^+`` (see :func:`simulate_fast`); default ``'lu'``.
+    derivatives : {'analytic', 'difference'}, optional
+        How the kernels compute ``J_s' q'`` and the target partials of eq. 4 (see
+        :func:`simulate_fast`); default ``'difference'`` with ``pinv='lapack'``, else
+        ``'analytic'``.
 
     Returns
     -------
@@ -267,7 +284,8 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
     Unsupported
         When the setup uses something the fast path does not implement.
     ParameterError
-        If ``ts`` is not > 0 or ``pinv`` is not one of the three names.
+        If ``ts`` is not > 0, ``pinv`` not one of the three names or ``derivatives`` not
+        one of the two.
     """
     from ..control.hosm import ImplicitSuperTwistingVS, QuasiContinuous2VS, SuperTwistingVS
     from ..control.laws import ContinuousVS, SlidingModeVS
@@ -280,6 +298,7 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
 
     ts = positive("ts", ts)
     choice("pinv", pinv, _PINV)
+    derivatives = _derivatives(derivatives, pinv)
     ctrl, oracle, plant = setup.controller, setup.oracle, setup.plant
     ip = np.zeros(K.N_IP, dtype=np.int64)
     fp = np.zeros(K.N_FP)
@@ -311,6 +330,7 @@ def fast_model(setup, ts: float, min_sigma_ratio: float = 1e-6, speed_factor: fl
     fp[K.F_RCOND] = ctrl.inverse_option.rcond if ip[K.I_INVERSE] == K.PINV else 1e-10
     ip[K.I_SECOND] = int(bool(getattr(ctrl, "needs_second_order", True)))
     ip[K.I_PINV_METHOD] = _PINV[pinv]
+    ip[K.I_DERIV] = _DERIVATIVES[derivatives]
     # --- the true task
     if type(oracle) is not TaskOracle or type(oracle.task) is not PBVSTask:
         raise Unsupported("an oracle other than TaskOracle(PBVSTask)")
@@ -451,7 +471,7 @@ def _n_steps(ts: float, duration: float) -> int:
 
 def simulate_fast(setup, ts: float | None = None, duration: float | None = None, *,
                   progress=None, min_sigma_ratio: float = 1e-6, speed_factor: float = 2.0,
-                  pinv: str = "lu") -> SimResult:
+                  pinv: str = "lu", derivatives: str | None = None) -> SimResult:
     """The closed loop of :func:`smcvs.sim.loop.simulate` on the compiled fast path.
 
     Parameters
@@ -468,6 +488,15 @@ def simulate_fast(setup, ts: float | None = None, duration: float | None = None,
     pinv : {'lu', 'jacobi', 'lapack'}
         How ``J_s^+`` is computed: LU inverse of the square nonsingular ``J_s`` (default), a
         Jacobi SVD, or LAPACK's SVD as the reference (bit for bit; allocates, slower).
+    derivatives : {'analytic', 'difference'}, optional
+        How the second-order terms of eq. 4 are computed (the jerk laws' ``e''``,
+        continuous-acc's ``J_s' q'`` and ``de'/dt`` of eq. 46) and ``de/dt`` of a moving
+        target (eq. 2): ``'analytic'``, closed forms (``smcvs.sim._fast_rates``: exact to
+        rounding), or ``'difference'``, the reference's central differences (``J_s`` along
+        ``q'``, step 1e-6 rad; the feature in t, step ``h_t``: up to six more Jacobians a
+        step, errors up to 8e-10 relative for ``J_s' q'``, 2e-9 for ``de/dt`` and 7e-7 for
+        ``de'/dt``, tests/test_fast_second_order.py). Default: ``'difference'`` with
+        ``pinv='lapack'`` (so that it gives the reference bit for bit), else ``'analytic'``.
 
     Returns
     -------
@@ -481,7 +510,7 @@ def simulate_fast(setup, ts: float | None = None, duration: float | None = None,
     """
     ts = setup.scenario.ts if ts is None else ts
     duration = setup.scenario.duration if duration is None else duration
-    model = fast_model(setup, ts, min_sigma_ratio, speed_factor, pinv)
+    model = fast_model(setup, ts, min_sigma_ratio, speed_factor, pinv, derivatives)
     n_steps = _n_steps(ts, duration)
     rec = np.empty((n_steps, K.N_REC))
     out = np.zeros(K.N_OUT)
@@ -501,7 +530,8 @@ def simulate_fast(setup, ts: float | None = None, duration: float | None = None,
 
 def simulate_batch(setups, ts=None, duration=None, *, reduce=None, threads: int | None = None,
                    max_rows: int = 2_000_000, min_sigma_ratio: float = 1e-6,
-                   speed_factor: float = 2.0, pinv: str = "lu", fallback: bool = True) -> list:
+                   speed_factor: float = 2.0, pinv: str = "lu", derivatives: str | None = None,
+                   fallback: bool = True) -> list:
     """Many independent runs advanced in parallel on the fast path.
 
     Each run is one compiled call of the whole fixed-step loop that releases the GIL, so
@@ -529,6 +559,8 @@ def simulate_batch(setups, ts=None, duration=None, *, reduce=None, threads: int 
     pinv : {'lu', 'jacobi', 'lapack'}, optional
         How ``J_s^+`` is computed, for every run (see :func:`simulate_fast`); default
         ``'lu'``.
+    derivatives : {'analytic', 'difference'}, optional
+        How the second-order terms are computed, for every run (see :func:`simulate_fast`).
     fallback : bool, optional
         Run setups the fast path does not support with the reference loop (their results
         have ``extra['engine'] = 'reference'``) instead of raising :class:`Unsupported`
@@ -560,7 +592,7 @@ def simulate_batch(setups, ts=None, duration=None, *, reduce=None, threads: int 
     models: dict[int, FastModel] = {}
     for r, s in enumerate(setups):
         try:
-            models[r] = fast_model(s, tss[r], min_sigma_ratio, speed_factor, pinv)
+            models[r] = fast_model(s, tss[r], min_sigma_ratio, speed_factor, pinv, derivatives)
         except Unsupported:
             if not fallback:
                 raise
