@@ -386,7 +386,7 @@ def jdot_qdot(V, qr, qdr, inv, belief, ip, fp, DH, M3, M4, M6, out):
 # --------------------------------------------------------------------------------------------
 # The true task (smcvs.sim.oracle.TaskOracle) and the controller's belief (ModelBelief)
 # --------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def oracle_differences(t, ip, fp, DH, M3, M4, M6, V):
     """``V_JDQ`` (:func:`jdot_qdot`), ``V_DEDT`` and ``V_DDEDT`` as the reference takes them
     (``derivatives="difference"``): central differences in t of the feature and of ``J_s``

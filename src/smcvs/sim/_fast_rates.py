@@ -243,6 +243,12 @@ def oracle_rates(t, ip, M3, M4, M6, V):
     ``e`` in ``V_S`` and, for a moving target, ``F_M_O(t)`` in ``M4_POSE``. Leaves ``c*R_c``
     in ``M3_CSR`` and ``nu``, ``nu'`` of the chain in ``V_NU``, ``V_NUD`` for the belief."""
     second = ip[I_SECOND] != 0
+    if not second and ip[I_TARGET] == STATIC:  # the first-order laws' still target: nothing
+        for i in range(6):
+            V[V_JDQ, i] = math.nan
+            V[V_DEDT, i] = 0.0
+            V[V_DDEDT, i] = 0.0
+        return
     R = M3_CSR
     for i in range(3):
         for j in range(3):

@@ -152,7 +152,11 @@ def torque_model(law, oracle, plant, ts: float, dynamics_belief=None, belief=Non
     n = plant.n
     qdd0 = np.zeros(n) if qdd0 is None else np.array(qdd0, dtype=float).reshape(n)
     proxy, kind, div = _stand_in(law, plant, oracle, belief or IdealBelief(), qdd0)
-    model = fast_model(proxy, ts, min_sigma_ratio, speed_factor)
+    # the reference's central differences for J_s' q' and the target partials: with the closed
+    # forms the tracking task's phi(0) is exactly 0 where the reference's is its differences'
+    # noise, so the SMC cases would part from it at the first sample (tests/test_fast_torque.py
+    # asserts that no sign differs over the run; its tolerances are not re-derived for that yet)
+    model = fast_model(proxy, ts, min_sigma_ratio, speed_factor, derivatives="difference")
     model.ip[T.K.I_SECOND] = int(bool(getattr(law, "needs_second_order", True)))
     same = dbel.model is plant.dynamics
     D = np.stack([dynamics_arrays(plant.dynamics),
