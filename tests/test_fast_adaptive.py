@@ -60,7 +60,11 @@ def _runs(controller, law, u0=None, steps=STEPS, mutate=None):
         if engine == "fast":
             if mutate is not None:
                 mutate(g)
-            r = fast.simulate_fast(s)
+            # the reference's central differences for de/dt: with the closed forms (the
+            # default) the tracking task's phi(0) is exactly 0 where the reference's is its
+            # difference's noise, and the paths part at the first sample (tests/test_fast.py
+            # covers the closed forms); the agreement asserted here is the gain's wiring
+            r = fast.simulate_fast(s, derivatives="difference")
         else:
             r = simulate(s.controller, s.oracle, s.plant, sc.ts, sc.duration, belief=s.belief)
         out.append((r, g))

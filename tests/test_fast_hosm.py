@@ -174,6 +174,14 @@ ISTA_ATOL = {"pinv": {"q": 5e-13, "e": 5e-13, "camera": 5e-13, "target": 1e-14, 
 QC2_WINDOW, QC2_ATOL = 50, 2e-6
 QC2_DIVERGENCE = {"q": 5e-3, "e": 5e-3}
 SHORT = 300
+#: the reference's central differences for the target partials (``derivatives``): these
+#: tolerances were measured with them. With the closed forms (the default) the laws see the
+#: exact de/dt, which differs from the reference's by its truncation (~2e-9 relative; q moves
+#: by 2.4e-10 in 300 samples of ista-acc-pinv, over the 5e-13 above), and phi(0) of the
+#: tracking task is exactly 0 where the reference's is that truncation's noise, so the STA's
+#: v (from sign(phi)) is no longer the reference's bit for bit; tests/test_fast.py and
+#: tests/test_fast_second_order.py cover the closed forms.
+DERIV = "difference"
 
 
 def _sc(n=SHORT):
@@ -234,7 +242,7 @@ def test_short_runs_follow_the_reference(law, references):
         for pinv in (("lu", "lapack") if law.endswith("pinv") else ("lu",)):
             s = _setup(_sc(), law, errors)
             assert fast.supported(s) == (True, "")
-            got = fast.simulate_fast(s, pinv=pinv)
+            got = fast.simulate_fast(s, pinv=pinv, derivatives=DERIV)
             assert got.extra["engine"] == "fast"
             try:
                 _compare_short(got, ref, law)
@@ -276,7 +284,7 @@ def test_a_wrongly_wired_law_is_caught(law, mutate, references):
     s = _setup(_sc(), law, "ideal")
     mutate(s.controller)
     with pytest.raises(AssertionError):
-        _compare_short(fast.simulate_fast(s), ref, law)
+        _compare_short(fast.simulate_fast(s, derivatives=DERIV), ref, law)
 
 
 @pytest.mark.parametrize("law,mutate", [
@@ -290,11 +298,11 @@ def test_a_wrongly_wired_implicit_law_is_caught(law, mutate):
     sc = scenario_from_dict(get_scenario("positioning"), {"duration": SHORT * 1e-3})
     r = _setup(sc, law, "ideal")
     ref = simulate(r.controller, r.oracle, r.plant, sc.ts, sc.duration, belief=r.belief)
-    _compare_short(fast.simulate_fast(_setup(sc, law, "ideal")), ref, law)
+    _compare_short(fast.simulate_fast(_setup(sc, law, "ideal"), derivatives=DERIV), ref, law)
     s = _setup(sc, law, "ideal")
     mutate(s.controller)
     with pytest.raises(AssertionError):
-        _compare_short(fast.simulate_fast(s), ref, law)
+        _compare_short(fast.simulate_fast(s, derivatives=DERIV), ref, law)
 
 
 def test_super_twisting_state_is_read_and_left_as_the_reference():
@@ -306,18 +314,18 @@ def test_super_twisting_state_is_read_and_left_as_the_reference():
     for s in (a, b, c):
         s.controller.v = v0.copy()
     ref = simulate(a.controller, a.oracle, a.plant, sc.ts, sc.duration, belief=a.belief)
-    got = fast.simulate_fast(b)
+    got = fast.simulate_fast(b, derivatives=DERIV)
     for name in SIGNALS:
         err = np.abs(getattr(got, name) - getattr(ref, name)).max()
         assert err <= STA_ATOL[name], name
     assert np.array_equal(b.controller.v, a.controller.v)
     assert not np.array_equal(b.controller.v, v0)
-    (batch,) = fast.simulate_batch([c])
+    (batch,) = fast.simulate_batch([c], derivatives=DERIV)
     assert batch.extra["engine"] == "fast" and np.array_equal(c.controller.v, a.controller.v)
     c.controller.reset()
     fresh = _setup(sc, "sta-acc-pinv", "ideal")
-    fast.simulate_fast(c)
-    fast.simulate_fast(fresh)
+    fast.simulate_fast(c, derivatives=DERIV)
+    fast.simulate_fast(fresh, derivatives=DERIV)
     assert np.array_equal(c.controller.v, fresh.controller.v)
 
 
@@ -359,7 +367,7 @@ QC2_FACTOR = 2.0
 
 def _full_fast(law, errors):
     s = _setup(get_scenario("tracking"), law, errors)
-    res = fast.simulate_fast(s)
+    res = fast.simulate_fast(s, derivatives=DERIV)
     assert res.extra["engine"] == "fast"
     return summarize(res, s, KukaKR6R900()), s
 
