@@ -43,8 +43,9 @@ the law's inverse, the singularity check), :mod:`smcvs.sim._fast_adaptive` (the 
 q'`` and the target partials in closed form: the exception to the rule below, the reference
 takes them by central differences, which ``derivatives="difference"`` keeps) and this module
 (everything else, and the loop). Everything keeps the reference's order of operations (no
-fast-math: LLVM neither reorders nor contracts). ``x ** 2`` on a NumPy scalar is libm's ``pow`` (not always correctly rounded):
-:func:`thetau` calls ``pow`` with a run-time exponent (``fp[F_TWO]``) so that LLVM keeps the call.
+fast-math: LLVM neither reorders nor contracts). ``x ** 2`` on a NumPy scalar is libm's ``pow``
+(not always correctly rounded): :func:`thetau` calls ``pow`` with a run-time exponent
+(``fp[F_TWO]``) so that LLVM keeps the call.
 """
 
 from __future__ import annotations

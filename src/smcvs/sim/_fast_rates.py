@@ -16,11 +16,12 @@ computed (the joint frames ``F_M_i`` in the workspace's M4 slots 0..6, ``C*_M_C`
   [R^T a_e - (R^T w_e) x (R^T v_e); R^T sum_i q'_i z_i']``; the camera's twist ``xi = cVe nu``,
   ``xi' = cVe nu'`` (``cVe`` is constant);
 * the relative motion of ``M = C*_M_C = [R, t]``: ``M' = M [xi] - [xi*] M`` with ``xi* =
-  [v*; w*]`` the body twist of the desired camera frame ``C*`` (:func:`target_twist`, from the
-  closed form of Sec. 10.1 v, :mod:`smcvs.sim._fast_target`), so ``t' = R v - w* x t - v*`` and ``R' = R [Om]x``, ``Om = w -
-  R^T w*``; the feature's ``(theta u)' = L_thetau Om`` (eq. 58's interaction) and, differentiated
-  once more, ``t'' = R (Om x v + v') - w*' x t - w* x t' - v*'``, ``Om' = w' + Om x (R^T w*) -
-  R^T w*'``, ``(theta u)'' = L_thetau'[(theta u)'] Om + L_thetau Om'``;
+  [v*; w*]`` the body twist of the desired camera frame ``C*`` (``target_twist`` of
+  :mod:`smcvs.sim._fast_target`, from the closed form of Sec. 10.1 v), so ``t' = R v - w* x t -
+  v*`` and ``R' = R [Om]x``, ``Om = w - R^T w*``; the feature's ``(theta u)' = L_thetau Om``
+  (eq. 58's interaction) and, differentiated once more, ``t'' = R (Om x v + v') - w*' x t - w*
+  x t' - v*'``, ``Om' = w' + Om x (R^T w*) - R^T w*'``, ``(theta u)'' = L_thetau'[(theta u)']
+  Om + L_thetau Om'``;
 * ``L_thetau = I + [tu]x / 2 + f(theta) [tu]x^2`` with ``f = (1 - (theta/2) cot(theta/2)) /
   theta^2`` (the ``(1 - sinc(theta) / sinc^2(theta/2)) / theta^2`` of
   :func:`smcvs.vision.pbvs.interaction_thetau`) and its directional derivative ``L'[a] b = (a x
@@ -134,7 +135,7 @@ def rot4_t(M4, r, x0, x1, x2):
 # --------------------------------------------------------------------------------------------
 # The serial chain: eJe q' and eJe' q'
 # --------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def chain_rates(V, qdr, M4, nu, nud):
     """``V[nu] = eJe q'`` and ``V[nud] = eJe' q'`` (``q'' = 0``) of the chain whose frames
     ``F_M_0..F_M_5`` are in M4 slots 0..5 and tool frame in ``M4_FE`` (after
