@@ -27,6 +27,12 @@ Trajectories (every recorded signal: q, q', q'', e, e', phi, the command, camera
   command ``-J^+ (e / lambda + de/dt)`` and q' differ by 2.0e-9: it has
   :data:`ATOL_TARGET_PARTIAL` = 1e-8 with the closed forms. (Not the other tracking laws: a
   0.1 % wrong u+ of smc-acc-pinv, which starts on its surface, shows before k* only as 1e-9.)
+  The tracking task's target starts at rest, so with the closed forms phi_a(0) and phi_j(0)
+  are exactly 0 where the reference's are its differences' noise (1.8e-10): the smc-acc and
+  smc-jerk runs on that task part at k* = 0 (every error case) and are checked there by the
+  state at k* and the divergence bounds only; their ``pinv="lapack"`` runs (the reference's
+  differences) keep the full check (k* = 300), and tests/test_fast_second_order.py checks the
+  closed forms themselves.
 * the camera's orientation is compared as a rotation: it starts at an angle of pi, where
   ``theta u`` and ``-theta u`` are the same rotation and the sign of the recorded one is
   decided by rounding (a 1e-12 rad change of q flips it at sample 1).
