@@ -397,6 +397,21 @@ def test_full_runs_give_the_reference_summaries(law, references):
         assert np.abs(s.controller.v - v_ref).max() <= ISTA_V_ATOL
 
 
+@pytest.mark.parametrize("law", LAWS)
+def test_full_runs_with_the_closed_forms_give_the_reference_summaries(law, references):
+    """The default the reproduction runs (``derivatives="analytic"``: exact ``de/dt``, where
+    the reference differentiates) meets the same summary criterion as the differences:
+    measured, super-twisting at most 1.2e-4 relative (sta-acc-pinv's phi band; H3 2e-6), v
+    equal (H1) or within 8e-10 (H3); quasi-continuous within x1.35."""
+    ref, v_ref, summary = references[(law, "ideal", 0)]
+    s = _setup(get_scenario("tracking"), law, "ideal")
+    res = fast.simulate_fast(s)
+    assert res.extra["engine"] == "fast"
+    _check_summary(law, summarize(res, s, KukaKR6R900()), summary)
+    if _twisting(law):
+        assert np.abs(s.controller.v - v_ref).max() <= ISTA_V_ATOL
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("law", LAWS)
 @pytest.mark.parametrize("errors", ["low-level", "camera"])
