@@ -109,21 +109,43 @@ def _jacobian_loop(ip, fp, DH, mats, cve, vecs, jepp, n, task):
 
 
 def bench_steps(quick):
-    """Per-step cost on the fast path, Ts = 1 ms: whole-run CPU time / steps."""
+    """Per-step cost on the fast path, Ts = 1 ms: whole-run CPU time / steps.
+
+    The rows are measured in interleaved rounds (each round runs every scenario x controller
+    once, in a shuffled order), and each row's figure is its median over the rounds: a slow
+    spell of the host (another tenant, a frequency change) then costs every row one round
+    instead of costing a few rows all their repeats, as back-to-back repeats did.
+    """
     dur = {"positioning": 3.0, "tracking": 3.0} if quick else {"positioning": 10.0, "tracking": 10.0}
-    reps = 3 if quick else 7
+    rounds = 3 if quick else 9
+    keys = [(name, c) for name in SCENARIOS for c in CONTROLLERS]
+    scen = {name: scenario_from_dict(get_scenario(name), {"duration": dur[name], "ts": 1e-3})
+            for name in SCENARIOS}
+    for name, c in keys:  # warm: loaded from the cache, first call done
+        fast.simulate_fast(build_run(scen[name], c), duration=0.01)
+    cpu = {k: [] for k in keys}
+    wall = {k: [] for k in keys}
+    last = {}
+    order = np.random.default_rng(0)
+    for _ in range(rounds):
+        for i in order.permutation(len(keys)):
+            name, c = keys[i]
+            setup = build_run(scen[name], c)
+            c0, w0 = time.thread_time(), time.perf_counter()
+            res = fast.simulate_fast(setup)
+            cpu[keys[i]].append(time.thread_time() - c0)
+            wall[keys[i]].append(time.perf_counter() - w0)
+            last[keys[i]] = res
     rows = []
-    for name in SCENARIOS:
-        sc = scenario_from_dict(get_scenario(name), {"duration": dur[name], "ts": 1e-3})
-        for c in CONTROLLERS:
-            setups = [build_run(sc, c) for _ in range(reps)]
-            it = iter(setups)
-            cpu, wall, cmin, res = _timed(lambda: fast.simulate_fast(next(it)), reps)
-            n = len(res.t)
-            rows.append({"scenario": name, "controller": c, "ts": 1e-3, "steps": n,
-                         "status": res.status, "us_per_step": 1e6 * cpu / n,
-                         "us_per_step_wall": 1e6 * wall / n, "us_per_step_min": 1e6 * cmin / n,
-                         "realtime_factor": 1e-3 / (cpu / n)})
+    for k in keys:
+        res, n = last[k], len(last[k].t)
+        med = statistics.median(cpu[k])
+        rows.append({"scenario": k[0], "controller": k[1], "ts": 1e-3, "steps": n,
+                     "status": res.status, "us_per_step": 1e6 * med / n,
+                     "us_per_step_wall": 1e6 * statistics.median(wall[k]) / n,
+                     "us_per_step_min": 1e6 * min(cpu[k]) / n,
+                     "us_per_step_max": 1e6 * max(cpu[k]) / n, "rounds": rounds,
+                     "realtime_factor": 1e-3 / (med / n)})
     return rows
 
 
@@ -384,9 +406,10 @@ def must_hold(R):
             step_ok = st < sp and st < sc_
             why = ""
             if not step_ok:
-                why = ("the whole step is dominated by the oracle (kinematics, feature and the "
-                       "finite differences of J_s' q' and de'/dt), the same for every law; the "
-                       "law itself differs by well under a microsecond")
+                why = ("the whole step is dominated by what every law shares (kinematics, "
+                       "feature, J_s, the singularity check, the record and, for the "
+                       "second-order laws, the closed forms of J_s' q' and de'/dt); the laws "
+                       "alone differ by about 70 ns, within the machine's step-to-step noise")
             if not law_ok:
                 why = "the law alone is not cheaper: see the law costs"
             rows.append({"claim": f"transpose SMC cheaper than pinv SMC and continuous law "
