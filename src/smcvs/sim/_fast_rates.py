@@ -52,16 +52,10 @@ from . import _fast_blas, _fast_layout, _fast_target
 from ._fast_blas import gemv6
 from ._fast_cache import flush_stale_cache
 from ._fast_layout import *  # noqa: F403 (the slot constants, frozen into the kernels)
-from ._fast_target import target_twist
+from ._fast_target import cross, rot4_t, target_twist
 
 #: below this angle (rad) ``f`` and ``g`` of :func:`ltheta_coefficients` are series
 THETA_SERIES = 0.25
-
-
-@njit(cache=True, inline="always")
-def cross(a0, a1, a2, b0, b1, b2):
-    """``a x b``."""
-    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
 @njit(cache=True, inline="always")
@@ -122,14 +116,6 @@ def rot_t(M3, r, x0, x1, x2):
     return (M3[r, 0, 0] * x0 + M3[r, 1, 0] * x1 + M3[r, 2, 0] * x2,
             M3[r, 0, 1] * x0 + M3[r, 1, 1] * x1 + M3[r, 2, 1] * x2,
             M3[r, 0, 2] * x0 + M3[r, 1, 2] * x1 + M3[r, 2, 2] * x2)
-
-
-@njit(cache=True, inline="always")
-def rot4_t(M4, r, x0, x1, x2):
-    """``M4[r][:3, :3].T @ x``."""
-    return (M4[r, 0, 0] * x0 + M4[r, 1, 0] * x1 + M4[r, 2, 0] * x2,
-            M4[r, 0, 1] * x0 + M4[r, 1, 1] * x1 + M4[r, 2, 1] * x2,
-            M4[r, 0, 2] * x0 + M4[r, 1, 2] * x1 + M4[r, 2, 2] * x2)
 
 
 # --------------------------------------------------------------------------------------------

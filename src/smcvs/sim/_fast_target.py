@@ -36,13 +36,13 @@ ellipsoidal_compact_pose = _shared(_targets.ellipsoidal_compact_pose)   # Sec. 1
 
 
 @njit(cache=True, inline="always")
-def _cross(a0, a1, a2, b0, b1, b2):
+def cross(a0, a1, a2, b0, b1, b2):
     """``a x b``."""
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
 @njit(cache=True, inline="always")
-def _rot4_t(M4, r, x0, x1, x2):
+def rot4_t(M4, r, x0, x1, x2):
     """``M4[r][:3, :3].T @ x``."""
     return (M4[r, 0, 0] * x0 + M4[r, 1, 0] * x1 + M4[r, 2, 0] * x2,
             M4[r, 0, 1] * x0 + M4[r, 1, 1] * x1 + M4[r, 2, 1] * x2,
@@ -138,22 +138,22 @@ def target_twist(t, M4, V, tw, twd):
     w0 = ad * q0 + bd * sg
     w1 = ad * q1 + bd * cg
     w2 = ad * q2 + gd
-    c0, c1, c2 = _cross(q0, q1, q2, w0, w1, w2)
+    c0, c1, c2 = cross(q0, q1, q2, w0, w1, w2)
     wd0 = add * q0 + ad * c0 + bdd * sg + bd * gd * cg
     wd1 = add * q1 + ad * c1 + bdd * cg - bd * gd * sg
     wd2 = add * q2 + ad * c2 + gdd
-    v0, v1, v2 = _rot4_t(M4, P, d1[0], d1[1], d1[2])
-    a0, a1, a2 = _rot4_t(M4, P, d2[0], d2[1], d2[2])
-    c0, c1, c2 = _cross(w0, w1, w2, v0, v1, v2)
+    v0, v1, v2 = rot4_t(M4, P, d1[0], d1[1], d1[2])
+    a0, a1, a2 = rot4_t(M4, P, d2[0], d2[1], d2[2])
+    c0, c1, c2 = cross(w0, w1, w2, v0, v1, v2)
     vd0, vd1, vd2 = a0 - c0, a1 - c1, a2 - c2
     X = M4_OMCS
     x0, x1, x2 = M4[X, 0, 3], M4[X, 1, 3], M4[X, 2, 3]
-    c0, c1, c2 = _cross(w0, w1, w2, x0, x1, x2)
-    V[tw, 0], V[tw, 1], V[tw, 2] = _rot4_t(M4, X, v0 + c0, v1 + c1, v2 + c2)
-    V[tw, 3], V[tw, 4], V[tw, 5] = _rot4_t(M4, X, w0, w1, w2)
-    c0, c1, c2 = _cross(wd0, wd1, wd2, x0, x1, x2)
-    V[twd, 0], V[twd, 1], V[twd, 2] = _rot4_t(M4, X, vd0 + c0, vd1 + c1, vd2 + c2)
-    V[twd, 3], V[twd, 4], V[twd, 5] = _rot4_t(M4, X, wd0, wd1, wd2)
+    c0, c1, c2 = cross(w0, w1, w2, x0, x1, x2)
+    V[tw, 0], V[tw, 1], V[tw, 2] = rot4_t(M4, X, v0 + c0, v1 + c1, v2 + c2)
+    V[tw, 3], V[tw, 4], V[tw, 5] = rot4_t(M4, X, w0, w1, w2)
+    c0, c1, c2 = cross(wd0, wd1, wd2, x0, x1, x2)
+    V[twd, 0], V[twd, 1], V[twd, 2] = rot4_t(M4, X, vd0 + c0, vd1 + c1, vd2 + c2)
+    V[twd, 3], V[twd, 4], V[twd, 5] = rot4_t(M4, X, wd0, wd1, wd2)
 
 
 # Numba's cache: a kernel is keyed on its own file only (see _fast_cache). This module's are
