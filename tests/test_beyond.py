@@ -24,6 +24,14 @@ def test_run_metrics_on_known_signals():
     assert m["e_T_all"] == pytest.approx(0.5)
     assert m["tv_per_s"] == pytest.approx((len(t) - 1) / (t[-1] - t[0]))
     assert 4.8 <= m["reaching_time"] <= 5.1
+    # steady window t >= 10 s: the steps between two samples both at t >= 10 s, over 9.9 s
+    sel = t >= 10.0
+    assert m["tv_steady_per_s"] == pytest.approx((sel.sum() - 1) / (t[-1] - t[sel][0]))
+    u2 = np.zeros((len(t), 6))
+    u2[:, 2] = np.where(t < 10.0, t, 10.0)                  # a smooth approach, then still
+    m2 = run_metrics(t, e, u2, steady_from=10.0)
+    assert m2["tv_per_s"] == pytest.approx(10.0 / (t[-1] - t[0]))   # the approach counts
+    assert m2["tv_steady_per_s"] == 0.0                              # no chattering
     last = run_metrics(t, e, u, steady_from=-5.0)            # the last 5 s
     assert last["e_T"] == pytest.approx(0.001)
     early = run_metrics(t, e, u, steady_from=-16.95)         # from t = 2.95 s: still reaching
@@ -49,6 +57,13 @@ def test_must_hold_judges_each_pair_with_its_numbers():
     r = rows[("twin-tracking", "sta-acc-pinv", "model")]
     assert r["tv_ratio"] == pytest.approx(20.0) and r["eT_ratio"] == pytest.approx(2.0)
     assert not r["holds"]
+    # the steady window's TV, judged beside the whole run's; absent: NaN, not held
+    sec10["smc-vel-pinv"]["tv_steady_per_s"], sec10["sta-vel-pinv"]["tv_steady_per_s"] = 90, 9
+    rows = {(r["task"], r["law"]): r for r in must_hold_rows(sec10, twin)}
+    r = rows[("sec10-tracking", "sta-vel-pinv")]
+    assert r["tv_steady_ratio"] == pytest.approx(10.0) and r["holds_steady"] and r["holds"]
+    r = rows[("sec10-tracking", "sta-acc-pinv")]
+    assert np.isnan(r["tv_steady_ratio"]) and not r["holds_steady"]
 
 
 @pytest.mark.parametrize("kwargs,param", [({"seeds": 0}, "seeds"), ({"workers": 0}, "workers"),
@@ -186,6 +201,31 @@ def test_noise_free_twin_rows_are_split_from_the_noisy_ones():
     assert not any(k.startswith("beyond-tv-twin-exact") for k in
                    (c.id for c in beyond_claims(_fake_result())))
 
+
+def test_steady_window_tv_rows_stand_beside_the_whole_run_ones():
+    """The steady-window TV has rows of its own; the whole-run rows keep their verdicts. A law
+    whose whole-run TV is its smooth reaching motion (x4) but that does not chatter in the
+    steady window (x120) fails the whole-run row and holds the steady one."""
+    from smcvs.study.beyond import twin_key
+    from smcvs.study.beyond_claims import beyond_claims
+    res = _fake_result(exact=True)
+    for k, v in list(res["twin"].items()) + list(res["sec10"].items()):
+        v["values"]["tv_steady_per_s"] = list(v["values"]["tv_per_s"])
+    ista = res["twin"][twin_key("experiment-positioning", "ista-acc-pinv", "model", 0.0)]
+    ista["values"]["tv_per_s"] = [0.3] * 2                   # smc: 1.2
+    ista["values"]["tv_steady_per_s"] = [0.01] * 2
+    rows = {c.id: c for c in beyond_claims(res)}
+    whole = rows["beyond-tv-twin-exact-positioning-ista-acc-pinv-model"]
+    steady = rows["beyond-tv-steady-twin-exact-positioning-ista-acc-pinv-model"]
+    assert whole.verdict == "does not" and whole.numbers[0].values == pytest.approx([4.0, 4.0])
+    assert steady.verdict == "holds" and steady.numbers[0].values == pytest.approx([120, 120])
+    assert "steady window" in steady.numbers[0].name and "steady" not in whole.numbers[0].name
+    assert rows["beyond-tv-steady-sec10-sta-acc-pinv"].verdict == "holds"      # x100
+    assert rows["beyond-tv-steady-twin-tracking-qc2-acc-pinv-model"].verdict == "holds"
+    # a beyond.json without the steady metric: no steady rows, the others unchanged
+    old = {c.id: c.verdict for c in beyond_claims(_fake_result(exact=True))}
+    assert not any("tv-steady" in k for k in old)
+    assert all(rows[k].verdict == v for k, v in old.items() if "exact-positioning-ista" not in k)
 
 
 def test_held_out_seeds_judge_the_chosen_configuration_again():

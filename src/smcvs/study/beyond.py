@@ -32,9 +32,16 @@ the metrics of one run (:func:`run_metrics`):
   Sec. 11 statements are per component), and over the whole run (``e_T_all``, ``e_R_all``,
   ``e_Ti_all``, ``e_Ri_all``); on the twin also the measured (filtered) error's
   ``e_Ti_meas``, ``e_Ri_meas``;
-* ``tv_per_s``: the command's total variation per second, ``sum_k ||u_k - u_{k-1}||_1 / T``
-  (the chattering measure; rad/s^2 per s for an acceleration command, rad/s per s for a
-  velocity one: a pair is always compared at the same command order);
+* ``tv_per_s``: the command's total variation per second over the whole run,
+  ``sum_k ||u_k - u_{k-1}||_1 / T`` (rad/s^2 per s for an acceleration command, rad/s per s
+  for a velocity one: a pair is always compared at the same command order). It counts the
+  commanded reaching motion too: a smooth approach has a total variation of its own, which on
+  the positioning twin (reaching over the first ~25 s) is most of a higher-order law's;
+* ``tv_steady_per_s``: the same over the steady window of ``e_T`` (the steps ``k`` with
+  ``t_{k-1} >= t_steady``, over ``t_end - t_steady``): chattering is a steady-state
+  quantity, and this is its measure. On the tracking twin, whose reaching ends before 10 s,
+  the two nearly agree; on the positioning twin they differ by the reaching motion. Both are
+  kept, each with its own claim rows (:mod:`smcvs.study.beyond_claims`);
 * ``reaching_time``: the first time after which the true ``||e||`` stays below
   ``1.2 x`` its steady-window maximum (s);
 * on the twin, ``tilt_noise``: the per-frame noise of the estimated pose's rotation, the RMS
@@ -206,13 +213,15 @@ def run_metrics(t, e_true, command, steady_from: float, e_meas=None) -> dict:
     -------
     dict
         ``e_T``, ``e_R``, ``e_Ti``, ``e_Ri`` (steady window), ``e_T_all``, ``e_R_all``,
-        ``e_Ti_all``, ``e_Ri_all`` (whole run), ``tv_per_s``, ``reaching_time`` (and
-        ``e_T_meas``, ``e_R_meas``, ``e_Ti_meas``, ``e_Ri_meas`` with ``e_meas``).
+        ``e_Ti_all``, ``e_Ri_all`` (whole run), ``tv_per_s`` (whole run), ``tv_steady_per_s``
+        (steady window), ``reaching_time`` (and ``e_T_meas``, ``e_R_meas``, ``e_Ti_meas``,
+        ``e_Ri_meas`` with ``e_meas``).
     """
     t = np.asarray(t, dtype=float)
     if len(t) < 2:
         return {k: math.nan for k in ("e_T", "e_R", "e_Ti", "e_Ri", "e_T_all", "e_R_all",
-                                      "e_Ti_all", "e_Ri_all", "tv_per_s", "reaching_time")}
+                                      "e_Ti_all", "e_Ri_all", "tv_per_s", "tv_steady_per_s",
+                                      "reaching_time")}
     if steady_from < 0:
         steady_from = t[-1] + steady_from
     start = steady_from if t[0] < steady_from < t[-1] else 0.5 * (t[0] + t[-1])
@@ -221,7 +230,10 @@ def run_metrics(t, e_true, command, steady_from: float, e_meas=None) -> dict:
     eT, eR = np.linalg.norm(e_true[:, :3], axis=1), np.linalg.norm(e_true[:, 3:], axis=1)
     cT, cR = np.abs(e_true[:, :3]).max(axis=1), np.abs(e_true[:, 3:]).max(axis=1)
     en = np.linalg.norm(e_true, axis=1)
-    tv = float(np.abs(np.diff(command, axis=0)).sum() / (t[-1] - t[0]))
+    du = np.abs(np.diff(np.asarray(command, dtype=float), axis=0)).sum(axis=1)
+    tv = float(du.sum() / (t[-1] - t[0]))
+    # the steps inside the steady window: both ends at t >= start
+    tv_steady = float(du[sel[:-1]].sum() / (t[-1] - t[sel][0])) if sel.sum() > 1 else math.nan
     level = 1.2 * en[sel].max()
     above = np.flatnonzero(en > level)
     reach = float(t[0] if not above.size else t[min(above[-1] + 1, len(t) - 1)])
@@ -229,7 +241,7 @@ def run_metrics(t, e_true, command, steady_from: float, e_meas=None) -> dict:
            "e_Ti": float(cT[sel].max()), "e_Ri": float(cR[sel].max()),
            "e_T_all": float(eT.max()), "e_R_all": float(eR.max()),
            "e_Ti_all": float(cT.max()), "e_Ri_all": float(cR.max()), "tv_per_s": tv,
-           "reaching_time": reach}
+           "tv_steady_per_s": tv_steady, "reaching_time": reach}
     if e_meas is not None:
         e_meas = np.asarray(e_meas, dtype=float)
         out["e_T_meas"] = float(np.linalg.norm(e_meas[sel, :3], axis=1).max())
@@ -303,10 +315,15 @@ def must_hold_rows(sec10: dict, twin: dict) -> list[dict]:
     -------
     list of dict
         One row per comparison: ``task``, ``law``, ``sign_law``, ``estimator``, ``sigma``,
-        ``tv_ratio`` (sign law's TV over the law's), ``eT_ratio`` (law's e_T over the sign
-        law's; medians on the twin), ``holds``.
+        ``tv_ratio`` (sign law's TV over the law's, whole run), ``eT_ratio`` (law's e_T over
+        the sign law's; medians on the twin), ``holds``, and ``tv_steady_ratio``,
+        ``holds_steady`` (the same on the steady window's TV; NaN / False when absent).
     """
     med = lambda x: x[0] if isinstance(x, list) else x
+
+    def ratio(b, a, key):  # the sign law's median over the law's
+        x, y = med(a.get(key, math.nan)), med(b.get(key, math.nan))
+        return y / x if x > 0 else (math.inf if x == 0 else math.nan)
     rows = []
     for hosm, sign in SEC10_PAIRS:
         a, b = sec10.get(hosm), sec10.get(sign)
@@ -317,9 +334,12 @@ def must_hold_rows(sec10: dict, twin: dict) -> list[dict]:
         tv_ratio = tvb / tva if tva > 0 else math.inf
         e_ratio = ea / eb if eb > 0 else math.inf
         ok = all(x.get("statuses", [x.get("status")]) == ["ok"] for x in (a, b))
+        tvs = ratio(b, a, "tv_steady_per_s")
         rows.append({"task": "sec10-tracking", "law": hosm, "sign_law": sign, "estimator": "exact",
                      "sigma": 0.0, "tv_ratio": tv_ratio, "eT_ratio": e_ratio,
-                     "holds": bool(ok and tv_ratio >= TV_FACTOR and e_ratio <= ACCURACY_FACTOR)})
+                     "holds": bool(ok and tv_ratio >= TV_FACTOR and e_ratio <= ACCURACY_FACTOR),
+                     "tv_steady_ratio": tvs,
+                     "holds_steady": bool(ok and tvs >= TV_FACTOR and e_ratio <= ACCURACY_FACTOR)})
     for key, s in twin.items():
         scen, law, est, sigma = key.split("|")
         if law == "smc-acc-pinv":
@@ -329,12 +349,15 @@ def must_hold_rows(sec10: dict, twin: dict) -> list[dict]:
             continue
         tv_ratio = b["tv_per_s"][0] / s["tv_per_s"][0] if s["tv_per_s"][0] > 0 else math.inf
         e_ratio = s["e_T"][0] / b["e_T"][0] if b["e_T"][0] > 0 else math.inf
+        ok = s["statuses"] == b["statuses"] == ["ok"]
+        tvs = ratio(b, s, "tv_steady_per_s")
         rows.append({"task": "twin-" + scen.split("-", 1)[1], "law": law,
                      "sign_law": "smc-acc-pinv",
                      "estimator": est, "sigma": float(sigma), "tv_ratio": tv_ratio,
                      "eT_ratio": e_ratio,
-                     "holds": bool(s["statuses"] == b["statuses"] == ["ok"]
-                                   and tv_ratio >= TV_FACTOR and e_ratio <= ACCURACY_FACTOR)})
+                     "holds": bool(ok and tv_ratio >= TV_FACTOR and e_ratio <= ACCURACY_FACTOR),
+                     "tv_steady_ratio": tvs,
+                     "holds_steady": bool(ok and tvs >= TV_FACTOR and e_ratio <= ACCURACY_FACTOR)})
     return rows
 
 
@@ -490,8 +513,8 @@ def beyond_study(out, quick: bool = False, seeds: int | None = None,
     for i, r in zip(order, done):
         r_paper[i] = r
     rtw = _map(_twin_job, jobs_tw, workers, log, "twin")
-    keys10 = ("e_T", "e_R", "e_T_all", "e_R_all", "tv_per_s", "reaching_time",
-              "max_error_norm")
+    keys10 = ("e_T", "e_R", "e_T_all", "e_R_all", "tv_per_s", "tv_steady_per_s",
+              "reaching_time", "max_error_norm")
     g10: dict = {}
     for r in r_paper:
         if r["kind"] == "sec10":
@@ -507,7 +530,8 @@ def beyond_study(out, quick: bool = False, seeds: int | None = None,
         groups.setdefault(twin_key(r["scenario"], r["law"], r["estimator"], r["sigma"],
                                    r["jacobian"]), []).append(r)
     keys = ("e_T", "e_R", "e_Ti", "e_Ri", "e_T_all", "e_R_all", "e_Ti_all", "e_Ri_all",
-            "e_T_meas", "e_R_meas", "e_Ti_meas", "e_Ri_meas", "tv_per_s", "reaching_time",
+            "e_T_meas", "e_R_meas", "e_Ti_meas", "e_Ri_meas", "tv_per_s", "tv_steady_per_s",
+            "reaching_time",
             "tilt_noise", "pose_rotation_std")
     twin = {k: _summarise(v, keys) for k, v in groups.items()}
     held_out = None

@@ -22,8 +22,15 @@ judged member by member (noise seeds on the twin, ``q(0)`` perturbations on Sec.
     a higher-order law cuts the command's total variation at least x10 against the paper's
     sign law of the same order, with max ``||e_T||`` within x1.5 (Sec. 10 tracking; the twin
     at 0.25 px, same seed, same estimator); ``beyond-tv-twin-exact-*`` the same on the twin
-    without noise (exact dots), the part of the row that the image noise does not decide; ``beyond-tv-sec9-<law>`` reports the same numbers
-    and the reaching times on the Sec. 9 positioning task (no criterion);
+    without noise (exact dots), the part of the row that the image noise does not decide;
+    ``beyond-tv-sec9-<law>`` reports the same numbers and the reaching times on the Sec. 9
+    positioning task (no criterion);
+``beyond-tv-steady-sec10-<law>``, ``beyond-tv-steady-twin-[exact-]<task>-<law>-<estimator>``
+    the same criterion on the steady window's total variation (``tv_steady_per_s``, the
+    window of ``e_T``: :data:`smcvs.study.beyond.STEADY_FROM`), since chattering is a
+    steady-state quantity. The whole-run rows stay, with their own verdicts: the whole run
+    includes the commanded reaching motion, whose total variation a smooth law has too (on
+    the positioning twin, noise-free, it is most of the higher-order laws' whole-run TV);
 ``beyond-robust-<law>-<case>``
     under each Sec. 10.3 error the law's max ``||e||`` stays within x3 of its error-free run.
 
@@ -46,6 +53,9 @@ ISSUE_TILT_NOISE = {0.1: 2e-3, 0.25: 5e-3, 0.5: 11e-3}
 #: The paper's own configuration on the twin (law, estimator).
 PAPER_CONFIGURATION = ("smc-acc-pinv", "backward-euler")
 _T, _P = "experiment-tracking", "experiment-positioning"
+#: The two TV measures of the TV rows: (metric of :func:`smcvs.study.beyond.run_metrics`, row
+#: prefix, what it covers). The whole run's keeps its rows; the steady window's has its own.
+_TV_METRICS = (("tv_per_s", "tv-", ""), ("tv_steady_per_s", "tv-steady-", "steady window"))
 
 
 def _ratio(a, b):
@@ -241,28 +251,36 @@ def beyond_claims(res: dict) -> list:
                 nums, "each seed: tracking < 0.01 m and 0.01 rad over the run, positioning < 5 "
                 "mm and 2 mrad over the last 5 s (true error)", None if quick else passes,
                 ens.strip()))
-    # --- total variation: higher-order law against the sign law of the same order
-    for hosm, sign in res["pairs"]:
-        a, b = res["sec10"][hosm], res["sec10"][sign]
-        tv = [_ratio(y, x) for x, y in zip(a["values"]["tv_per_s"], b["values"]["tv_per_s"])]
-        er = [_ratio(x, y) for x, y in zip(a["values"]["e_T_all"], b["values"]["e_T_all"])]
-        good = [sa == sb == "ok" for sa, sb in zip(a["status_each"], b["status_each"])]
-        out.append(Claim(
-            f"beyond-tv-sec10-{hosm}", "beyond / 10.2 (tracking, exact measurements)",
-            f"(issue 16) {hosm} reduces the command's total variation at least "
-            f"{TV_FACTOR:g}x against {sign}, at equal or better accuracy (max e_T within "
-            f"{ACCURACY_FACTOR:g}x)",
-            [Number(f"TV {sign} / TV {hosm}", tv, fmt=".3g"),
-             Number(f"max ||e_T|| {hosm} / {sign}", er, fmt=".3g"),
-             Number(f"TV {hosm}", a["values"]["tv_per_s"], "per s", fmt=".3g"),
-             Number(f"TV {sign}", b["values"]["tv_per_s"], "per s", fmt=".3g"),
-             Number(f"max ||e_T||, {hosm}", a["values"]["e_T_all"], "mm", 1e3, ".4f"),
-             Number(f"max ||e_T||, {sign}", b["values"]["e_T_all"], "mm", 1e3, ".4f")],
-            f"each member: both runs ok, TV ratio >= {TV_FACTOR:g} and e_T ratio <= "
-            f"{ACCURACY_FACTOR:g}",
-            [g and t >= TV_FACTOR and e <= ACCURACY_FACTOR for g, t, e in zip(good, tv, er)],
-            "TV = sum_k ||u_k - u_(k-1)||_1 / T of the command (same order for both laws); "
-            f"ensemble of {len(tv)} runs (q(0) perturbed at the 1e-9 rad level)."))
+    # --- total variation: higher-order law against the sign law of the same order; the whole
+    # run's (tv_per_s) and, in rows of their own, the steady window's (tv_steady_per_s)
+    for metric, pre, window in _TV_METRICS:
+        for hosm, sign in res["pairs"]:
+            a, b = res["sec10"][hosm], res["sec10"][sign]
+            if metric not in a["values"] or metric not in b["values"]:
+                continue  # a beyond.json from before the steady-window metric
+            tv = [_ratio(y, x) for x, y in zip(a["values"][metric], b["values"][metric])]
+            er = [_ratio(x, y) for x, y in zip(a["values"]["e_T_all"], b["values"]["e_T_all"])]
+            good = [sa == sb == "ok" for sa, sb in zip(a["status_each"], b["status_each"])]
+            out.append(Claim(
+                f"beyond-{pre}sec10-{hosm}", "beyond / 10.2 (tracking, exact measurements)",
+                f"(issue 16) {hosm} reduces the command's total variation at least "
+                f"{TV_FACTOR:g}x against {sign}, at equal or better accuracy (max e_T within "
+                f"{ACCURACY_FACTOR:g}x)",
+                [Number(f"TV {sign} / TV {hosm}" + (f" ({window})" if window else ""), tv,
+                        fmt=".3g"),
+                 Number(f"max ||e_T|| {hosm} / {sign}", er, fmt=".3g"),
+                 Number(f"TV {hosm}", a["values"][metric], "per s", fmt=".3g"),
+                 Number(f"TV {sign}", b["values"][metric], "per s", fmt=".3g"),
+                 Number(f"max ||e_T||, {hosm}", a["values"]["e_T_all"], "mm", 1e3, ".4f"),
+                 Number(f"max ||e_T||, {sign}", b["values"]["e_T_all"], "mm", 1e3, ".4f")],
+                f"each member: both runs ok, TV ratio >= {TV_FACTOR:g} and e_T ratio <= "
+                f"{ACCURACY_FACTOR:g}",
+                [g and t >= TV_FACTOR and e <= ACCURACY_FACTOR
+                 for g, t, e in zip(good, tv, er)],
+                "TV = sum_k ||u_k - u_(k-1)||_1 / T of the command"
+                + (f" over the {window} (that of e_T)" if window else "")
+                + f" (same order for both laws); ensemble of {len(tv)} runs (q(0) perturbed "
+                "at the 1e-9 rad level)."))
     for hosm, sign in res["pairs"]:
         a, b = res.get("sec9", {}).get(hosm), res.get("sec9", {}).get(sign)
         if a is None or b is None:
@@ -281,32 +299,39 @@ def beyond_claims(res: dict) -> list:
             "reported; nominal run; steady = the last 5 s of the 30 s run; reaching time = "
             "the first time after which ||e|| stays below 1.2 x its steady maximum."))
     levels = [(PAPER_NOISE, "")] + ([(0.0, "exact-")] if 0.0 in noise else [])
-    for (sig, tag), scen, law, est in [(lv, sc, la, es) for lv in levels for sc in scens
-                                       for la in TWIN_LAWS[1:] for es in ests]:
+    for (metric, pre, window), (sig, tag), scen, law, est in [
+            (m, lv, sc, la, es) for m in _TV_METRICS for lv in levels for sc in scens
+            for la in TWIN_LAWS[1:] for es in ests]:
         a, b = tw[twin_key(scen, law, est, sig)], \
             tw[twin_key(scen, TWIN_LAWS[0], est, sig)]
-        tv = [_ratio(y, x) for x, y in zip(a["values"]["tv_per_s"], b["values"]["tv_per_s"])]
+        if metric not in a["values"] or metric not in b["values"]:
+            continue  # a beyond.json from before the steady-window metric
+        tv = [_ratio(y, x) for x, y in zip(a["values"][metric], b["values"][metric])]
         er = [_ratio(x, y) for x, y in zip(a["values"]["e_T"], b["values"]["e_T"])]
         good = [sa == sb == "ok" for sa, sb in zip(a["status_each"], b["status_each"])]
         task = scen.split("-", 1)[1]
         judged = not (quick and scen == _P)
+        steady = f"t >= {STEADY_FROM[scen]:g} s" if STEADY_FROM[scen] >= 0 else \
+            f"the last {-STEADY_FROM[scen]:g} s"
         out.append(Claim(
-            f"beyond-tv-twin-{tag}{task}-{law}-{est}",
+            f"beyond-{pre}twin-{tag}{task}-{law}-{est}",
             f"beyond / 11 ({task} twin, {sig:g} px"
             + (": exact dots, the noise-free part of the row)" if sig == 0 else ")"),
             f"(issue 16) {law} reduces the command's total variation at least "
             f"{TV_FACTOR:g}x against {TWIN_LAWS[0]} (same estimator, {est}), at equal or "
             f"better accuracy (max e_T within {ACCURACY_FACTOR:g}x)",
-            [Number(f"TV {TWIN_LAWS[0]} / TV {law}, {est}", tv, fmt=".3g"),
+            [Number(f"TV {TWIN_LAWS[0]} / TV {law}, {est}" + (f" ({window})" if window else ""),
+                    tv, fmt=".3g"),
              Number(f"steady max ||e_T|| {law} / {TWIN_LAWS[0]}", er, fmt=".3g"),
-             Number(f"TV {law}", a["values"]["tv_per_s"], "rad/s^2 per s", fmt=".3g"),
-             Number(f"TV {TWIN_LAWS[0]}", b["values"]["tv_per_s"], "rad/s^2 per s", fmt=".3g")],
+             Number(f"TV {law}", a["values"][metric], "rad/s^2 per s", fmt=".3g"),
+             Number(f"TV {TWIN_LAWS[0]}", b["values"][metric], "rad/s^2 per s", fmt=".3g")],
             f"each seed: both runs ok, TV ratio >= {TV_FACTOR:g} and e_T ratio <= "
             f"{ACCURACY_FACTOR:g} (true error, steady window)",
             [g and t >= TV_FACTOR and e <= ACCURACY_FACTOR
              for g, t, e in zip(good, tv, er)] if judged else None,
-            ("one deterministic run (no noise)." if sig == 0 else
-             "paired by noise seed." + ens) + (qnote if not judged else "")))
+            (f"TV over the {window} ({steady}, the window of e_T); " if window else "")
+            + ("one deterministic run (no noise)." if sig == 0 else
+               "paired by noise seed." + ens) + (qnote if not judged else "")))
     # --- robustness of every new law (Sec. 10.3 errors, x3)
     for r in res["robustness"]:
         out.append(Claim(
