@@ -78,14 +78,48 @@ acceleration law, ``alpha = u+/Ka``. Two alternatives were measured and not adop
   (1.15e4 -> 2.31e4 per s) and leaves the camera error at x86 (x94 before): that failure is
   not a gain margin.
 
-On the noisy twin no gain rule gives the x10 smaller total variation: per vision frame the
-sign law's command moves by at most ``2 u+/Ka`` (times ``J_s^+``) while the super-twisting
-term moves by about ``k1 sqrt(sigma_phi)/Ka``, with ``sigma_phi`` the noise of ``phi_a``: at
-least the pose noise itself (about 5 mrad at 0.25 px). A tenfold smaller variation would need
-``sigma_phi < (u+ / (5 k1))^2``, about 3e-4 with ``u+ = 0.1``: the noise of a pose estimate
-at 0.02 px. The quasi-continuous law is discontinuous at ``e = e' = 0``, where the steady
-state lives, so there its sampled command switches with amplitude ``alpha`` as the sign law's
-does (x1.4 to x3 smaller variation only).
+On the Sec. 11 twin (``smcvs.study.beyond``, 0.25 px, the observer; median [min, max]
+over seeds 0-2 / 3-7, one setting for every seed) two things limit H3's ``x10``, measured
+one at a time. In its inner band ``|z| <= h^2 k2`` (2e-3 per component with the defaults),
+where the steady state lives, H3 is the deadbeat ``w_k = phi_k / h``: a fixed gain ``1/h``
+on ``phi`` whatever ``k1``, ``k2`` (outside the band ``(1 - |phi_{k+1}|/|z|)/h``, lower for
+lower gains).
+
+* *The processing delay* (one control period, 0.1 s): the deadbeat acts on a sample that
+  does not yet hold its last command, and the loop keeps an oscillation of about 6 control
+  steps (the roots of ``z^2 - z + 1``): on the noise-free positioning twin 16 direction
+  changes per joint in the last 5 s and a TV of 0.28 /s there, as over the whole run (so
+  the steady-window TV gives the same x4.1; the reaching motion is not what it counts). The
+  same runs with ``delay = 0``: TV 0.0066 /s, x350; at 0.25 px x37.8 [35.1, 38.4] /
+  x36.9 [35.8, 38.5]. Predicting the observer's ``e``, ``e'`` to the control instant through
+  the joints (``e + J_s (q(t) - q_k)``, ``J_s q'(t) + d``; a reference-loop experiment, not
+  in the compiled twin) gives the same: x37.3 [35.0, 37.6] / x36.7 [36.2, 38.5] at e_T
+  ratio 0.23 / 0.15 (the sign law's TV doubles, 1.16 -> 2.4 /s, when it sees the current
+  ``phi``; against its delayed TV H3's 0.064 /s is still x18).
+* *The noise of the target-rate estimate* ``d`` on the tracking twin: ``Ka`` = 10 multiplies
+  it in ``phi_a = e + Ka e'``, and there the delay is not the limit (``delay = 0``, seed 0:
+  x2.54, H3's TV unchanged at 0.82 /s). A slower observer lowers that noise but ``d`` then
+  lags the circle: ``(q_e, q_d)`` = (1e-6, 1e-6), the default, x1.42 [1.41, 1.42] /
+  x1.47 [1.41, 1.52]; (1e-8, 1e-8) x2.56 [2.51, 2.64] / x2.63 [2.59, 2.74] at a steady e_T
+  of 8 mm; (1e-9, 1e-10) x3.48 [3.27, 3.48] / x3.35 [3.13, 3.49] at 33 mm; (1e-10, 1e-11)
+  x3.5 at 70 mm (seeds 0-2): no setting reaches x10 (with the delay compensated as above,
+  (1e-9, 1e-10) reaches x10.6 [10.3, 10.6] on seeds 0-2, at 33 mm: three times the paper's
+  tracking bound). Smaller gains do (a narrower band: the noise then lives outside it, at a
+  lower gain): ``L = 0.002`` x10.7 [10.2, 10.7] / x10.7 [10.1, 10.9], but e_T ratio up to
+  1.54 / 1.53 (over the 1.5 of the criterion on one seed of each set); ``L = 0.003`` with
+  the observer at (1e-8, 1e-8) x17.5 [16.7, 17.6] / x17.0 [16.4, 18.2] at e_T ratio 1.01 /
+  0.97, but the paper's tracking bound then fails on every seed 0-7 (whole-run max
+  ``|e_T,i|`` 12 [11, 14] mm > 10 mm) and, with the 30 % Jacobian error, ``|e_R,i|`` is
+  25 [16, 50] mrad (bound 20): no seed meets the three claims, 8 of 8 with the defaults.
+  Those gains sit 10-15x below the perturbation rate H3 meets on the noise-free tracking
+  twin (``|v'|`` up to 0.03 in 1 s means), outside Levant's condition: the smaller TV is
+  bought with the law's authority. Not adopted.
+
+The sampled H1 gains nothing from a slower observer (``sta-acc-pinv`` x0.86 -> x1.08 on the
+tracking twin: its ``sqrt`` has an infinite slope at 0). The quasi-continuous law is
+discontinuous at ``e = e' = 0``, where the steady state lives, so there its sampled command
+switches with amplitude ``alpha`` as the sign law's does (x1.4 to x3 smaller variation only;
+x2.1 -> x3.0 with the slower observers).
 """
 
 from __future__ import annotations
