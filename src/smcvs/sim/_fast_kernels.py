@@ -68,7 +68,7 @@ from ._fast_adaptive import adaptive_gain
 from ._fast_hosm import hosm_control
 from ._fast_linalg import apply_inverse, singular_configuration
 from ._fast_rates import belief_rates, chain_jacobian_rate, chain_rates, oracle_rates
-from ._fast_target import desired_pose, ellipsoidal_compact_pose, ellipsoidal_pose, rot_xyz  # noqa
+from ._fast_target import desired_pose, ellipsoidal_compact_pose, oracle_target  # noqa: F401
 
 # The scalar formulas the reference path also calls (plain Python there), compiled here: one
 # source for both paths, the same IEEE operations in the same order.
@@ -447,7 +447,7 @@ def oracle_eval(t, ip, fp, DH, M3, M4, M6, V):
     (``DIFFERENCE``, :func:`oracle_differences`); static targets give exact zeros.
     """
     two = fp[F_TWO]
-    desired_pose(ip, t, M3, M4, M4_FMCS)
+    oracle_target(ip, t, M3, M4, V, M4_FMCS)  # and, moving + ANALYTIC, V_TW, V_TWD
     inv_transform(M4, M4_FMCS, M4_INV)
     kinematics(V, V_Q, DH, DH_TRUE, M4, M6, M4_FMC, M6_EJE, True, True)
     feature(M4, M4_INV, M4_FMC, two, M3, V, V_S)

@@ -52,7 +52,7 @@ from . import _fast_blas, _fast_layout, _fast_target
 from ._fast_blas import gemv6
 from ._fast_cache import flush_stale_cache
 from ._fast_layout import *  # noqa: F403 (the slot constants, frozen into the kernels)
-from ._fast_target import cross, rot4_t, target_twist
+from ._fast_target import cross, rot4_t
 
 #: below this angle (rad) ``f`` and ``g`` of :func:`ltheta_coefficients` are series
 THETA_SERIES = 0.25
@@ -227,8 +227,9 @@ def oracle_rates(t, ip, M3, M4, M6, V):
     """``V_JDQ = J_s' q'`` (NaN without second order), ``V_DEDT`` and ``V_DDEDT`` (zeros for a
     still target, the latter NaN without second order) in closed form (module notes), after
     ``oracle_eval`` has put the true chain at q in M4 slots 0..6, ``C*_M_C`` in ``M4_CSMC``,
-    ``e`` in ``V_S`` and, for a moving target, ``F_M_O(t)`` in ``M4_POSE``. Leaves ``c*R_c``
-    in ``M3_CSR`` and ``nu``, ``nu'`` of the chain in ``V_NU``, ``V_NUD`` for the belief."""
+    ``e`` in ``V_S`` and, for a moving target, ``F_M_O(t)`` in ``M4_POSE`` and the twist of
+    ``C*`` and its rate in ``V_TW``, ``V_TWD`` (``oracle_target`` of :mod:`smcvs.sim._fast_target`).
+    Leaves ``c*R_c`` in ``M3_CSR`` and ``nu``, ``nu'`` of the chain in ``V_NU``, ``V_NUD`` for the belief."""
     second = ip[I_SECOND] != 0
     if not second and ip[I_TARGET] == STATIC:  # the first-order laws' still target: nothing
         for i in range(6):
@@ -265,7 +266,6 @@ def oracle_rates(t, ip, M3, M4, M6, V):
             V[V_DEDT, i] = 0.0
             V[V_DDEDT, i] = 0.0
         return
-    target_twist(t, M4, V, V_TW, V_TWD)
     t0, t1, t2 = V[V_S, 0], V[V_S, 1], V[V_S, 2]
     vs0, vs1, vs2, ws0, ws1, ws2 = V[V_TW, 0], V[V_TW, 1], V[V_TW, 2], V[V_TW, 3], \
         V[V_TW, 4], V[V_TW, 5]

@@ -156,6 +156,21 @@ def target_twist(t, M4, V, tw, twd):
     V[twd, 3], V[twd, 4], V[twd, 5] = rot4_t(M4, X, wd0, wd1, wd2)
 
 
+@njit(cache=True, inline="always")
+def oracle_target(ip, t, M3, M4, V, out):
+    """``M4[out] = F_M_C*(t)`` (:func:`desired_pose`) and, for the moving object with the closed
+    forms (``ip[I_DERIV] == ANALYTIC``), ``V_TW``, ``V_TWD`` (:func:`target_twist`) in the
+    same straight-line code: the compiler then evaluates ``e^-t``, ``cos t``, ``sin t`` and
+    ``cos g``, ``sin g``, which the pose and the twist share, once (the same floats as two
+    evaluations)."""
+    if ip[I_TARGET] != STATIC and ip[I_DERIV] == ANALYTIC:
+        ellipsoidal_pose(t, M3, M4, M4_POSE)
+        mm4h(M4, M4_POSE, M4_OMCS, out)
+        target_twist(t, M4, V, V_TW, V_TWD)
+    else:
+        desired_pose(ip, t, M3, M4, out)
+
+
 # Numba's cache: a kernel is keyed on its own file only (see _fast_cache). This module's are
 # flushed when it or a module it calls changes; the kernels that call it list it in their own
 # digest (_fast_kernels._MODULES).
