@@ -17,6 +17,9 @@ What is checked, on the same seed:
 * ``beyond.run_metrics`` (``e_T``, ``e_R``, ``e_Ti``, ``e_Ri``, ``tv_per_s``) within 1 % on
   8 s runs, and (``slow``) over full 60 s runs and three seeds (0.1 %; 10 % and 15 % for the
   quasi-continuous and the implicit super-twisting laws, see there);
+* the observer's latency compensation (eq. O3, its default) on both paths: without noise the
+  ``e`` the controller sees is the true ``e`` at the control instant to second order in the
+  joints' displacement (a sample one delay old without it); ``predict=False`` agrees too;
 * what the compiled twin does not cover raises ``Unsupported`` (an estimator it does not know,
   e.g. one added later, included) and ``run_experiment`` then runs the reference.
 """
@@ -232,7 +235,8 @@ def test_a_lost_blob_stops_both_centroid_runs_alike():
     ({"ts": 0.2, "delay": 0.2}, "levant"), ({"vision_period": 0.2, "delay": 0.3}, "levant"),
     ({"delay": 0.0}, "levant"), ({"axis_tau": 0.02}, "levant"),
     ({"derivative_options": {"order": 2, "L": 0.05}}, "levant"),
-    ({"derivative_options": {"q": 1e-4, "r": 1e-3, "p0": [0.01, 0.5, 0.5]}}, "kalman")])
+    ({"derivative_options": {"q": 1e-4, "r": 1e-3, "p0": [0.01, 0.5, 0.5]}}, "kalman"),
+    ({"derivative_options": {"predict": False}}, "observer")])
 def test_other_timings_and_estimator_options_agree(over, est):
     """Control and vision periods that differ, other delays, an axis lag, Levant's
     second-order differentiator, a Kalman filter's own options: the same outcome, and ``q``
@@ -245,6 +249,27 @@ def test_other_timings_and_estimator_options_agree(over, est):
     assert res[1][0]["engine"] == "fast"
     _same_outcome(res[0][1], res[1][1])
     assert np.abs(res[0][1].q - res[1][1].q).max() < 1e-4
+
+
+@pytest.mark.parametrize("engine", ["reference", "fast"])
+def test_the_predicted_observer_sees_the_current_error(engine):
+    """Eq. O3 on the noise-free positioning twin (a still target, the reaching motion, the
+    0.1 s delay): the controller's ``e`` is the true ``e`` of the control instant within 1e-5
+    (m, rad), where the image instant's estimate is off by the motion over the delay (about
+    1 mm a step); the compiled twin and the reference give the same."""
+    from smcvs.study.experiment import run_experiment
+    gap = {}
+    for predict in (False, True):
+        over = {"vision": "exact", "centroid_noise": 0.0, "derivative": "observer",
+                "duration": 4.0, "derivative_options": {"predict": predict}}
+        res = run_experiment("experiment-positioning", "smc-acc-pinv", overrides=over,
+                             figures=False, engine=engine)[1]
+        assert res.extra.get("engine", "reference") == engine
+        assert np.all(res.extra["sample_age"] == pytest.approx(0.1))
+        gap[predict] = np.abs(res.e - res.extra["e_true"]).max()
+    assert gap[False] > 5e-4
+    assert gap[True] < 1e-5
+    assert gap[True] < 0.02 * gap[False]
 
 
 def test_the_kernels_cache_stamp_covers_what_they_call():

@@ -6,6 +6,10 @@
   without a steady lag.
 * With white measurement noise on a still target, the observer's ``e`` is several times less
   noisy than the measurement and unbiased; more process noise ``q_e`` passes more noise.
+* The latency compensation (eq. O3, ``predict``): on noise-free robot motion and a still
+  target the estimate carried to a later instant by the joints is the true ``e`` there, exactly
+  for a linear ``e(q)`` and to second order in the joints' displacement for a curved one; on a
+  moving target it adds the target's drift over the delay; it leaves the filter's state alone.
 * Bad input: typed errors naming the parameter.
 """
 
@@ -100,3 +104,82 @@ def test_observer_by_name_and_bad_input():
     with pytest.raises(ParameterError) as info:
         bad.update(np.zeros(6), 0.0, J=J, q=np.zeros(6), q_dot=np.zeros(6))
     assert info.value.name == "r"
+
+
+def test_prediction_to_a_later_instant_is_exact_on_a_still_target():
+    """``e(t) = e_k + J (q(t) - q_k)`` (eq. O3) between samples, for a linear ``e(q)``."""
+    J, t, q, qd = _robot_motion(60)
+    e = (q - q[0]) @ J.T + 0.01
+    obs = JointKalmanObserver(TS, r=1e-3, q_e=1e-6, predict=True)
+    assert obs.predict_to_control
+    for k in range(0, len(t) - 3):
+        obs.update(e[k], t[k], J=J, q=q[k], q_dot=qd[k])
+        j = k + 2                                     # two samples later (the delay)
+        e_p, ed_p, _ = obs.predict(t[j], J, q[j], qd[j])
+        np.testing.assert_allclose(e_p, e[j], atol=1e-12)
+        np.testing.assert_allclose(ed_p, J @ qd[j], atol=1e-12)
+        assert np.abs(e_p - obs.x[:, 0]).max() > 1e-4  # the stale estimate was off
+
+
+def test_prediction_is_first_order_in_the_joints_displacement():
+    """A curved ``e(q)`` (``J_s`` its Jacobian at the control instant): the error of eq. O3
+    is the second-order remainder, a quarter for half the displacement."""
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(6, 6))
+    f = lambda x: np.sin(A @ x)
+    jac = lambda x: np.cos(A @ x)[:, None] * A
+    q0 = rng.normal(scale=0.3, size=6)
+    step = rng.normal(size=6)
+
+    def error(h):
+        obs = JointKalmanObserver(TS, r=1e-3, q_e=1e-6, predict=True)
+        obs.update(f(q0), 0.0, J=jac(q0), q=q0, q_dot=np.zeros(6))
+        q1 = q0 + h * step
+        e_p, _, _ = obs.predict(0.2, jac(q1), q1, np.zeros(6))
+        return np.abs(e_p - f(q1)).max(), np.abs(f(q0) - f(q1)).max()
+
+    (big, moved), (small, _) = error(0.02), error(0.01)
+    assert big < 0.05 * moved                         # the prediction removes the motion
+    assert small == pytest.approx(big / 4, rel=0.1)   # second-order remainder
+
+
+def test_prediction_adds_the_targets_drift_and_leaves_the_state_alone():
+    J, t, q, qd = _robot_motion(600)
+    a, b = np.linspace(-2e-3, 2e-3, 6), np.linspace(1e-4, -1e-4, 6)
+    target = lambda s: a * s + 0.5 * b * s * s
+    e = (q - q[0]) @ J.T + target(t[:, None])
+    obs = JointKalmanObserver(TS, r=1e-3, q_e=1e-8, q_d=1e-6, moving=True, predict=True)
+    twin = JointKalmanObserver(TS, r=1e-3, q_e=1e-8, q_d=1e-6, moving=True)
+    for k in range(len(t) - 2):
+        out = obs.update(e[k], t[k], J=J, q=q[k], q_dot=qd[k])
+        ref = twin.update(e[k], t[k], J=J, q=q[k], q_dot=qd[k])
+        s = t[k] + 0.15                                # 1.5 periods on, between samples
+        qs, qds = q[k] + 0.15 * qd[k], qd[k]
+        e_p, ed_p, _ = obs.predict(s, J, qs, qds)
+        for x, y in zip(out, ref):                     # predict changed nothing
+            np.testing.assert_array_equal(x, y)
+    true = (qs - q[0]) @ J.T + target(s)
+    np.testing.assert_allclose(e_p, true, atol=1e-7)
+    np.testing.assert_allclose(ed_p, J @ qds + a + b * s, atol=1e-6)
+
+
+def test_bad_prediction_input_is_refused_by_name():
+    with pytest.raises(ParameterError) as info:
+        JointKalmanObserver(TS, r=1e-3, q_e=1e-6, predict="yes")
+    assert info.value.name == "predict"
+    with pytest.raises(ParameterError) as info:
+        make_estimator("observer", TS, r=1e-3, q_e=1e-6, predict=1)
+    assert info.value.name == "predict"
+    assert make_estimator("observer", TS, r=1e-3, q_e=1e-6, predict=True).predict_to_control
+    obs = JointKalmanObserver(TS, r=1e-3, q_e=1e-6, predict=True)
+    J = np.eye(6)
+    with pytest.raises(ParameterError) as info:
+        obs.predict(0.0, J, np.zeros(6), np.zeros(6))   # no sample yet
+    assert info.value.name == "predict"
+    obs.update(np.zeros(6), 1.0, J=J, q=np.zeros(6), q_dot=np.zeros(6))
+    with pytest.raises(ParameterError) as info:
+        obs.predict(0.5, J, np.zeros(6), np.zeros(6))   # before the sample
+    assert info.value.name == "t"
+    with pytest.raises(ParameterError) as info:
+        obs.predict(1.1, np.eye(5), np.zeros(6), np.zeros(6))
+    assert info.value.name == "J"

@@ -508,8 +508,8 @@ def make_estimator(name: str, ts: float, pole: float | None = None, **options):
         others (they filter by themselves).
     **options
         ``L``, ``order``, ``gains`` (levant); ``q``, ``r``, ``p0`` (kalman); ``moving``,
-        ``target_pole`` (model); ``r``, ``q_e``, ``q_d``, ``moving``, ``p_d0`` (observer). An
-        option the estimator does not take is refused.
+        ``target_pole`` (model); ``r``, ``q_e``, ``q_d``, ``moving``, ``p_d0``, ``predict``
+        (observer, eq. O3). An option the estimator does not take is refused.
 
     Returns
     -------
@@ -524,7 +524,7 @@ def make_estimator(name: str, ts: float, pole: float | None = None, **options):
     name = choice("derivative", name, ESTIMATORS)
     allowed = {"backward-euler": (), "levant": ("L", "order", "gains"),
                "kalman": ("q", "r", "p0"), "model": ("moving", "target_pole"),
-               "observer": ("r", "q_e", "q_d", "moving", "p_d0")}[name]
+               "observer": ("r", "q_e", "q_d", "moving", "p_d0", "predict")}[name]
     for key in options:
         if key not in allowed:
             raise ParameterError(key, options[key], f"is not an option of the '{name}' "

@@ -32,6 +32,30 @@ the standard Kalman predict / update (the state ``e`` alone for a still target).
 The error of the model (the Jacobian's, the joints' small noise, the feature frozen in
 ``L_s`` over a step) enters through ``q_e``; a Jacobian error proportional to the robot's
 velocity is absorbed by ``d`` on a moving target.
+
+Latency compensation (``predict=True``, :meth:`JointKalmanObserver.predict`): the estimate
+above is that of the image's instant ``t_k``; the controller acts ``s = t - t_k`` later (the
+processing delay of Sec. 11.1 ii, plus the control steps between two images). Eq. O1's
+prediction carries it to the control instant ``t`` by the joints measured *then*
+(``q(t)``, ``q'(t)``, ``J_s`` at ``q(t)``), without a correction::
+
+    e_hat(t)  = e_k|k + J_s (q(t) - q_k) + s d_k|k + s^2/2 d'_k|k,
+    e'_hat(t) = J_s q'(t) + d_k|k + s d'_k|k,     e''_hat(t) = e''_hat of eq. O2       (O3)
+
+(the ``d`` terms with ``moving=True`` only): on a still target it is exact to first order in
+the joints' displacement ``q(t) - q_k`` (eq. 2), the standard latency compensation of a
+delayed measurement by a known input. It leaves the filter's state alone: the next image
+updates from ``e_k|k`` as before.
+
+Measured on the Sec. 11 twin (0.25 px, seeds 0-7, the compiled twin; median [min, max] of
+seeds 0-2 / 3-7), eq. O3 against the image instant's estimate: on the positioning twin the
+TV ratio of ``smc-acc-pinv`` over ``ista-acc-pinv`` goes from x4.3 to x37.3 [35.0, 37.6] /
+x36.7 [36.2, 38.5] (ista's TV 0.28 -> 0.065 /s: its deadbeat inner band no longer acts on a
+sample one delay old; the sign law's TV doubles, 1.2 -> 2.4 /s, as it now sees the current
+``phi``), at an e_T ratio of 0.23 / 0.15; on the tracking twin x1.4 -> x2.4 (the noise of
+``d`` dominates there). No configuration loses a seed of the paper's three Sec. 11 claims
+(``smcvs.study.beyond.all_three``): smc-acc-pinv 0 -> 1 of 8, sta- and ista-acc-pinv 8 -> 8,
+qc2-acc-pinv 0 -> 0 (positioning 2 -> 4, the Jacobian-error task 0 -> 0).
 """
 
 from __future__ import annotations
@@ -65,15 +89,21 @@ class JointKalmanObserver:
     p_d0 : float, optional
         Initial variance of ``d`` ((units of e / s)^2, > 0; that of ``d'`` is ``p_d0`` per
         s^2); default 1e-4.
+    predict : bool, optional
+        Latency compensation (eq. O3): the loops that use the observer (the multi-rate loop,
+        the compiled twin, the real-arm servo) ask :meth:`predict` for ``e``, ``e'`` at the
+        control instant instead of taking the image instant's :meth:`update`; default True
+        (False: the estimate of the image's instant, as before eq. O3).
 
     Raises
     ------
     smcvs.errors.ParameterError
-        When a value is not finite or out of range, or ``moving`` is not a bool.
+        When a value is not finite or out of range, or ``moving`` or ``predict`` is not a
+        bool.
     """
 
     def __init__(self, ts: float, r, q_e: float, q_d: float = 0.0, moving: bool = False,
-                 p_d0: float = 1e-4):
+                 p_d0: float = 1e-4, predict: bool = True):
         self.ts = positive("ts", ts)
         r_arr = np.atleast_1d(np.asarray(r, dtype=float))
         if r_arr.ndim != 1 or not np.all(np.isfinite(r_arr)) or np.any(r_arr <= 0):
@@ -85,13 +115,16 @@ class JointKalmanObserver:
         if not isinstance(moving, bool):
             raise ParameterError("moving", moving, "must be true or false")
         self.moving = moving
+        if not isinstance(predict, bool):
+            raise ParameterError("predict", predict, "must be true or false")
+        self.predict_to_control = predict
         self.reset()
 
     def reset(self):
         """Forget the state: the next sample starts the filter."""
         self.x = None          # (m, ns): e (, d, d') per component
         self.P = None          # (m, ns, ns)
-        self._t = self._q = self._ed = None
+        self._t = self._q = self._ed = self._edd = None
 
     def _r2(self, m: int) -> np.ndarray:
         if self.r.size not in (1, m):
@@ -159,8 +192,49 @@ class JointKalmanObserver:
                 "Jdot_qdot", Jdot_qdot, y.shape[0])
         else:
             edd = np.zeros_like(y) if self._ed is None else (ed - self._ed) / tau
-        self._ed = ed.copy()
+        self._ed, self._edd = ed.copy(), edd.copy()
         return e_hat, ed, edd
+
+    def predict(self, t, J, q, q_dot):
+        """``(e_hat, e_dot, e_ddot)`` carried from the last sample to time ``t`` (eq. O3).
+
+        Parameters
+        ----------
+        t : float
+            The control instant (s), at or after the last sample's time.
+        J : array_like, shape (m, n)
+            The controller's ``J_s`` at ``q`` (and the last sample's feature).
+        q, q_dot : array_like, shape (n,)
+            The joints measured at ``t`` (rad, rad/s).
+
+        Returns
+        -------
+        e_hat, e_dot, e_ddot : ndarray, shape (m,)
+            ``e`` and ``e'`` at ``t`` by eq. O3; ``e''`` the last :meth:`update`'s (eq. O2).
+            The filter's state is not changed.
+
+        Raises
+        ------
+        smcvs.errors.ParameterError
+            Before the first :meth:`update`, when a shape is wrong, a value is not finite or
+            ``t`` is before the last sample.
+        """
+        if self.x is None:
+            raise ParameterError("predict", t, "needs a first sample (call update first)")
+        m = self.x.shape[0]
+        J = as_matrix("J", J, (m, self._q.shape[0]))
+        q = as_vector("q", q, J.shape[1])
+        qd = as_vector("q_dot", q_dot, J.shape[1])
+        s = float(t) - self._t
+        if not np.isfinite(s) or s < 0.0:
+            raise ParameterError("t", t, f"must be at or after the last sample ({self._t} s)")
+        e_hat = self.x[:, 0] + J @ (q - self._q)
+        ed = J @ qd
+        if self.moving:
+            d, dd = self.x[:, 1], self.x[:, 2]
+            e_hat = e_hat + s * d + 0.5 * s * s * dd
+            ed = ed + d + s * dd
+        return e_hat, ed, self._edd.copy()
 
     def _predict(self, de_robot: np.ndarray, tau: float) -> None:
         """Eq. O1's prediction over ``tau`` with the robot's part ``J_s dq``."""

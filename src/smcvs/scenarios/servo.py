@@ -119,7 +119,8 @@ class PBVSServoController:
         ``'backward-euler'`` (the paper's, default) or an estimator of
         :mod:`smcvs.control.estimators` (``'levant'``, ``'kalman'``: the sample times are
         their steps; ``'model'``: ``J_s q'`` with the joints of the step; ``'observer'``: the
-        joint Kalman observer of :mod:`smcvs.control.observer`), beyond the paper.
+        joint Kalman observer of :mod:`smcvs.control.observer`, with ``predict=True`` carried
+        from the sample's step to every later step by the joints, eq. O3), beyond the paper.
     derivative_options : dict, optional
         Options of :func:`smcvs.control.estimators.make_estimator`.
 
@@ -232,6 +233,8 @@ class PBVSServoController:
         e, e_dot, e_ddot = self._derivatives(feat.error(), float(t if t_measurement is None
                                                                    else t_measurement), J, qd,
                                              np.asarray(q, dtype=float))
+        if getattr(self.estimator, "predict_to_control", False):  # eq. O3, to this step
+            e, e_dot, e_ddot = self.estimator.predict(float(t), J, q, qd)
         jdq = (self.task.jdot_qdot(q, qd, inv(feat.csMc) @ self.task.camera_pose(q))
                if self._jdot else None)
         m = Measurement(e=e, J=J, e_dot=e_dot, e_ddot=e_ddot, q_dot=qd, q_ddot=qdd_meas,

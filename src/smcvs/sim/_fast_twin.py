@@ -27,6 +27,8 @@ estimators                    IIR (pole, Sec. 11.1 vii) + backward Euler (Sec. 7
                               eq. D1, the Kalman filter of eq. K1, the model-based ``J_s q'``
                               (eq. 2) with the eq. 44 residual (:mod:`smcvs.control.estimators`),
                               the joint Kalman observer (eqs. O1-O2, ``control.observer``)
+                              and its latency compensation to the control instant (eq. O3,
+                              :func:`observer_predict`)
 laws                          ``smc-acc-*`` (eqs. 33-34), ``sta-acc-*`` (eq. H1), ``ista-acc-*``
                               (eq. H3), ``qc2-acc-*``
                               (eq. H2, :mod:`smcvs.sim._fast_hosm`), ``continuous-vel`` (eq. 43
@@ -62,8 +64,8 @@ EXACT, CENTROIDS = 0, 1
 VEL, ACC = 0, 1
 # integer parameters
 (I_LAW, I_EST, I_TARGET, I_NV, I_NC, I_ND, I_NOISE, I_SPEED, I_LORDER, I_MOVING,
- I_JERR, I_MODE, I_ORDER, I_FF, I_ITER) = range(15)
-N_IP = 15
+ I_JERR, I_MODE, I_ORDER, I_FF, I_ITER, I_PREDICT) = range(16)
+N_IP = 16
 # float parameters
 (F_DT, F_TV, F_POLE, F_UPLUS, F_K1, F_LG, F_SK1, F_SK2, F_STS, F_ALPHA, F_BETA, F_RCOND,
  F_MINSIG, F_AXIS, F_RAD, F_SPEED, F_ACC, F_TRAMP, F_STOP, F_PX, F_PY, F_U0, F_V0, F_W,
@@ -313,6 +315,22 @@ def observer_update(y, tau, J, q, qd, r2, q_e, q_d, p_d0, moving, x, P, qp, edp,
 
 
 @njit(cache=True)
+def observer_predict(x, qp, J, q, qd, s, moving):
+    """``JointKalmanObserver.predict(t, J, q, qd)`` (eq. O3): the observer's ``e``, ``e'`` of
+    the last sample (state ``x``, its joints ``qp``) carried ``s = t - t_k`` seconds on to the
+    control instant by the joints measured there: ``e + J (q - qp) (+ s d + s^2/2 d')``,
+    ``J q' (+ d + s d')``."""
+    m = x.shape[0]
+    e = x[:, 0] + mv(J, q - qp)
+    ed = mv(J, qd)
+    if moving:
+        for i in range(m):
+            e[i] += s * x[i, 1] + 0.5 * s * s * x[i, 2]
+            ed[i] += x[i, 1] + s * x[i, 2]
+    return e, ed
+
+
+@njit(cache=True)
 def measure_pose(ip, fp, points, obj, uv, guess, use_guess, cMo):
     """``estimate_pose`` of the vision thread into ``cMo``: IPPE + LM from ``uv`` (exact mode:
     no centroid correction), then (``centroids`` mode) ``I_ITER`` fixed-point steps that
@@ -546,19 +564,24 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
             if smin <= fp[F_RCOND] * smax:
                 return ST_SINGULAR, i, rows, vrows, frames
             Jinv = pinv_from_jacobi(W, S, Vj)
+            if ip[I_PREDICT]:  # eq. O3: the observer's e, e' at this instant, q' measured now
+                ec, edc = observer_predict(ox, oq, J, q, qd, t - l_t, ip[I_MOVING] == 1)
+                qdc = qd.copy()
+            else:
+                ec, edc, qdc = ef, ed, qdf
             if law == CONT:  # eq. 43 with the eq. 44 estimate, or the known target motion
-                phi = ef + fp[F_K1] * ed
+                phi = ec + fp[F_K1] * edc
                 if ip[I_FF]:
                     de_dt = target_rate(ip, fp, mats, l_cmo, t, 1e-3)
                 else:
-                    de_dt = ed - mv(J, qdf)
-                u[:] = -mv(Jinv, ef / fp[F_K1] + de_dt)
+                    de_dt = edc - mv(J, qdc)
+                u[:] = -mv(Jinv, ec / fp[F_K1] + de_dt)
             elif law == QC2:
-                phi = ef.copy()
-                _H.qc2_w(ef, ed, fp[F_ALPHA], fp[F_BETA], w)
+                phi = ec.copy()
+                _H.qc2_w(ec, edc, fp[F_ALPHA], fp[F_BETA], w)
                 _H.hosm_apply(Jinv, w, 1.0, u)
             else:
-                phi = ef + fp[F_K1] * ed
+                phi = ec + fp[F_K1] * edc
                 if law == STA:
                     _H.sta_w(phi, v_sta, fp[F_SK1], fp[F_SK2], fp[F_STS], w)
                     _H.hosm_apply(Jinv, w, fp[F_LG], u)
@@ -577,7 +600,7 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
             r[19:22] = fm[:3, 3]
             r[22:25] = thetau(fm)
             r[25:28] = mm(target_pose(ip, fp, mats, t), mats[M_OMCS])[:3, 3]
-            r[28:34], r[34:40], r[40:46], r[46:52] = ef, ed, phi, u
+            r[28:34], r[34:40], r[40:46], r[46:52] = ec, edc, phi, u
             r[52:58] = pbvs_error(cMo_true, mats)[0]
             r[58:64] = l_e
             r[64] = t - l_t

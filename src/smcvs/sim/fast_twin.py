@@ -16,8 +16,8 @@ without the centroid correction) or ``Vision(mode='centroids')`` (the discs' cen
 ``smcvs.sim._fast_discs``, the pixel noise's centroid noise, the pose with its two
 centroid-correction steps, no prior pose at the first frame); any server / control / vision
 periods and processing delay (up to 7 vision periods), the IIR pole, the estimators
-``backward-euler``, ``levant``, ``kalman``, ``model`` and ``observer`` of
-:mod:`smcvs.control.estimators`; the Jacobian error of Sec. 11.3 (no other modelling error); the laws ``SlidingModeVS``
+``backward-euler``, ``levant``, ``kalman``, ``model`` and ``observer`` (with or without its
+latency compensation, ``predict``, eq. O3) of :mod:`smcvs.control.estimators`; the Jacobian error of Sec. 11.3 (no other modelling error); the laws ``SlidingModeVS``
 (acceleration surface, ``pinv``, fixed ``u+``), ``SuperTwistingVS`` and
 ``ImplicitSuperTwistingVS`` (acceleration, ``pinv``), ``QuasiContinuous2VS`` (``pinv``) and
 ``ContinuousVS`` of velocity order with ``pinv`` (the eq. 44 estimate or the feed-forward of
@@ -147,6 +147,7 @@ def _estimator(derivative, derivative_options, timing, filter_pole, ip, fp):
     elif type(est) is JointKalmanObserver:
         ip[K.I_EST], ip[K.I_MOVING] = K.OBSERVER, int(est.moving)
         fp[K.F_QE], fp[K.F_QD], fp[K.F_PD0] = est.q_e, est.q_d, est.p_d0
+        ip[K.I_PREDICT] = int(est.predict_to_control)  # eq. O3
         if est.r.size not in (1, 6):
             raise Unsupported(f"an observer r of {est.r.size} components")
         lam = np.ascontiguousarray(np.broadcast_to(est.r ** 2, (6,)), dtype=float)

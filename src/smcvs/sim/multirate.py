@@ -27,7 +27,10 @@ Three periodic activities on one clock, as the three threads of Sec. 11.1 ii:
   new vision sample, with the vision period as their step (equal to Ts in the paper);
   ``derivative=`` selects another estimator of :mod:`smcvs.control.estimators` instead
   (Levant's differentiator, a Kalman filter, or the model-based ``J_s q'`` from the joints at
-  the capture instant, beyond the paper). ``J_s``
+  the capture instant, beyond the paper; the observer's ``predict=True`` carries its
+  ``e``, ``e'`` from the capture to the control instant by the joints measured then, eq. O3
+  of :mod:`smcvs.control.observer`, and ``q'`` is then the one measured at that instant).
+  ``J_s``
   comes from the controller's own model (``task.model``, modelling errors applied as in
   :class:`~smcvs.sim.model_errors.ModelBelief`) at the current joint reading and the latest feature.
   Before the first vision sample arrives the command is zero (the arm stays at rest).
@@ -267,6 +270,7 @@ class MultirateLoop(ClosedLoop):
             self.est_e = make_estimator(derivative, timing.vision, filter_pole,
                                         **(derivative_options or {}))
         self.est_q = DerivativeEstimator(timing.vision, filter_pole)
+        self.predict = derivative == "observer" and self.est_e.predict_to_control
         self.pending: deque = deque()
         self.latest = None
         self.filt = None  # (e_f, e_d, e_dd, q_d, q_dd) of the latest sample
@@ -364,6 +368,9 @@ class MultirateLoop(ClosedLoop):
             if not np.all(np.isfinite(sv)) or sv[-1] < self.min_sigma_ratio * sv[0]:
                 return Stop("singular-configuration", f"singular J_s at t = {t:.3f} s")
             ef, ed, edd, qdf, qddf = self.filt
+            if self.predict:  # eq. O3: the observer's e, e' carried to now by the joints
+                ef, ed, edd = self.est_e.predict(t, J, q, self.qd)
+                qdf = self.qd
             second = self.second
             # the controller's J_s' q' (eq. 46): its J_s along q', the feature (L_s) frozen
             jdq = jacobian_rate(lambda x: self.jacobian(x, latest.feature), q, qdf) \
