@@ -225,3 +225,40 @@ def test_the_experiment_scenarios_keep_the_papers_100_ms():
     tracking = servo.build_rsi_setup("experiment-tracking", "smc-acc-pinv", ts=0.02)
     assert tracking.control_period == tracking.controller.ts == 0.02
     assert np.linalg.norm(tracking.task_error(tracking.q_start)) < 1e-9  # starts on the target
+
+
+class _StubAccLaw:
+    order = "acc"
+
+    def __init__(self):
+        self.calls = []
+
+    def command(self, m):
+        self.calls.append(m)
+        return np.zeros(6)
+
+
+@pytest.mark.parametrize("predict", [True, False])
+def test_the_observer_carries_a_sample_seen_again_by_the_joints(predict):
+    """Eq. O3 on the real-arm servo: a step that sees the previous sample again gets the
+    observer's ``e`` carried on by ``J_s (q - q_k)`` and ``e' = J_s q'`` of its own joints
+    (``predict=False``: the sample's estimate unchanged)."""
+    sc = scenario_from_dict(get_scenario("positioning"), {})
+    run = build_run(sc, "smc-acc-pinv")
+    law = _StubAccLaw()
+    csMo = pose_to_matrix(sc.csMo)
+    ctrl = PBVSServoController(law, run.oracle.task, csMo, ts=0.1, pole=0.0,
+                               derivative="observer",
+                               derivative_options={"r": 1e-3, "q_e": 1e-6, "predict": predict})
+    q0, qd = run.q0, np.array([0.05, -0.03, 0.02, 0.04, -0.02, 0.01])
+    cMo = _cmo_for(csMo, np.array([0.02, -0.01, 0.03]))
+    ctrl.step(q0, np.zeros(6), 0.0, cMo)
+    q1 = q0 + 0.1 * qd
+    ctrl.step(q1, qd, 0.1, cMo, t_measurement=0.0)
+    first, again = law.calls
+    if predict:
+        np.testing.assert_allclose(again.e, first.e + again.J @ (q1 - q0), atol=1e-12)
+        np.testing.assert_allclose(again.e_dot, again.J @ qd, atol=1e-12)
+        assert np.abs(again.e - first.e).max() > 1e-3
+    else:
+        np.testing.assert_array_equal(again.e, first.e)

@@ -15,7 +15,8 @@ one filter per component):
   ``de/dt = e' - J_s q'`` (eq. 44) from backward Euler of ``e``;
 * :class:`smcvs.control.observer.JointKalmanObserver` -- a Kalman observer that predicts ``e``
   from the joints' displacement and corrects it by the image: it filters ``e`` itself
-  (eqs. O1-O2 of :mod:`smcvs.control.observer`).
+  (eqs. O1-O2 of :mod:`smcvs.control.observer`); the loops carry its estimate on to the
+  control instant by the joints (eq. O3, its ``predict`` option, on by default).
 
 :func:`make_estimator` builds any of them, or the paper's backward Euler, by name
 (:data:`ESTIMATORS`); the name ``'backward-euler'`` keeps the paper's numbers unchanged.

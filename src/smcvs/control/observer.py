@@ -69,7 +69,7 @@ __all__ = ["JointKalmanObserver"]
 
 
 class JointKalmanObserver:
-    """The Kalman observer of eqs. O1-O2: ``e`` predicted from the joints, corrected by the image.
+    """The Kalman observer of eqs. O1-O3: ``e`` predicted from the joints, corrected by the image.
 
     Parameters
     ----------

@@ -101,7 +101,10 @@ TASKS = ("pbvs-eye-in-hand", "ibvs-eye-in-hand", "pbvs-eye-to-hand")
 #: Slower observers were measured against issue 16's TV row (tracking twin, 0.25 px, seeds
 #: 0-2 / 3-7) and not adopted: (1e-8, 1e-8) lifts ista's TV ratio only 1.42 -> 2.56 / 2.63 and
 #: doubles the steady e_T (4.4 -> 7.6 mm); smaller still saturates near x3.5 at 33-70 mm
-#: (the target-rate estimate lags the circle; :mod:`smcvs.control.hosm`'s notes).
+#: (the target-rate estimate lags the circle; :mod:`smcvs.control.hosm`'s notes). The
+#: observer's latency compensation (eq. O3, ``predict``) is its own default, True: measured in
+#: :mod:`smcvs.control.observer`'s notes; ``derivative_options = {"predict": False}`` turns
+#: it off.
 DERIVATIVE_DEFAULTS = {"levant": {"order": 1, "L": 0.05}, "kalman": {"q": 1e-5, "r": 2e-3},
                        "observer": {"q_e": 1e-6, "q_d": 1e-6, "p_d0": 1e-5}}
 #: The observer's ``r`` on the PBVS tasks: the standard deviation of each component of the
