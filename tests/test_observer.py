@@ -10,6 +10,7 @@
   target the estimate carried to a later instant by the joints is the true ``e`` there, exactly
   for a linear ``e(q)`` and to second order in the joints' displacement for a curved one; on a
   moving target it adds the target's drift over the delay; it leaves the filter's state alone.
+  On the Python multi-rate loop it also holds with the IBVS task's ``J_s``.
 * Bad input: typed errors naming the parameter.
 """
 
@@ -183,3 +184,22 @@ def test_bad_prediction_input_is_refused_by_name():
     with pytest.raises(ParameterError) as info:
         obs.predict(1.1, np.eye(5), np.zeros(6), np.zeros(6))
     assert info.value.name == "J"
+
+
+def test_the_multirate_loop_predicts_on_the_ibvs_task_too():
+    """Eq. O3 with the IBVS task's ``J_s`` (8 point coordinates) on the Python multi-rate
+    loop, noise-free, the 0.1 s delay: the controller's ``e`` is the true one of the control
+    instant within 2e-5 (normalized coordinates), where the image instant's is off by the
+    motion over the delay (about 2e-3)."""
+    from smcvs.study.experiment import run_experiment
+    gap = {}
+    for predict in (False, True):
+        over = {"task": "ibvs-eye-in-hand", "vision": "exact", "centroid_noise": 0.0,
+                "derivative": "observer", "duration": 4.0,
+                "derivative_options": {"predict": predict}}
+        summary, res = run_experiment("experiment-positioning", "ista-acc-pinv",
+                                      overrides=over, figures=False)
+        assert summary["status"] == "ok" and res.e.shape[1] == 8
+        gap[predict] = np.abs(res.e - res.extra["e_true"]).max()
+    assert gap[False] > 1e-3
+    assert gap[True] < 2e-5
