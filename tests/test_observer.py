@@ -1,4 +1,4 @@
-"""The joint Kalman observer (smcvs.control.observer, eqs. O1-O2).
+"""The joint Kalman observer (smcvs.control.observer, eqs. O1-O3).
 
 * Without noise and with an exact Jacobian, a still target: ``e_hat`` follows ``e`` exactly
   (the robot's part comes from the joints), ``e' = J q'``.
