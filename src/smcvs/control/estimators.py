@@ -15,7 +15,8 @@ one filter per component):
   ``de/dt = e' - J_s q'`` (eq. 44) from backward Euler of ``e``;
 * :class:`smcvs.control.observer.JointKalmanObserver` -- a Kalman observer that predicts ``e``
   from the joints' displacement and corrects it by the image: it filters ``e`` itself
-  (eqs. O1-O2 of :mod:`smcvs.control.observer`).
+  (eqs. O1-O2 of :mod:`smcvs.control.observer`); the loops carry its estimate on to the
+  control instant by the joints (eq. O3, its ``predict`` option, on by default).
 
 :func:`make_estimator` builds any of them, or the paper's backward Euler, by name
 (:data:`ESTIMATORS`); the name ``'backward-euler'`` keeps the paper's numbers unchanged.
@@ -508,8 +509,8 @@ def make_estimator(name: str, ts: float, pole: float | None = None, **options):
         others (they filter by themselves).
     **options
         ``L``, ``order``, ``gains`` (levant); ``q``, ``r``, ``p0`` (kalman); ``moving``,
-        ``target_pole`` (model); ``r``, ``q_e``, ``q_d``, ``moving``, ``p_d0`` (observer). An
-        option the estimator does not take is refused.
+        ``target_pole`` (model); ``r``, ``q_e``, ``q_d``, ``moving``, ``p_d0``, ``predict``
+        (observer, eq. O3). An option the estimator does not take is refused.
 
     Returns
     -------
@@ -524,7 +525,7 @@ def make_estimator(name: str, ts: float, pole: float | None = None, **options):
     name = choice("derivative", name, ESTIMATORS)
     allowed = {"backward-euler": (), "levant": ("L", "order", "gains"),
                "kalman": ("q", "r", "p0"), "model": ("moving", "target_pole"),
-               "observer": ("r", "q_e", "q_d", "moving", "p_d0")}[name]
+               "observer": ("r", "q_e", "q_d", "moving", "p_d0", "predict")}[name]
     for key in options:
         if key not in allowed:
             raise ParameterError(key, options[key], f"is not an option of the '{name}' "
