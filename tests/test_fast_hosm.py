@@ -107,19 +107,20 @@ def test_super_twisting_w_is_eq_H1_bit_for_bit():
 
 
 @pytest.mark.parametrize("inverse", ["pinv", "transpose"])
-def test_quasi_continuous_kernel_is_the_law_call_by_call(inverse):
-    law = QuasiContinuous2VS(0.9, 0.6, 1e-3, inverse)
+@pytest.mark.parametrize("eps", [0.0, 0.9e-3])
+def test_quasi_continuous_kernel_is_the_law_call_by_call(inverse, eps):
+    law = QuasiContinuous2VS(0.9, 0.6, 1e-3, inverse, eps=eps)
     e, ed = _vectors(60), _vectors(60)
     e[:5, :3] = 0.0
-    ed[:5, :3] = 0.0                                         # e = e' = 0: w = 0 (den = 0)
+    ed[:5, :3] = 0.0                          # e = e' = 0: w = 0 (den = 0 with eps = 0)
     w, u = np.zeros(6), np.zeros(6)
     for k in range(60):
         J = RNG.standard_normal((6, 6)) + 3 * np.eye(6)
         m = Measurement(e=e[k], J=J, e_dot=ed[k])
         ref = law.command(m)
-        H.qc2_w(e[k], ed[k], law.alpha, law.beta, w)
+        H.qc2_w(e[k], ed[k], law.alpha, law.beta, law.eps, w)
         r = law.beta * np.sqrt(np.abs(e[k]))
-        num, den = ed[k] + r * np.sign(e[k]), np.abs(ed[k]) + r
+        num, den = ed[k] + r * np.sign(e[k]), np.abs(ed[k]) + r + eps
         expect = law.alpha * np.divide(num, den, out=np.zeros(6), where=den > 0)
         assert np.array_equal(w, expect)
         if k < 5:

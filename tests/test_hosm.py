@@ -98,6 +98,34 @@ def test_quasi_continuous_brings_a_perturbed_double_integrator_to_rest():
     assert np.abs(h[:, 3]).max() <= 1.0 + 1e-12           # |w| <= alpha
 
 
+def _double_integrator(law, T=8.0, ts=1e-3, c_e=0.0):
+    """e'' = g(w) + 0.2 cos t from e = 0.5, with the low-level error of eq. 59 as printed,
+    ``g(w) = w + c_e |w|``; rows (t, e, e', w)."""
+    e, ed, hist = 0.5, 0.0, []
+    for k in range(int(T / ts)):
+        t = k * ts
+        w = law.command(Measurement(e=np.array([e]), e_dot=np.array([ed]), J=ONE))[0]
+        hist.append((t, e, ed, w))
+        ed += ts * (w + c_e * abs(w) + 0.2 * math.cos(t))
+        e += ts * ed
+    return np.array(hist)
+
+
+def test_regularized_quasi_continuous_does_not_switch_and_keeps_the_error_small():
+    # eps = alpha ts (make_hosm_controller's default): the command no longer jumps by ~alpha
+    # at e = e' = 0, so the printed low-level error cannot rectify it into a bias
+    ts, alpha = 1e-3, 1.0
+    plain = _double_integrator(QuasiContinuous2VS(alpha, 0.25, ts), c_e=0.2)
+    reg = _double_integrator(QuasiContinuous2VS(alpha, 0.25, ts, eps=alpha * ts), c_e=0.2)
+    late = plain[:, 0] > 6.0
+    jump = np.abs(np.diff(plain[late, 3])).max()
+    assert jump > alpha                                     # the sampled switching (2 alpha)
+    assert np.abs(np.diff(reg[late, 3])).max() < 0.1 * jump           # measured: 0.10 vs 2.0
+    assert np.abs(reg[late, 1]).max() < 1e-5                          # measured: 1.8e-6
+    assert np.abs(reg[late, 2]).max() < 0.1 * np.abs(plain[late, 2]).max()   # 2.7e-5 vs 1.0e-3
+    assert np.abs(reg[:, 3]).max() <= alpha
+
+
 def _run(scenario, controller, duration):
     from smcvs.scenarios.paper import get_scenario, scenario_from_dict
     from smcvs.study.runner import run
@@ -108,7 +136,7 @@ def _run(scenario, controller, duration):
 @pytest.mark.parametrize("controller", ["sta-vel-pinv", "sta-vel-transpose", "sta-acc-pinv",
                                         "qc2-acc-pinv"])
 def test_positioning_converges(controller):
-    summary, res = _run("positioning", controller, 9.0 if controller.startswith("qc2") else 4.0)
+    summary, res = _run("positioning", controller, 14.0 if controller.startswith("qc2") else 4.0)
     assert summary["status"] == "ok" and summary["engine"] == "fast"
     assert "engine_note" not in summary
     e = np.linalg.norm(res.e, axis=1)
@@ -116,8 +144,9 @@ def test_positioning_converges(controller):
         assert e[-1] < 1e-3 * e[0]
         reach = res.t[np.argmax(e < 1e-3 * e[0])]
         assert reach < 3.0
-    elif controller.startswith("qc2"):                    # e = e' = 0 in finite time (~8 s)
-        assert np.all(e[res.t > 8.0] < 1e-5 * e[0])
+    elif controller.startswith("qc2"):                    # e = e' = 0 in finite time: 12.3 s
+        # (8 s with the former beta = sqrt(alpha); the ideal curve is 4x slower with / 4)
+        assert np.all(e[res.t > 13.0] < 1e-5 * e[0])
     else:                                                 # e decays by e + Ka e' = 0 (Ka = 5 s)
         assert e[-1] < math.exp(-4.0 / 5.0) * e[0] * 1.1
         assert np.all(np.diff(e[res.t > 0.5]) <= 1e-9)
@@ -143,7 +172,8 @@ def test_gains_and_names():
     law = make_controller("sta-acc-pinv", 10.0, None, None, 0.1, ts=0.1)
     assert isinstance(law, SuperTwistingVS) and law.order == "acc" and law.surface.K1 == 10.0
     qc = make_controller("qc2-acc-transpose", 10.0, None, None, 0.1, ts=0.1)
-    assert qc.alpha == pytest.approx(0.01) and qc.beta == pytest.approx(0.1)
+    assert qc.alpha == pytest.approx(0.01) and qc.beta == pytest.approx(0.025)
+    assert qc.eps == pytest.approx(0.01 * 0.1)  # alpha ts (module notes)
     assert qc.inverse == "transpose"
 
 

@@ -31,13 +31,21 @@ scalar of ``L_g phi = c J_s``: 1 for ``phi_v = e``, ``Ka`` for ``phi_a = e + Ka 
   ``e`` has relative degree 2 with respect to ``q''``, ``e'' = J_s q'' + J_s' q' + de'/dt``,
   eq. 4)::
 
-      w = alpha (e' + beta |e|^(1/2) sign(e)) / (|e'| + beta |e|^(1/2)),   q''_c = -J_s^# w   (H2)
+      w = alpha (e' + beta |e|^(1/2) sign(e)) / (|e'| + beta |e|^(1/2) + eps),
+      q''_c = -J_s^# w                                                                  (H2)
 
-  continuous everywhere except at ``e = e' = 0``; ``|w| <= alpha``. ``e = e' = 0`` is reached
-  in finite time for ``alpha`` large enough given ``beta`` (Levant 2005, Theorem 1; no closed
-  form): on the ideal curve ``e' = -beta |e|^(1/2) sign(e)``, ``e'' = beta^2 / 2``, so
-  ``alpha > C + beta^2 / 2`` with ``|J_s' q' + de'/dt| <= C`` is necessary; our default
-  ``beta = sqrt(alpha)`` leaves ``alpha / 2`` for the perturbation.
+  with ``eps = 0`` (Levant's law) continuous everywhere except at ``e = e' = 0``; ``|w| <=
+  alpha``. ``e = e' = 0`` is reached in finite time for ``alpha`` large enough given ``beta``
+  (Levant 2005, Theorem 1; no closed form): on the ideal curve ``e' = -beta |e|^(1/2)
+  sign(e)``, ``e'' = beta^2 / 2``, so ``alpha > C + beta^2 / 2`` with ``|J_s' q' + de'/dt| <=
+  C`` is necessary. With an input coefficient ``g`` (``e'' = g w + ...``, ``g in [Km, KM]``,
+  Levant 2005's setting) it reads ``Km alpha > C + beta^2 / 2``. ``eps > 0`` is the
+  regularized form (a small constant in the denominator, a boundary layer: the law is then
+  continuous everywhere and ``e = e' = 0`` is kept only up to a band that shrinks with
+  ``eps``): the defaults of
+  :func:`make_hosm_controller` take ``eps = alpha Ts``, the size of ``|e'|`` that the sampled
+  law cannot resolve anyway (its accuracy is ``|e| = O(Ts^2)``, ``|e'| = O(alpha Ts)``,
+  Levant 2005), so the accuracy order is kept, and ``beta^2 = alpha / 16`` (below).
 
 * **Implicit super-twisting** (Brogliato, Polyakov & Efimov 2020, IEEE Trans. Autom. Control
   65(8):3707-3713), the same H1 on the same ``phi`` discretized by implicit Euler instead of
@@ -66,7 +74,33 @@ The defaults follow the rule of the paper's switching gain: the paper takes ``u+
 bound of the perturbation ``||L_f phi||`` (Sec. 3, eqs. 13, 22), so the super-twisting law
 takes ``L = u+`` and Levant's *sufficient* condition with equality (``k2 = 2L``,
 ``k1 = sqrt(12 L)``), and the quasi-continuous law the authority of the paper's
-acceleration law, ``alpha = u+/Ka``. Two alternatives were measured and not adopted:
+acceleration law, ``alpha = u+/Ka``, with ``beta = sqrt(alpha) / 4`` and ``eps = alpha Ts``.
+
+*Why ``beta^2 = alpha / 16`` and ``eps = alpha Ts``* (issue 16, the robustness must-hold).
+With ``eps = 0`` and ``beta = sqrt(alpha)`` (the first default) ``qc2-acc-pinv`` lost the
+x3 robustness of Sec. 10.3 by far (ensemble of 8: low-level x3.4e3 [3.55, 2.2e4], camera
+x86 [85, 88]). Two causes, each one of the law's two parameters:
+
+* *the sampled discontinuity at* ``e = e' = 0``. The steady state lives there, so the
+  sampled command switches with amplitude ``alpha`` as the sign law's does; the printed
+  low-level error of eq. 59, ``u + c_e p o |u|``, rectifies that switching into a bias of
+  order ``c_e alpha`` (the mechanism that makes the paper's ``smc-acc-transpose`` lose its
+  sliding mode under the same error, x450). ``eps = alpha Ts`` removes the switching: on the
+  nominal run, member 0, 15 s, reference loop: low-level x2.2e4 -> x1.7, the Sec. 10
+  total variation 9.9e3 -> 4.1e3 per s; the camera error stays (x88 -> x128);
+* *the margin of the necessary condition* ``Km alpha > C + beta^2 / 2``. Under the camera
+  error the believed ``J_s`` differs from the true one by a rotation (0.35 rad about three
+  axes), so ``e'' = -J_s J_B^+ w + ...`` couples the components: every component sees the
+  others' ``w`` (each up to ``alpha``) as a perturbation, a lower effective ``Km``. With
+  ``beta^2 = alpha`` the ideal curve takes half of ``alpha`` and the loop settles on a
+  14 Hz orbit of 0.2 mm (x94). The ratio falls with ``beta``: x94 (``beta = sqrt(alpha)``),
+  x4.0 (``/2``), x2.3 (``/4``), and x6.7e4 for ``2 sqrt(alpha)`` (5 s runs, ``eps = 0``).
+  ``beta^2 = alpha / 16`` leaves ``alpha (1 - 1/32)`` to the perturbation and the input
+  errors: the necessary condition then holds down to ``Km = 1/32 + C/alpha``.
+  With both: every Sec. 10.3 error within x1.55 on ``qc2-acc-pinv`` (member 0, 15 s), and
+  the Sec. 10 total variation 493 per s (the sign law's: 3.1e4).
+
+Two alternatives were measured and not adopted:
 
 * Levant's *recommended* ``k1 = 1.5 sqrt(L)``, ``k2 = 1.1 L`` (outside the sufficient
   condition) halves the noisy twin's total variation (0.25 px, tracking, 6 seeds, 30 s:
@@ -94,7 +128,7 @@ import math
 
 import numpy as np
 
-from .._validate import as_matrix, choice, positive
+from .._validate import as_matrix, choice, nonnegative, positive
 from ..errors import ParameterError
 from .inverses import make_inverse
 from .registry import kinematic_table
@@ -332,8 +366,8 @@ class ImplicitSuperTwistingVS(_TwistingBase):
 class QuasiContinuous2VS(_HOSMBase):
     """Quasi-continuous second-order law (eq. H2) on ``phi_v = e`` with an acceleration command.
 
-    ``q''_c = -J_s^# alpha (e' + beta |e|^(1/2) sign e) / (|e'| + beta |e|^(1/2))``,
-    component-wise (``0`` where ``e = e' = 0``).
+    ``q''_c = -J_s^# alpha (e' + beta |e|^(1/2) sign e) / (|e'| + beta |e|^(1/2) + eps)``,
+    component-wise (``0`` where the denominator is 0: ``e = e' = 0`` with ``eps = 0``).
 
     Parameters
     ----------
@@ -345,19 +379,24 @@ class QuasiContinuous2VS(_HOSMBase):
         Control period (s, > 0); the law keeps no state, it is stored for the record.
     inverse : str
         Inverse option, as :class:`SuperTwistingVS`.
+    eps : float
+        Regularization (>= 0, units of e / s) of the denominator (eq. H2); 0 (default) is
+        Levant's discontinuous law, :func:`make_hosm_controller` takes ``alpha ts``.
     **inverse_options
         Options of that inverse.
 
     Raises
     ------
     smcvs.errors.ParameterError
-        When ``alpha``, ``beta`` or ``ts`` is not a finite number > 0.
+        When ``alpha``, ``beta`` or ``ts`` is not a finite number > 0, or ``eps`` not a finite
+        number >= 0.
     """
 
     def __init__(self, alpha: float, beta: float, ts: float, inverse: str = "pinv",
-                 **inverse_options):
+                 eps: float = 0.0, **inverse_options):
         super().__init__(SlidingSurface.velocity(), ts, inverse, **inverse_options)
         self.alpha, self.beta = positive("alpha", alpha), positive("beta", beta)
+        self.eps = nonnegative("eps", eps)
         self.order = "acc"
 
     def reset(self):
@@ -387,7 +426,7 @@ class QuasiContinuous2VS(_HOSMBase):
         e, ed = m.e, m.e_dot
         r = self.beta * np.sqrt(np.abs(e))
         num = ed + r * np.sign(e)
-        den = np.abs(ed) + r
+        den = np.abs(ed) + r + self.eps
         w = self.alpha * np.divide(num, den, out=np.zeros_like(num), where=den > 0)
         return self._apply(m, w)
 
@@ -395,7 +434,8 @@ class QuasiContinuous2VS(_HOSMBase):
 def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
                          inverse: str | None = None, L: float | None = None,
                          rule: str = "sufficient", alpha: float | None = None,
-                         beta: float | None = None, **inverse_options):
+                         beta: float | None = None, eps: float | None = None,
+                         **inverse_options):
     """Build a named law of :data:`HOSM_CONTROLLERS` from a scenario's gains.
 
     Defaults (stated, not tuned per run): super-twisting ``L = u+`` -- the paper's ``u+``
@@ -404,7 +444,8 @@ def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
     ``u+ = 0.5``; on the Sec. 9 positioning task 0 and 0.08 against ``u+ = 1`` (measured along
     the paper's runs) -- and ``(k1, k2) = sta_gains(L, rule)``. Quasi-continuous: the
     command authority of the paper's acceleration law, ``alpha = u+ / Ka`` (eq. 34:
-    ``|q''| = u+/Ka`` per unit of ``J_s^+``), and ``beta = sqrt(alpha)``.
+    ``|q''| = u+/Ka`` per unit of ``J_s^+``), ``beta = sqrt(alpha) / 4`` and the
+    regularization ``eps = alpha ts`` (the module notes say why).
 
     Parameters
     ----------
@@ -425,6 +466,8 @@ def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
         Super-twisting gain rule of :func:`sta_gains`.
     alpha, beta : float, optional
         Quasi-continuous gains (defaults above).
+    eps : float, optional
+        Quasi-continuous regularization (>= 0; default ``alpha ts``).
     **inverse_options
         Options of the inverse.
 
@@ -446,5 +489,6 @@ def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
         law = SuperTwistingVS if family == "sta" else ImplicitSuperTwistingVS
         return law(surface, k1, k2, ts, inv, **inverse_options)
     a = (u_plus / positive("Ka", Ka)) if alpha is None else positive("alpha", alpha)
-    b = math.sqrt(a) if beta is None else positive("beta", beta)
-    return QuasiContinuous2VS(a, b, ts, inv, **inverse_options)
+    b = 0.25 * math.sqrt(a) if beta is None else positive("beta", beta)
+    ep = a * positive("ts", ts) if eps is None else nonnegative("eps", eps)
+    return QuasiContinuous2VS(a, b, ts, inv, eps=ep, **inverse_options)

@@ -15,7 +15,7 @@ Semantics are exactly :class:`~smcvs.control.hosm.SuperTwistingVS`,
 :class:`~smcvs.control.hosm.QuasiContinuous2VS`, operation for operation:
 ``sign(0) = 0`` (and ``sign(NaN) = NaN``, as :func:`numpy.sign`), ``w = (k1 sqrt|phi|) sign(phi)
 - v``, ``v_{k+1} = v_k - (ts k2) sign(phi_k)`` with the law's own ``ts``, eq. H2's ``w = 0``
-where ``|e'| + beta |e|^(1/2) = 0`` (or is NaN: NumPy's ``where=den > 0``), and the command
+where ``|e'| + beta |e|^(1/2) + eps = 0`` (or is NaN: NumPy's ``where=den > 0``), and the command
 ``-(1/c) (J_s^# w)`` with ``c`` the surface's ``lg_scale`` (1 for ``phi_v``, ``Ka`` for
 ``phi_a``, eqs. 25, 31). ``J_s^#`` is ``J_s^+`` by the fast path's rules
 (:func:`smcvs.sim._fast_linalg.apply_inverse`: LU, Jacobi or LAPACK, the reference's ``rcond``) or
@@ -130,7 +130,7 @@ def ista_w(phi, v, k1, k2, h, k1sq_h2, band, w):
 
 
 @njit(cache=True, inline="always")
-def qc2_component(e, ed, alpha, beta):
+def qc2_component(e, ed, alpha, beta, eps):
     """One component of the quasi-continuous second-order law (eq. H2).
 
     Parameters
@@ -139,16 +139,18 @@ def qc2_component(e, ed, alpha, beta):
         The error's component and its derivative.
     alpha, beta : float
         Gains of eq. H2.
+    eps : float
+        The regularization (>= 0) of the denominator.
 
     Returns
     -------
     float
-        ``alpha (e' + beta |e|^(1/2) sign e) / (|e'| + beta |e|^(1/2))``, 0 where the
+        ``alpha (e' + beta |e|^(1/2) sign e) / (|e'| + beta |e|^(1/2) + eps)``, 0 where the
         denominator is not > 0.
     """
     r = beta * math.sqrt(abs(e))
     num = ed + r * sign(e)
-    den = abs(ed) + r
+    den = abs(ed) + r + eps
     return alpha * (num / den if den > 0.0 else 0.0)
 
 
@@ -174,20 +176,20 @@ def sta_w(phi, v, k1, k2, ts, w):
 
 
 @njit(cache=True)
-def qc2_w(e, e_dot, alpha, beta, w):
+def qc2_w(e, e_dot, alpha, beta, eps, w):
     """Eq. H2 on vectors: ``w[i]`` from ``e[i]``, ``e_dot[i]``.
 
     Parameters
     ----------
     e, e_dot : ndarray, shape (m,)
         The error and its derivative.
-    alpha, beta : float
-        Gains of eq. H2.
+    alpha, beta, eps : float
+        Gains and regularization of eq. H2.
     w : ndarray, shape (m,)
-        Receives ``w`` (0 where ``e = e' = 0``).
+        Receives ``w`` (0 where the denominator is 0: ``e = e' = 0`` with ``eps = 0``).
     """
     for i in range(e.shape[0]):
-        w[i] = qc2_component(e[i], e_dot[i], alpha, beta)
+        w[i] = qc2_component(e[i], e_dot[i], alpha, beta, eps)
 
 
 @njit(cache=True)
@@ -222,7 +224,8 @@ def hosm_control(ip, fp, M6, V):
     reference's order).
 
     Super-twisting (eq. H1) or its implicit discretization (eq. H3) on ``V_PHI`` with the
-    state ``V_STA``; quasi-continuous (eq. H2) on ``e``, ``e'``; ``u = -(1/c) J_s^# w`` with
+    state ``V_STA``; quasi-continuous (eq. H2, its ``eps`` in ``fp[F_HBAND]``) on ``e``, ``e'``;
+    ``u = -(1/c) J_s^# w`` with
     ``c = fp[F_LG]``.
     """
     V[V_HCALLS, 0] += 1.0  # the reference sets v = 0 on its first call, even if J^+ raises
@@ -238,9 +241,10 @@ def hosm_control(ip, fp, M6, V):
         for i in range(6):
             V[V_W, i], V[V_STA, i] = ista_component(V[V_PHI, i], V[V_STA, i], g1, g2, ts,
                                                     c, band)
-    else:  # QC2: stateless
+    else:  # QC2: stateless (its eps in the slot of eq. H3's band)
+        eps = fp[F_HBAND]
         for i in range(6):
-            V[V_W, i] = qc2_component(V[V_S, i], V[V_EDOT, i], g1, g2)
+            V[V_W, i] = qc2_component(V[V_S, i], V[V_EDOT, i], g1, g2, eps)
     if transpose:
         gemv6_t(M6, M6_JB, V, V_W, V_X)
     elif not apply_inverse(ip, fp, M6, V, V_W, V_X):

@@ -26,7 +26,8 @@ F_TS, F_UPLUS, F_K1, F_K2, F_LG, F_RCOND, F_HT, F_HJ, F_MINSIG, F_TWO = range(10
 F_RATE, F_BANDF, F_EPS, F_UMIN, F_UMAX, F_MU, F_U0 = range(10, 17)
 #: ... and the higher-order laws' (smcvs.sim._fast_hosm): k1, k2 of eqs. H1, H3 (alpha, beta
 #: of eq. H2), the law's own period ts (of v' = -k2 sign(phi)), the STA's v at the start (6
-#: slots), and eq. H3's ``h^2 k1^2`` and ``h^2 k2`` (as Python rounds them)
+#: slots), and eq. H3's ``h^2 k1^2`` and ``h^2 k2`` (as Python rounds them; for eq. H2 the
+#: second slot holds its regularization ``eps``)
 F_HG1, F_HG2, F_HTS, F_V0 = range(17, 21)
 F_HK1SQ, F_HBAND = 26, 27
 N_FP = 28

@@ -555,7 +555,7 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
                 u[:] = -mv(Jinv, ef / fp[F_K1] + de_dt)
             elif law == QC2:
                 phi = ef.copy()
-                _H.qc2_w(ef, ed, fp[F_ALPHA], fp[F_BETA], w)
+                _H.qc2_w(ef, ed, fp[F_ALPHA], fp[F_BETA], fp[F_BAND], w)  # F_BAND: eps
                 _H.hosm_apply(Jinv, w, 1.0, u)
             else:
                 phi = ef + fp[F_K1] * ed

@@ -184,9 +184,9 @@ def _adaptive_params(gain, ip: np.ndarray, fp: np.ndarray) -> None:
 
 def _hosm_params(ctrl, ip: np.ndarray, fp: np.ndarray) -> None:
     """Write a higher-order law's family, inverse, gains (``k1, k2`` of eqs. H1, H3 or
-    ``alpha, beta`` of eq. H2), ``c`` (the surface's ``lg_scale``), its own period and the STA's
-    ``v`` at the start (0 when the law has none yet of 6 components, as its first call) into
-    ``ip``/``fp``.
+    ``alpha, beta`` and ``eps`` of eq. H2), ``c`` (the surface's ``lg_scale``), its own period
+    and the STA's ``v`` at the start (0 when the law has none yet of 6 components, as its first
+    call) into ``ip``/``fp``.
 
     Raises
     ------
@@ -206,6 +206,8 @@ def _hosm_params(ctrl, ip: np.ndarray, fp: np.ndarray) -> None:
     fp[K.F_HTS] = h = ctrl.ts
     if sta:  # eq. H3's constants, rounded as ImplicitSuperTwistingVS.step's Python floats
         fp[K.F_HK1SQ], fp[K.F_HBAND] = h * h * ctrl.k1 ** 2, h * h * ctrl.k2
+    else:  # eq. H2's regularization, in the band's slot (a QC2 law has no band)
+        fp[K.F_HBAND] = ctrl.eps
     v = getattr(ctrl, "v", None)
     if sta and v is not None and np.shape(v) == (6,):
         fp[K.F_V0:K.F_V0 + 6] = v

@@ -115,6 +115,7 @@ def _controller(controller, ip, fp):
     elif type(controller) is QuasiContinuous2VS:
         ip[K.I_LAW] = K.QC2
         fp[K.F_ALPHA], fp[K.F_BETA] = controller.alpha, controller.beta
+        fp[K.F_BAND] = controller.eps  # eq. H2's regularization, in the ISTA band's slot
     else:
         raise Unsupported(f"controller of type {type(controller).__name__}")
     if ip[K.I_LAW] != K.QC2 and controller.surface.order != "acc":
