@@ -356,6 +356,14 @@ METRICS = ("max_error_norm", "max_translation_error", "max_rotation_error",
 #: 2.2e-7 under the camera error; H3: 1.2e-4, 1.4e-5); the reference itself moves by up to 7e-2
 #: (H1) when q(0) moves by 1e-15 rad.
 STA_SUMMARY_RTOL = 1e-3
+#: The same with the closed-form derivatives (the default), where the laws see the exact de/dt
+#: and the reference its central differences. With the input-margin gains of
+#: smcvs.control.hosm.sta_gains (k1 = 5 sqrt(L), k2 = 2.5 L; 1.2e-4 with the former
+#: k1 = sqrt(12 L), k2 = 2 L) measured: sta-acc-transpose's final error 0.11 (one sample of
+#: its chattering), translation 2.3e-2, max error 7.6e-3; sta-acc-pinv 3.5e-3; the others 0.
+#: The difference path itself, q(0) moved by 1e-15 rad (3 draws), moves the same law's final
+#: error by up to 0.11, its max error by 3.2e-2.
+STA_CLOSED_FORM_RTOL = 0.15
 #: |fast - reference| of the implicit law's final v after a full ideal run (measured 2.2e-13
 #: .. 8.1e-10, |v| up to 0.79)
 ISTA_V_ATOL = 1e-6
@@ -373,14 +381,14 @@ def _full_fast(law, errors):
     return summarize(res, s, KukaKR6R900()), s
 
 
-def _check_summary(law, got, ref):
+def _check_summary(law, got, ref, sta_rtol=STA_SUMMARY_RTOL):
     assert got["status"] == ref["status"] == "ok" and got["steps"] == ref["steps"]
     for k in ("joint_limits_respected", "joint_speed_limits_respected"):
         assert got[k] == ref[k], k
     assert abs(got["initial_error_norm"] - ref["initial_error_norm"]) <= 1e-12
     if _twisting(law):
         for k in METRICS:
-            assert got[k] == pytest.approx(ref[k], rel=STA_SUMMARY_RTOL, abs=1e-12), \
+            assert got[k] == pytest.approx(ref[k], rel=sta_rtol, abs=1e-12), \
                 (k, got[k], ref[k])
     else:
         for k in ("max_error_norm", "phi_band", "final_error_norm"):
@@ -402,14 +410,17 @@ def test_full_runs_give_the_reference_summaries(law, references):
 def test_full_runs_with_the_closed_forms_give_the_reference_summaries(law, references):
     """The default the reproduction runs (``derivatives="analytic"``: exact ``de/dt``, where
     the reference differentiates) meets the same summary criterion as the differences:
-    measured, super-twisting at most 1.2e-4 relative (sta-acc-pinv's phi band; H3 2e-6), v
-    equal (H1) or within 8e-10 (H3); quasi-continuous within x1.35."""
+    measured, super-twisting at most 0.11 relative (STA_CLOSED_FORM_RTOL; H3 2e-6), v
+    within 4 ts k2 (H1) and 1e-6 (H3); quasi-continuous within x1.35 (with the first qc2 gains)."""
     ref, v_ref, summary = references[(law, "ideal", 0)]
     s = _setup(get_scenario("tracking"), law, "ideal")
     res = fast.simulate_fast(s)
     assert res.extra["engine"] == "fast"
-    _check_summary(law, summarize(res, s, KukaKR6R900()), summary)
-    if _twisting(law):
+    _check_summary(law, summarize(res, s, KukaKR6R900()), summary, STA_CLOSED_FORM_RTOL)
+    if law.startswith("sta"):  # v moves by ts k2 a sign(phi): measured 4 decisions apart
+        c = s.controller       # (sta-acc-transpose; 0 on the others)
+        assert np.abs(c.v - v_ref).max() <= 10 * c.ts * c.k2 + ISTA_V_ATOL
+    elif _twisting(law):
         assert np.abs(s.controller.v - v_ref).max() <= ISTA_V_ATOL
 
 

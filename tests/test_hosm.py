@@ -167,6 +167,16 @@ def test_gains_and_names():
     k1, k2 = sta_gains(0.5)
     assert k2 > 0.5 and k1 ** 2 >= 4 * 0.5 * (k2 + 0.5) / (k2 - 0.5) - 1e-12
     assert sta_gains(4.0, "recommended") == pytest.approx((3.0, 4.4))
+    # Levant's condition for a control coefficient g in [1 - c, 1 + c] (c = 0.2)
+    k1, k2 = sta_gains(1.0, margin=0.2)
+    assert (k1, k2) == pytest.approx((5.0, 2.5))
+    for g in np.linspace(0.8, 1.2, 9):
+        assert g * k2 > 1.0 and (g * k1) ** 2 >= 4 * (g * k2 + 1.0) / (g * k2 - 1.0)
+    assert sta_gains(0.5, margin=0.0) == sta_gains(0.5)
+    assert make_controller("sta-vel-pinv", None, None, None, 0.5, ts=1e-3).k2 == \
+        pytest.approx(2.5 * 0.5)                          # INPUT_MARGIN = 0.2 by default
+    assert make_controller("sta-vel-pinv", None, None, None, 0.5, ts=1e-3,
+                           hosm={"rule": "recommended"}).k2 == pytest.approx(1.1 * 0.5)
     assert set(HOSM_CONTROLLERS) <= set(CONTROLLERS)
     assert not set(HOSM_CONTROLLERS) & set(PAPER_CONTROLLERS)
     law = make_controller("sta-acc-pinv", 10.0, None, None, 0.1, ts=0.1)
@@ -180,6 +190,9 @@ def test_gains_and_names():
 @pytest.mark.parametrize("call,param", [
     (lambda: make_controller("sta-vel-pinv", None, None, None, 1.0), "ts"),
     (lambda: sta_gains(0.0), "L"),
+    (lambda: sta_gains(1.0, margin=1.0), "margin"),
+    (lambda: sta_gains(1.0, margin=-0.1), "margin"),
+    (lambda: sta_gains(1.0, "recommended", margin=0.2), "margin"),
     (lambda: make_hosm_controller("sta-vel-pinv", None, -1.0, 0.01), "u_plus"),
     (lambda: make_hosm_controller("qc2-acc-pinv", None, 1.0, 0.01), "Ka"),
     (lambda: make_hosm_controller("qc2-acc-pinv", 1.0, 1.0, 0.01, beta=float("nan")), "beta"),

@@ -17,8 +17,10 @@ scalar of ``L_g phi = c J_s``: 1 for ``phi_v = e``, ``Ka`` for ``phi_a = e + Ka 
   ``phi_v``; ``e' + Ka (J_s' q' + de'/dt)`` for ``phi_a``). If ``|p'| <= L`` component-wise,
   ``phi = phi' = 0`` is reached in finite time (second-order sliding) under Levant's
   sufficient condition ``k2 > L``, ``k1^2 >= 4 L (k2 + L) / (k2 - L)`` (Levant 1993; 1998,
-  Automatica 34(3):379-384, with the control gain exactly 1). ``sta_gains`` gives that choice
-  (``rule='sufficient'``, ``k2 = 2 L``) or Levant's recommended ``k1 = 1.5 sqrt(L)``,
+  Automatica 34(3):379-384, with the control gain exactly 1; for a coefficient ``g in [Km,
+  KM]``, ``phi' = p - g w``, the same for ``g k1``, ``g k2``, bounded over ``g``).
+  ``sta_gains`` gives that choice (``rule='sufficient'``, ``k2 = 2 L / Km``) or Levant's
+  recommended ``k1 = 1.5 sqrt(L)``,
   ``k2 = 1.1 L`` (``rule='recommended'``, Levant 1998; not covered by the sufficient
   condition, the usual practice). The command is continuous: ``v`` is an integral, and
   ``|phi|^(1/2) sign(phi)`` is continuous. Sampled at ``Ts`` (``v`` by forward Euler), the
@@ -72,9 +74,26 @@ the same operations (``smcvs.sim._fast_hosm``), reading the gains and ``v`` from
 **Gain choices, and why** (issue 16; measured by :mod:`smcvs.study.beyond`, never per seed).
 The defaults follow the rule of the paper's switching gain: the paper takes ``u+`` as the
 bound of the perturbation ``||L_f phi||`` (Sec. 3, eqs. 13, 22), so the super-twisting law
-takes ``L = u+`` and Levant's *sufficient* condition with equality (``k2 = 2L``,
-``k1 = sqrt(12 L)``), and the quasi-continuous law the authority of the paper's
-acceleration law, ``alpha = u+/Ka``, with ``beta = sqrt(alpha) / 4`` and ``eps = alpha Ts``.
+takes ``L = u+`` and Levant's *sufficient* condition with equality for a control
+coefficient within ``1 +- c``, ``c =`` :data:`INPUT_MARGIN` ``= 0.2`` (``k2 = 2L/0.8 =
+2.5 L``, ``k1 = sqrt(4 L (2 (1.2/0.8) + 1)) / 0.8 = 5 sqrt(L)``; :func:`sta_gains`), and the
+quasi-continuous law the authority of the paper's acceleration law, ``alpha = u+/Ka``, with
+``beta = sqrt(alpha) / 4`` and ``eps = alpha Ts``.
+
+*Why the input margin* ``c = 0.2`` (issue 16, the robustness must-hold). The first default
+was Levant's condition for ``phi' = p - w`` exactly (``c = 0``: ``k2 = 2L``, ``k1 = sqrt(12
+L)``). The Sec. 10.3 errors act on the control coefficient: the low-level error of eqs.
+59-60 executes ``(1 +- c_e)`` times the command (``c_e = 0.2``), and with ``J_s^T`` the
+coefficient is ``J_s J_s^T`` itself, whose smallest eigenvalue falls to 0.015 on the Sec. 10
+task (t = 11-13 s). There, in the law's own coordinates, the perturbation ``(J_s
+J_s^T)^{-1} p`` changes at up to 4.4 per s^2 against ``k2 = 2 u+ = 4`` (``sta-vel-transpose``,
+error-free run): the integral cannot follow it, and ``max ||e||`` is set by that passage, which
+the low-level errors lengthen (x3.5, x9.7). The condition written for a coefficient in
+``[1 - c, 1 + c]`` with ``c`` the paper's own low-level error bound is the rule, the same for
+every law, error and task. Measured (member 0, fast path; ratio to the error-free run, worst
+error): ``sta-vel-transpose`` x9.7 -> x1.12, ``sta-vel-pinv`` x2.68 -> x2.30, ``sta-acc-*``
+and ``ista-acc-*`` unchanged within x1.23; the Sec. 10 total variation about doubles
+(``sta-vel-transpose`` 468 -> 1.03e3 per s against the sign law's 2.96e4).
 
 *Why ``beta^2 = alpha / 16`` and ``eps = alpha Ts``* (issue 16, the robustness must-hold).
 With ``eps = 0`` and ``beta = sqrt(alpha)`` (the first default) ``qc2-acc-pinv`` lost the
@@ -108,9 +127,10 @@ Two alternatives were measured and not adopted:
   the Sec. 10 task loses the x3 robustness under the camera error of Sec. 10.3
   (``sta-vel-pinv`` x3.9, ``sta-vel-transpose`` x3.3, 4 s runs) -- as the theory warns;
 * ``alpha = 2 u+/Ka`` (Levant's necessary ``alpha > C + beta^2/2`` with ``beta^2 = alpha`` and
-  ``C <= u+/Ka`` from the paper's bound) doubles the Sec. 10 total variation
-  (1.15e4 -> 2.31e4 per s) and leaves the camera error at x86 (x94 before): that failure is
-  not a gain margin.
+  ``C <= u+/Ka`` from the paper's bound; measured with the first ``beta = sqrt(alpha)``,
+  ``eps = 0``) doubles the Sec. 10 total variation (1.15e4 -> 2.31e4 per s) and leaves the
+  camera error at x86 (x94 before): ``alpha``'s size is not the matter, ``beta^2``'s share
+  of it is (above).
 
 On the noisy twin no gain rule gives the x10 smaller total variation: per vision frame the
 sign law's command moves by at most ``2 u+/Ka`` (times ``J_s^+``) while the super-twisting
@@ -135,7 +155,12 @@ from .registry import kinematic_table
 from .surfaces import SlidingSurface
 
 __all__ = ["SuperTwistingVS", "ImplicitSuperTwistingVS", "QuasiContinuous2VS", "sta_gains",
-           "HOSM_CONTROLLERS", "make_hosm_controller"]
+           "HOSM_CONTROLLERS", "make_hosm_controller", "INPUT_MARGIN"]
+
+#: The relative error of the control coefficient the super-twisting gains are sized for
+#: (:func:`sta_gains`' ``margin``): the low-level error of Sec. 10.3 (eqs. 59-60, ``c_e`` =
+#: 20 %: the executed command is within ``(1 +- 0.2)`` of the commanded one).
+INPUT_MARGIN = 0.2
 
 #: Controller names -> (family, order of the command, inverse) of the families 'sta' and
 #: 'qc2', read from :data:`smcvs.control.registry.REGISTRY` (the order is the command's, vel:
@@ -144,7 +169,7 @@ HOSM_CONTROLLERS = {n: v for n, v in kinematic_table().items()
                     if v[0] in ("sta", "ista", "qc2")}
 
 
-def sta_gains(L: float, rule: str = "sufficient") -> tuple[float, float]:
+def sta_gains(L: float, rule: str = "sufficient", margin: float = 0.0) -> tuple[float, float]:
     """Super-twisting gains ``(k1, k2)`` of eq. H1 for a perturbation with ``|p'| <= L``.
 
     Parameters
@@ -152,9 +177,15 @@ def sta_gains(L: float, rule: str = "sufficient") -> tuple[float, float]:
     L : float
         Bound (> 0) of the derivative of the perturbation ``p = L_f phi``, (units of phi)/s^2.
     rule : {'sufficient', 'recommended'}
-        ``'sufficient'`` (default): ``k2 = 2 L``, ``k1 = sqrt(4 L (k2 + L) / (k2 - L))
-        = sqrt(12 L)``, Levant's sufficient condition with equality; ``'recommended'``:
-        ``k1 = 1.5 sqrt(L)``, ``k2 = 1.1 L`` (Levant 1998).
+        ``'sufficient'`` (default): Levant's sufficient condition for a control coefficient
+        ``g in [Km, KM] = [1 - margin, 1 + margin]`` (``phi' = p - g w``):
+        ``Km k2 > L``, ``k1^2 >= 4 L (KM k2 + L) / (Km^2 (Km k2 - L))`` (the condition with
+        ``g = 1`` for the gains ``g k1``, ``g k2``, bounded over ``g in [Km, KM]``), taken with
+        ``k2 = 2 L / Km`` and equality: ``k1 = sqrt(4 L (2 KM/Km + 1)) / Km``; with ``margin =
+        0``, ``k2 = 2 L``, ``k1 = sqrt(12 L)``. ``'recommended'``: ``k1 = 1.5 sqrt(L)``,
+        ``k2 = 1.1 L`` (Levant 1998; ``margin`` must be 0).
+    margin : float
+        Relative bound ``c`` (0 <= c < 1) of the error of the control coefficient (default 0).
 
     Returns
     -------
@@ -164,14 +195,19 @@ def sta_gains(L: float, rule: str = "sufficient") -> tuple[float, float]:
     Raises
     ------
     smcvs.errors.ParameterError
-        When ``L`` is not a finite number > 0 or ``rule`` is unknown.
+        When ``L`` is not a finite number > 0, ``rule`` is unknown or ``margin`` is not in
+        [0, 1) (or not 0 with ``'recommended'``).
     """
     L = positive("L", L)
     choice("rule", rule, ("sufficient", "recommended"))
+    margin = nonnegative("margin", margin)
+    if margin >= 1.0 or (rule == "recommended" and margin != 0.0):
+        raise ParameterError("margin", margin, "must be in [0, 1) (0 with rule='recommended')")
     if rule == "recommended":
         return 1.5 * math.sqrt(L), 1.1 * L
-    k2 = 2.0 * L
-    return math.sqrt(4.0 * L * (k2 + L) / (k2 - L)), k2
+    km, kM = 1.0 - margin, 1.0 + margin
+    k2 = 2.0 * L / km
+    return math.sqrt(4.0 * L * (kM * k2 + L) / (km ** 2 * (km * k2 - L))), k2
 
 
 class _HOSMBase:
@@ -433,7 +469,8 @@ class QuasiContinuous2VS(_HOSMBase):
 
 def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
                          inverse: str | None = None, L: float | None = None,
-                         rule: str = "sufficient", alpha: float | None = None,
+                         rule: str = "sufficient", margin: float | None = None,
+                         alpha: float | None = None,
                          beta: float | None = None, eps: float | None = None,
                          **inverse_options):
     """Build a named law of :data:`HOSM_CONTROLLERS` from a scenario's gains.
@@ -442,7 +479,9 @@ def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
     bounds ``||L_f phi||_1`` (eq. 22) and, on its tasks, also the perturbation's derivative:
     on the Sec. 10 tracking task ``max |p'|`` is 0.14 (``phi_v``) and 0.18 (``phi_a``) against
     ``u+ = 0.5``; on the Sec. 9 positioning task 0 and 0.08 against ``u+ = 1`` (measured along
-    the paper's runs) -- and ``(k1, k2) = sta_gains(L, rule)``. Quasi-continuous: the
+    the paper's runs) -- and ``(k1, k2) = sta_gains(L, rule, margin)`` with the input margin
+    ``margin =`` :data:`INPUT_MARGIN` (0.2, the low-level error bound of Sec. 10.3, eqs.
+    59-60; 0 with ``rule='recommended'``). Quasi-continuous: the
     command authority of the paper's acceleration law, ``alpha = u+ / Ka`` (eq. 34:
     ``|q''| = u+/Ka`` per unit of ``J_s^+``), ``beta = sqrt(alpha) / 4`` and the
     regularization ``eps = alpha ts`` (the module notes say why).
@@ -464,6 +503,9 @@ def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
         Super-twisting: bound of ``|p'|`` (default ``u_plus``).
     rule : {'sufficient', 'recommended'}
         Super-twisting gain rule of :func:`sta_gains`.
+    margin : float, optional
+        Super-twisting: the control coefficient's relative error bound of :func:`sta_gains`
+        (default :data:`INPUT_MARGIN`, 0 with ``rule='recommended'``).
     alpha, beta : float, optional
         Quasi-continuous gains (defaults above).
     eps : float, optional
@@ -484,7 +526,9 @@ def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
     inv = inverse or inv
     u_plus = positive("u_plus", u_plus)
     if family in ("sta", "ista"):
-        k1, k2 = sta_gains(u_plus if L is None else L, rule)
+        if margin is None:
+            margin = INPUT_MARGIN if rule == "sufficient" else 0.0
+        k1, k2 = sta_gains(u_plus if L is None else L, rule, margin)
         surface = SlidingSurface.velocity() if order == "vel" else SlidingSurface.acceleration(Ka)
         law = SuperTwistingVS if family == "sta" else ImplicitSuperTwistingVS
         return law(surface, k1, k2, ts, inv, **inverse_options)

@@ -122,7 +122,7 @@ _ISTA = ("w_k = (phi_k - phi_k+1)/h, phi_k+1 = phi_k + h (-k1 |phi_k+1|^(1/2) s 
          "v_k+1 = v_k - h k2 s, s in Sgn(phi_k+1)")
 _ISTA_VEL = "q'_c = -J_s^# w, " + _ISTA + ", phi = e"
 _ISTA_ACC = "q''_c = -Ka^-1 J_s^# w, " + _ISTA + ", phi = e + Ka e'"
-_QC2 = "q''_c = -J_s^# alpha (e' + beta |e|^(1/2) sign(e)) / (|e'| + beta |e|^(1/2))"
+_QC2 = "q''_c = -J_s^# alpha (e' + beta |e|^(1/2) sign(e)) / (|e'| + beta |e|^(1/2) + eps)"
 
 #: name -> :class:`ControllerSpec`, in the order the documentation lists them.
 REGISTRY = {s.name: s for s in (
