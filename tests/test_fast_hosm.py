@@ -364,6 +364,11 @@ STA_SUMMARY_RTOL = 1e-3
 #: The difference path itself, q(0) moved by 1e-15 rad (3 draws), moves the same law's final
 #: error by up to 0.11, its max error by 3.2e-2.
 STA_CLOSED_FORM_RTOL = 0.15
+#: The same under the Sec. 10.3 errors (slow test): with the input-margin gains
+#: ista-acc-transpose's final error under the camera error is 3.2e-3 apart, and the
+#: difference path itself moves it by 3.2e-3 when q(0) moves by 1e-15 rad (3 draws; the
+#: sampled sta-acc-transpose there by up to 0.17, its max error by 3.1e-2).
+STA_ERRORS_RTOL = 1e-2
 #: |fast - reference| of the implicit law's final v after a full ideal run (measured 2.2e-13
 #: .. 8.1e-10, |v| up to 0.79)
 ISTA_V_ATOL = 1e-6
@@ -437,8 +442,8 @@ def test_full_runs_under_sec_10_3_errors(law, errors):
     (q(0) and two 1e-15 rad moves), widened by x2.
     """
     got, _ = _full_fast(law, errors)
-    if _twisting(law):
-        _check_summary(law, got, _reference_run((law, errors, 0))[2])
+    if _twisting(law):  # STA_ERRORS_RTOL: the path's own sensitivity under these errors
+        _check_summary(law, got, _reference_run((law, errors, 0))[2], STA_ERRORS_RTOL)
         return
     with ProcessPoolExecutor(max_workers=2) as ex:
         refs = [r[2] for r in ex.map(_reference_run, [(law, errors, 0), (law, errors, 0, 1),

@@ -292,3 +292,24 @@ def test_implicit_super_twisting_tracks_a_varying_perturbation_and_is_refused_wr
         ImplicitSuperTwistingVS(SlidingSurface.jerk(1.0, 1.0), 1.0, 1.0, 0.1)
     law = make_controller("ista-acc-pinv", 10.0, None, None, 0.1, ts=0.1)
     assert isinstance(law, ImplicitSuperTwistingVS) and not isinstance(law, SuperTwistingVS)
+
+
+@pytest.mark.parametrize("law,case", [("sta-vel-pinv", "low-level"),
+                                      ("sta-vel-pinv", "low-level-gain"),
+                                      ("sta-vel-transpose", "low-level"),
+                                      ("sta-vel-transpose", "low-level-gain"),
+                                      ("qc2-acc-pinv", "low-level"), ("qc2-acc-pinv", "camera")])
+def test_sec_10_3_robustness_of_the_default_gains(law, case):
+    """The issue-16 must-hold on the nominal Sec. 10 run (fast path, 15 s): max ||e|| under the
+    error within x3 of the error-free run, for rows the first gain rules failed or nearly failed
+    (measured, worst of the 8-member ensemble: 2.23, 2.30, 1.15, 0.96, 1.55, 1.51; the nominal
+    run with the first rules: 2.68, 2.16, 3.49, 9.71, 2.2e4, 88)."""
+    from smcvs.scenarios.paper import get_scenario
+    from smcvs.sim.model_errors import ModelErrors
+    from smcvs.study.robustness import CASES
+    from smcvs.study.runner import run
+    sc = get_scenario("tracking")
+    ideal, _ = run(sc, law)
+    err, _ = run(sc, law, errors=ModelErrors.from_mapping(CASES[case]))
+    assert ideal["status"] == err["status"] == "ok" and err["engine"] == "fast"
+    assert err["max_error_norm"] <= 3.0 * ideal["max_error_norm"]
