@@ -88,6 +88,8 @@ def test_noisy_runs_agree_until_a_sign_flips_and_in_their_metrics(scen, law, est
     n = flip[0] if flip.size else len(a.t)
     assert n > 10
     tol = 1e-3 if law.startswith("ista") else 1e-5  # eq. H3's band: w = phi / h inside it
+    if law.startswith("sta"):  # k1 = 5 sqrt(L) (input margin): measured 1.9e-5 (tracking,
+        tol = 5e-5             # backward Euler; 1e-5 held with the former sqrt(12 L))
     assert np.abs(a.q[:n] - b.q[:n]).max() < tol
     assert np.abs(a.e[:n] - b.e[:n]).max() < tol
     np.testing.assert_allclose(a.extra["uv"] - a.extra["uv_true"],

@@ -93,7 +93,10 @@ the low-level errors lengthen (x3.5, x9.7). The condition written for a coeffici
 every law, error and task. Measured (member 0, fast path; ratio to the error-free run, worst
 error): ``sta-vel-transpose`` x9.7 -> x1.12, ``sta-vel-pinv`` x2.68 -> x2.30, ``sta-acc-*``
 and ``ista-acc-*`` unchanged within x1.23; the Sec. 10 total variation about doubles
-(``sta-vel-transpose`` 468 -> 1.03e3 per s against the sign law's 2.96e4).
+(``sta-vel-transpose`` 468 -> 1.03e3 per s against the sign law's 2.96e4). The cost on the
+Sec. 11 twin (tracking, 0.25 px, 8 seeds, observer): ``sta-acc-pinv``'s total variation
+1.36 -> 2.68 per s (the sign law's 1.2), ``ista-acc-pinv``'s 0.83 -> 1.10, at the same
+accuracy (max ``|e_T,i|`` 6.0-8.8 mm -> 6.1-8.5 mm).
 
 *Why ``beta^2 = alpha / 16`` and ``eps = alpha Ts``* (issue 16, the robustness must-hold).
 With ``eps = 0`` and ``beta = sqrt(alpha)`` (the first default) ``qc2-acc-pinv`` lost the
@@ -118,6 +121,16 @@ x86 [85, 88]). Two causes, each one of the law's two parameters:
   errors: the necessary condition then holds down to ``Km = 1/32 + C/alpha``.
   With both: every Sec. 10.3 error within x1.55 on ``qc2-acc-pinv`` (member 0, 15 s), and
   the Sec. 10 total variation 493 per s (the sign law's: 3.1e4).
+
+  Not fixed: ``qc2-acc-transpose`` under the gain reading of the low-level error, x3.47 on
+  every member. Its error-free run already leaves the origin at t = 11-13 s (2.7 mm in
+  ``e_x``), where ``eig_min(J_s J_s^T)`` is 0.015: the authority ``alpha eig_min = 0.075``
+  of ``J_s^T`` in that direction falls short, and a per-joint gain of 0.8 lowers it further
+  (9.3 mm). The shape of the curve does not restore it (``|w| <= alpha``): ten combinations
+  of ``beta`` in ``[1/8, 1] sqrt(alpha)`` and ``eps`` in ``[0, 1] alpha Ts`` gave x3.5 to
+  x16 on member 0 (the first rule x12.8). A larger authority does: ``alpha = 2 u+/Ka`` gives
+  x1.94 there, but breaks ``qc2-acc-pinv`` under the camera error (x5.5; x6.2 with
+  ``2.5 u+/Ka``): no single rule found.
 
 Two alternatives were measured and not adopted:
 
