@@ -98,6 +98,34 @@ def test_quasi_continuous_brings_a_perturbed_double_integrator_to_rest():
     assert np.abs(h[:, 3]).max() <= 1.0 + 1e-12           # |w| <= alpha
 
 
+def _double_integrator(law, T=8.0, ts=1e-3, c_e=0.0):
+    """e'' = g(w) + 0.2 cos t from e = 0.5, with the low-level error of eq. 59 as printed,
+    ``g(w) = w + c_e |w|``; rows (t, e, e', w)."""
+    e, ed, hist = 0.5, 0.0, []
+    for k in range(int(T / ts)):
+        t = k * ts
+        w = law.command(Measurement(e=np.array([e]), e_dot=np.array([ed]), J=ONE))[0]
+        hist.append((t, e, ed, w))
+        ed += ts * (w + c_e * abs(w) + 0.2 * math.cos(t))
+        e += ts * ed
+    return np.array(hist)
+
+
+def test_regularized_quasi_continuous_does_not_switch_and_keeps_the_error_small():
+    # eps = alpha ts (make_hosm_controller's default): the command no longer jumps by ~alpha
+    # at e = e' = 0, so the printed low-level error cannot rectify it into a bias
+    ts, alpha = 1e-3, 1.0
+    plain = _double_integrator(QuasiContinuous2VS(alpha, 0.25, ts), c_e=0.2)
+    reg = _double_integrator(QuasiContinuous2VS(alpha, 0.25, ts, eps=alpha * ts), c_e=0.2)
+    late = plain[:, 0] > 6.0
+    jump = np.abs(np.diff(plain[late, 3])).max()
+    assert jump > alpha                                     # the sampled switching (2 alpha)
+    assert np.abs(np.diff(reg[late, 3])).max() < 0.1 * jump           # measured: 0.10 vs 2.0
+    assert np.abs(reg[late, 1]).max() < 1e-5                          # measured: 1.8e-6
+    assert np.abs(reg[late, 2]).max() < 0.1 * np.abs(plain[late, 2]).max()   # 2.7e-5 vs 1.0e-3
+    assert np.abs(reg[:, 3]).max() <= alpha
+
+
 def _run(scenario, controller, duration):
     from smcvs.scenarios.paper import get_scenario, scenario_from_dict
     from smcvs.study.runner import run
@@ -108,7 +136,7 @@ def _run(scenario, controller, duration):
 @pytest.mark.parametrize("controller", ["sta-vel-pinv", "sta-vel-transpose", "sta-acc-pinv",
                                         "qc2-acc-pinv"])
 def test_positioning_converges(controller):
-    summary, res = _run("positioning", controller, 9.0 if controller.startswith("qc2") else 4.0)
+    summary, res = _run("positioning", controller, 14.0 if controller.startswith("qc2") else 4.0)
     assert summary["status"] == "ok" and summary["engine"] == "fast"
     assert "engine_note" not in summary
     e = np.linalg.norm(res.e, axis=1)
@@ -116,8 +144,9 @@ def test_positioning_converges(controller):
         assert e[-1] < 1e-3 * e[0]
         reach = res.t[np.argmax(e < 1e-3 * e[0])]
         assert reach < 3.0
-    elif controller.startswith("qc2"):                    # e = e' = 0 in finite time (~8 s)
-        assert np.all(e[res.t > 8.0] < 1e-5 * e[0])
+    elif controller.startswith("qc2"):                    # e = e' = 0 in finite time: 12.3 s
+        # (8 s with the former beta = sqrt(alpha); the ideal curve is 4x slower with / 4)
+        assert np.all(e[res.t > 13.0] < 1e-5 * e[0])
     else:                                                 # e decays by e + Ka e' = 0 (Ka = 5 s)
         assert e[-1] < math.exp(-4.0 / 5.0) * e[0] * 1.1
         assert np.all(np.diff(e[res.t > 0.5]) <= 1e-9)
@@ -138,18 +167,32 @@ def test_gains_and_names():
     k1, k2 = sta_gains(0.5)
     assert k2 > 0.5 and k1 ** 2 >= 4 * 0.5 * (k2 + 0.5) / (k2 - 0.5) - 1e-12
     assert sta_gains(4.0, "recommended") == pytest.approx((3.0, 4.4))
+    # Levant's condition for a control coefficient g in [1 - c, 1 + c] (c = 0.2)
+    k1, k2 = sta_gains(1.0, margin=0.2)
+    assert (k1, k2) == pytest.approx((5.0, 2.5))
+    for g in np.linspace(0.8, 1.2, 9):
+        assert g * k2 > 1.0 and (g * k1) ** 2 >= 4 * (g * k2 + 1.0) / (g * k2 - 1.0)
+    assert sta_gains(0.5, margin=0.0) == sta_gains(0.5)
+    assert make_controller("sta-vel-pinv", None, None, None, 0.5, ts=1e-3).k2 == \
+        pytest.approx(2.5 * 0.5)                          # INPUT_MARGIN = 0.2 by default
+    assert make_controller("sta-vel-pinv", None, None, None, 0.5, ts=1e-3,
+                           hosm={"rule": "recommended"}).k2 == pytest.approx(1.1 * 0.5)
     assert set(HOSM_CONTROLLERS) <= set(CONTROLLERS)
     assert not set(HOSM_CONTROLLERS) & set(PAPER_CONTROLLERS)
     law = make_controller("sta-acc-pinv", 10.0, None, None, 0.1, ts=0.1)
     assert isinstance(law, SuperTwistingVS) and law.order == "acc" and law.surface.K1 == 10.0
     qc = make_controller("qc2-acc-transpose", 10.0, None, None, 0.1, ts=0.1)
-    assert qc.alpha == pytest.approx(0.01) and qc.beta == pytest.approx(0.1)
+    assert qc.alpha == pytest.approx(0.01) and qc.beta == pytest.approx(0.025)
+    assert qc.eps == pytest.approx(0.01 * 0.1)  # alpha ts (module notes)
     assert qc.inverse == "transpose"
 
 
 @pytest.mark.parametrize("call,param", [
     (lambda: make_controller("sta-vel-pinv", None, None, None, 1.0), "ts"),
     (lambda: sta_gains(0.0), "L"),
+    (lambda: sta_gains(1.0, margin=1.0), "margin"),
+    (lambda: sta_gains(1.0, margin=-0.1), "margin"),
+    (lambda: sta_gains(1.0, "recommended", margin=0.2), "margin"),
     (lambda: make_hosm_controller("sta-vel-pinv", None, -1.0, 0.01), "u_plus"),
     (lambda: make_hosm_controller("qc2-acc-pinv", None, 1.0, 0.01), "Ka"),
     (lambda: make_hosm_controller("qc2-acc-pinv", 1.0, 1.0, 0.01, beta=float("nan")), "beta"),
@@ -249,3 +292,24 @@ def test_implicit_super_twisting_tracks_a_varying_perturbation_and_is_refused_wr
         ImplicitSuperTwistingVS(SlidingSurface.jerk(1.0, 1.0), 1.0, 1.0, 0.1)
     law = make_controller("ista-acc-pinv", 10.0, None, None, 0.1, ts=0.1)
     assert isinstance(law, ImplicitSuperTwistingVS) and not isinstance(law, SuperTwistingVS)
+
+
+@pytest.mark.parametrize("law,case", [("sta-vel-pinv", "low-level"),
+                                      ("sta-vel-pinv", "low-level-gain"),
+                                      ("sta-vel-transpose", "low-level"),
+                                      ("sta-vel-transpose", "low-level-gain"),
+                                      ("qc2-acc-pinv", "low-level"), ("qc2-acc-pinv", "camera")])
+def test_sec_10_3_robustness_of_the_default_gains(law, case):
+    """The issue-16 must-hold on the nominal Sec. 10 run (fast path, 15 s): max ||e|| under the
+    error within x3 of the error-free run, for rows the first gain rules failed or nearly failed
+    (measured, worst of the 8-member ensemble: 2.23, 2.30, 1.15, 0.96, 1.55, 1.51; the nominal
+    run with the first rules: 2.68, 2.16, 3.49, 9.71, 2.2e4, 88)."""
+    from smcvs.scenarios.paper import get_scenario
+    from smcvs.sim.model_errors import ModelErrors
+    from smcvs.study.robustness import CASES
+    from smcvs.study.runner import run
+    sc = get_scenario("tracking")
+    ideal, _ = run(sc, law)
+    err, _ = run(sc, law, errors=ModelErrors.from_mapping(CASES[case]))
+    assert ideal["status"] == err["status"] == "ok" and err["engine"] == "fast"
+    assert err["max_error_norm"] <= 3.0 * ideal["max_error_norm"]

@@ -17,8 +17,10 @@ scalar of ``L_g phi = c J_s``: 1 for ``phi_v = e``, ``Ka`` for ``phi_a = e + Ka 
   ``phi_v``; ``e' + Ka (J_s' q' + de'/dt)`` for ``phi_a``). If ``|p'| <= L`` component-wise,
   ``phi = phi' = 0`` is reached in finite time (second-order sliding) under Levant's
   sufficient condition ``k2 > L``, ``k1^2 >= 4 L (k2 + L) / (k2 - L)`` (Levant 1993; 1998,
-  Automatica 34(3):379-384, with the control gain exactly 1). ``sta_gains`` gives that choice
-  (``rule='sufficient'``, ``k2 = 2 L``) or Levant's recommended ``k1 = 1.5 sqrt(L)``,
+  Automatica 34(3):379-384, with the control gain exactly 1; for a coefficient ``g in [Km,
+  KM]``, ``phi' = p - g w``, the same for ``g k1``, ``g k2``, bounded over ``g``).
+  ``sta_gains`` gives that choice (``rule='sufficient'``, ``k2 = 2 L / Km``) or Levant's
+  recommended ``k1 = 1.5 sqrt(L)``,
   ``k2 = 1.1 L`` (``rule='recommended'``, Levant 1998; not covered by the sufficient
   condition, the usual practice). The command is continuous: ``v`` is an integral, and
   ``|phi|^(1/2) sign(phi)`` is continuous. Sampled at ``Ts`` (``v`` by forward Euler), the
@@ -31,13 +33,21 @@ scalar of ``L_g phi = c J_s``: 1 for ``phi_v = e``, ``Ka`` for ``phi_a = e + Ka 
   ``e`` has relative degree 2 with respect to ``q''``, ``e'' = J_s q'' + J_s' q' + de'/dt``,
   eq. 4)::
 
-      w = alpha (e' + beta |e|^(1/2) sign(e)) / (|e'| + beta |e|^(1/2)),   q''_c = -J_s^# w   (H2)
+      w = alpha (e' + beta |e|^(1/2) sign(e)) / (|e'| + beta |e|^(1/2) + eps),
+      q''_c = -J_s^# w                                                                  (H2)
 
-  continuous everywhere except at ``e = e' = 0``; ``|w| <= alpha``. ``e = e' = 0`` is reached
-  in finite time for ``alpha`` large enough given ``beta`` (Levant 2005, Theorem 1; no closed
-  form): on the ideal curve ``e' = -beta |e|^(1/2) sign(e)``, ``e'' = beta^2 / 2``, so
-  ``alpha > C + beta^2 / 2`` with ``|J_s' q' + de'/dt| <= C`` is necessary; our default
-  ``beta = sqrt(alpha)`` leaves ``alpha / 2`` for the perturbation.
+  with ``eps = 0`` (Levant's law) continuous everywhere except at ``e = e' = 0``; ``|w| <=
+  alpha``. ``e = e' = 0`` is reached in finite time for ``alpha`` large enough given ``beta``
+  (Levant 2005, Theorem 1; no closed form): on the ideal curve ``e' = -beta |e|^(1/2)
+  sign(e)``, ``e'' = beta^2 / 2``, so ``alpha > C + beta^2 / 2`` with ``|J_s' q' + de'/dt| <=
+  C`` is necessary. With an input coefficient ``g`` (``e'' = g w + ...``, ``g in [Km, KM]``,
+  Levant 2005's setting) it reads ``Km alpha > C + beta^2 / 2``. ``eps > 0`` is the
+  regularized form (a small constant in the denominator, a boundary layer: the law is then
+  continuous everywhere and ``e = e' = 0`` is kept only up to a band that shrinks with
+  ``eps``): the defaults of
+  :func:`make_hosm_controller` take ``eps = alpha Ts``, the size of ``|e'|`` that the sampled
+  law cannot resolve anyway (its accuracy is ``|e| = O(Ts^2)``, ``|e'| = O(alpha Ts)``,
+  Levant 2005), so the accuracy order is kept, and ``beta^2 = alpha / 16`` (below).
 
 * **Implicit super-twisting** (Brogliato, Polyakov & Efimov 2020, IEEE Trans. Autom. Control
   65(8):3707-3713), the same H1 on the same ``phi`` discretized by implicit Euler instead of
@@ -64,9 +74,65 @@ the same operations (``smcvs.sim._fast_hosm``), reading the gains and ``v`` from
 **Gain choices, and why** (issue 16; measured by :mod:`smcvs.study.beyond`, never per seed).
 The defaults follow the rule of the paper's switching gain: the paper takes ``u+`` as the
 bound of the perturbation ``||L_f phi||`` (Sec. 3, eqs. 13, 22), so the super-twisting law
-takes ``L = u+`` and Levant's *sufficient* condition with equality (``k2 = 2L``,
-``k1 = sqrt(12 L)``), and the quasi-continuous law the authority of the paper's
-acceleration law, ``alpha = u+/Ka``. Two alternatives were measured and not adopted:
+takes ``L = u+`` and Levant's *sufficient* condition with equality for a control
+coefficient within ``1 +- c``, ``c =`` :data:`INPUT_MARGIN` ``= 0.2`` (``k2 = 2L/0.8 =
+2.5 L``, ``k1 = sqrt(4 L (2 (1.2/0.8) + 1)) / 0.8 = 5 sqrt(L)``; :func:`sta_gains`), and the
+quasi-continuous law the authority of the paper's acceleration law, ``alpha = u+/Ka``, with
+``beta = sqrt(alpha) / 4`` and ``eps = alpha Ts``.
+
+*Why the input margin* ``c = 0.2`` (issue 16, the robustness must-hold). The first default
+was Levant's condition for ``phi' = p - w`` exactly (``c = 0``: ``k2 = 2L``, ``k1 = sqrt(12
+L)``). The Sec. 10.3 errors act on the control coefficient: the low-level error of eqs.
+59-60 executes ``(1 +- c_e)`` times the command (``c_e = 0.2``), and with ``J_s^T`` the
+coefficient is ``J_s J_s^T`` itself, whose smallest eigenvalue falls to 0.015 on the Sec. 10
+task (t = 11-13 s). There, in the law's own coordinates, the perturbation ``(J_s
+J_s^T)^{-1} p`` changes at up to 4.4 per s^2 against ``k2 = 2 u+ = 4`` (``sta-vel-transpose``,
+error-free run): the integral cannot follow it, and ``max ||e||`` is set by that passage, which
+the low-level errors lengthen (x3.5, x9.7). The condition written for a coefficient in
+``[1 - c, 1 + c]`` with ``c`` the paper's own low-level error bound is the rule, the same for
+every law, error and task. Measured (member 0, fast path; ratio to the error-free run, worst
+error): ``sta-vel-transpose`` x9.7 -> x1.12, ``sta-vel-pinv`` x2.68 -> x2.30, ``sta-acc-*``
+and ``ista-acc-*`` unchanged within x1.23; the Sec. 10 total variation about doubles
+(``sta-vel-transpose`` 468 -> 1.03e3 per s against the sign law's 2.96e4). The cost on the
+Sec. 11 twin (tracking, 0.25 px, 8 seeds, observer): ``sta-acc-pinv``'s total variation
+1.36 -> 2.68 per s (the sign law's 1.2), ``ista-acc-pinv``'s 0.83 -> 1.10, at the same
+accuracy (max ``|e_T,i|`` 6.0-8.8 mm -> 6.1-8.5 mm).
+
+*Why ``beta^2 = alpha / 16`` and ``eps = alpha Ts``* (issue 16, the robustness must-hold).
+With ``eps = 0`` and ``beta = sqrt(alpha)`` (the first default) ``qc2-acc-pinv`` lost the
+x3 robustness of Sec. 10.3 by far (ensemble of 8: low-level x3.4e3 [3.55, 2.2e4], camera
+x86 [85, 88]). Two causes, each one of the law's two parameters:
+
+* *the sampled discontinuity at* ``e = e' = 0``. The steady state lives there, so the
+  sampled command switches with amplitude ``alpha`` as the sign law's does; the printed
+  low-level error of eq. 59, ``u + c_e p o |u|``, rectifies that switching into a bias of
+  order ``c_e alpha`` (the mechanism that makes the paper's ``smc-acc-transpose`` lose its
+  sliding mode under the same error, x450). ``eps = alpha Ts`` removes the switching: on the
+  nominal run, member 0, 15 s, reference loop: low-level x2.2e4 -> x1.7, the Sec. 10
+  total variation 9.9e3 -> 4.1e3 per s; the camera error stays (x88 -> x128);
+* *the margin of the necessary condition* ``Km alpha > C + beta^2 / 2``. Under the camera
+  error the believed ``J_s`` differs from the true one by a rotation (0.35 rad about three
+  axes), so ``e'' = -J_s J_B^+ w + ...`` couples the components: every component sees the
+  others' ``w`` (each up to ``alpha``) as a perturbation, a lower effective ``Km``. With
+  ``beta^2 = alpha`` the ideal curve takes half of ``alpha`` and the loop settles on a
+  14 Hz orbit of 0.2 mm (x94). The ratio falls with ``beta``: x94 (``beta = sqrt(alpha)``),
+  x4.0 (``/2``), x2.3 (``/4``), and x6.7e4 for ``2 sqrt(alpha)`` (5 s runs, ``eps = 0``).
+  ``beta^2 = alpha / 16`` leaves ``alpha (1 - 1/32)`` to the perturbation and the input
+  errors: the necessary condition then holds down to ``Km = 1/32 + C/alpha``.
+  With both: every Sec. 10.3 error within x1.55 on ``qc2-acc-pinv`` (member 0, 15 s), and
+  the Sec. 10 total variation 493 per s (the sign law's: 3.1e4).
+
+  Not fixed: ``qc2-acc-transpose`` under the gain reading of the low-level error, x3.47 on
+  every member. Its error-free run already leaves the origin at t = 11-13 s (2.7 mm in
+  ``e_x``), where ``eig_min(J_s J_s^T)`` is 0.015: the authority ``alpha eig_min = 0.075``
+  of ``J_s^T`` in that direction falls short, and a per-joint gain of 0.8 lowers it further
+  (9.3 mm). The shape of the curve does not restore it (``|w| <= alpha``): ten combinations
+  of ``beta`` in ``[1/8, 1] sqrt(alpha)`` and ``eps`` in ``[0, 1] alpha Ts`` gave x3.5 to
+  x16 on member 0 (the first rule x12.8). A larger authority does: ``alpha = 2 u+/Ka`` gives
+  x1.94 there, but breaks ``qc2-acc-pinv`` under the camera error (x5.5; x6.2 with
+  ``2.5 u+/Ka``): no single rule found.
+
+Two alternatives were measured and not adopted:
 
 * Levant's *recommended* ``k1 = 1.5 sqrt(L)``, ``k2 = 1.1 L`` (outside the sufficient
   condition) halves the noisy twin's total variation (0.25 px, tracking, 6 seeds, 30 s:
@@ -74,13 +140,15 @@ acceleration law, ``alpha = u+/Ka``. Two alternatives were measured and not adop
   the Sec. 10 task loses the x3 robustness under the camera error of Sec. 10.3
   (``sta-vel-pinv`` x3.9, ``sta-vel-transpose`` x3.3, 4 s runs) -- as the theory warns;
 * ``alpha = 2 u+/Ka`` (Levant's necessary ``alpha > C + beta^2/2`` with ``beta^2 = alpha`` and
-  ``C <= u+/Ka`` from the paper's bound) doubles the Sec. 10 total variation
-  (1.15e4 -> 2.31e4 per s) and leaves the camera error at x86 (x94 before): that failure is
-  not a gain margin.
+  ``C <= u+/Ka`` from the paper's bound; measured with the first ``beta = sqrt(alpha)``,
+  ``eps = 0``) doubles the Sec. 10 total variation (1.15e4 -> 2.31e4 per s) and leaves the
+  camera error at x86 (x94 before): ``alpha``'s size is not the matter, ``beta^2``'s share
+  of it is (above).
 
 On the Sec. 11 twin (``smcvs.study.beyond``, 0.25 px, the observer; median [min, max]
-over seeds 0-2 / 3-7, one setting for every seed) two things limit H3's ``x10``, measured
-one at a time. In its inner band ``|z| <= h^2 k2`` (2e-3 per component with the defaults),
+over seeds 0-2 / 3-7, one setting for every seed; measured with the first gain rules,
+before ``INPUT_MARGIN`` and the regularized H2: the current figures are the reproduction's
+``beyond-tv-twin-*`` rows) two things limit H3's ``x10``, measured one at a time. In its inner band ``|z| <= h^2 k2`` (2e-3 per component with the defaults),
 where the steady state lives, H3 is the deadbeat ``w_k = phi_k / h``: a fixed gain ``1/h``
 on ``phi`` whatever ``k1``, ``k2`` (outside the band ``(1 - |phi_{k+1}|/|z|)/h``, lower for
 lower gains).
@@ -92,8 +160,8 @@ lower gains).
   the steady-window TV gives the same x4.1; the reaching motion is not what it counts). The
   same runs with ``delay = 0``: TV 0.0066 /s, x350; at 0.25 px x37.8 [35.1, 38.4] /
   x36.9 [35.8, 38.5]. Predicting the observer's ``e``, ``e'`` to the control instant through
-  the joints (``e + J_s (q(t) - q_k)``, ``J_s q'(t) + d``; a reference-loop experiment, not
-  in the compiled twin) gives the same: x37.3 [35.0, 37.6] / x36.7 [36.2, 38.5] at e_T
+  the joints (``e + J_s (q(t) - q_k)``, ``J_s q'(t) + d``; first measured on the reference
+  loop, now the observer's default, eq. O3 of :mod:`smcvs.control.observer`) gives the same: x37.3 [35.0, 37.6] / x36.7 [36.2, 38.5] at e_T
   ratio 0.23 / 0.15 (the sign law's TV doubles, 1.16 -> 2.4 /s, when it sees the current
   ``phi``; against its delayed TV H3's 0.064 /s is still x18).
 * *The noise of the target-rate estimate* ``d`` on the tracking twin: ``Ka`` = 10 multiplies
@@ -128,14 +196,19 @@ import math
 
 import numpy as np
 
-from .._validate import as_matrix, choice, positive
+from .._validate import as_matrix, choice, nonnegative, positive
 from ..errors import ParameterError
 from .inverses import make_inverse
 from .registry import kinematic_table
 from .surfaces import SlidingSurface
 
 __all__ = ["SuperTwistingVS", "ImplicitSuperTwistingVS", "QuasiContinuous2VS", "sta_gains",
-           "HOSM_CONTROLLERS", "make_hosm_controller"]
+           "HOSM_CONTROLLERS", "make_hosm_controller", "INPUT_MARGIN"]
+
+#: The relative error of the control coefficient the super-twisting gains are sized for
+#: (:func:`sta_gains`' ``margin``): the low-level error of Sec. 10.3 (eqs. 59-60, ``c_e`` =
+#: 20 %: the executed command is within ``(1 +- 0.2)`` of the commanded one).
+INPUT_MARGIN = 0.2
 
 #: Controller names -> (family, order of the command, inverse) of the families 'sta' and
 #: 'qc2', read from :data:`smcvs.control.registry.REGISTRY` (the order is the command's, vel:
@@ -144,7 +217,7 @@ HOSM_CONTROLLERS = {n: v for n, v in kinematic_table().items()
                     if v[0] in ("sta", "ista", "qc2")}
 
 
-def sta_gains(L: float, rule: str = "sufficient") -> tuple[float, float]:
+def sta_gains(L: float, rule: str = "sufficient", margin: float = 0.0) -> tuple[float, float]:
     """Super-twisting gains ``(k1, k2)`` of eq. H1 for a perturbation with ``|p'| <= L``.
 
     Parameters
@@ -152,9 +225,15 @@ def sta_gains(L: float, rule: str = "sufficient") -> tuple[float, float]:
     L : float
         Bound (> 0) of the derivative of the perturbation ``p = L_f phi``, (units of phi)/s^2.
     rule : {'sufficient', 'recommended'}
-        ``'sufficient'`` (default): ``k2 = 2 L``, ``k1 = sqrt(4 L (k2 + L) / (k2 - L))
-        = sqrt(12 L)``, Levant's sufficient condition with equality; ``'recommended'``:
-        ``k1 = 1.5 sqrt(L)``, ``k2 = 1.1 L`` (Levant 1998).
+        ``'sufficient'`` (default): Levant's sufficient condition for a control coefficient
+        ``g in [Km, KM] = [1 - margin, 1 + margin]`` (``phi' = p - g w``):
+        ``Km k2 > L``, ``k1^2 >= 4 L (KM k2 + L) / (Km^2 (Km k2 - L))`` (the condition with
+        ``g = 1`` for the gains ``g k1``, ``g k2``, bounded over ``g in [Km, KM]``), taken with
+        ``k2 = 2 L / Km`` and equality: ``k1 = sqrt(4 L (2 KM/Km + 1)) / Km``; with ``margin =
+        0``, ``k2 = 2 L``, ``k1 = sqrt(12 L)``. ``'recommended'``: ``k1 = 1.5 sqrt(L)``,
+        ``k2 = 1.1 L`` (Levant 1998; ``margin`` must be 0).
+    margin : float
+        Relative bound ``c`` (0 <= c < 1) of the error of the control coefficient (default 0).
 
     Returns
     -------
@@ -164,14 +243,19 @@ def sta_gains(L: float, rule: str = "sufficient") -> tuple[float, float]:
     Raises
     ------
     smcvs.errors.ParameterError
-        When ``L`` is not a finite number > 0 or ``rule`` is unknown.
+        When ``L`` is not a finite number > 0, ``rule`` is unknown or ``margin`` is not in
+        [0, 1) (or not 0 with ``'recommended'``).
     """
     L = positive("L", L)
     choice("rule", rule, ("sufficient", "recommended"))
+    margin = nonnegative("margin", margin)
+    if margin >= 1.0 or (rule == "recommended" and margin != 0.0):
+        raise ParameterError("margin", margin, "must be in [0, 1) (0 with rule='recommended')")
     if rule == "recommended":
         return 1.5 * math.sqrt(L), 1.1 * L
-    k2 = 2.0 * L
-    return math.sqrt(4.0 * L * (k2 + L) / (k2 - L)), k2
+    km, kM = 1.0 - margin, 1.0 + margin
+    k2 = 2.0 * L / km
+    return math.sqrt(4.0 * L * (kM * k2 + L) / (km ** 2 * (km * k2 - L))), k2
 
 
 class _HOSMBase:
@@ -366,8 +450,8 @@ class ImplicitSuperTwistingVS(_TwistingBase):
 class QuasiContinuous2VS(_HOSMBase):
     """Quasi-continuous second-order law (eq. H2) on ``phi_v = e`` with an acceleration command.
 
-    ``q''_c = -J_s^# alpha (e' + beta |e|^(1/2) sign e) / (|e'| + beta |e|^(1/2))``,
-    component-wise (``0`` where ``e = e' = 0``).
+    ``q''_c = -J_s^# alpha (e' + beta |e|^(1/2) sign e) / (|e'| + beta |e|^(1/2) + eps)``,
+    component-wise (``0`` where the denominator is 0: ``e = e' = 0`` with ``eps = 0``).
 
     Parameters
     ----------
@@ -379,19 +463,24 @@ class QuasiContinuous2VS(_HOSMBase):
         Control period (s, > 0); the law keeps no state, it is stored for the record.
     inverse : str
         Inverse option, as :class:`SuperTwistingVS`.
+    eps : float
+        Regularization (>= 0, units of e / s) of the denominator (eq. H2); 0 (default) is
+        Levant's discontinuous law, :func:`make_hosm_controller` takes ``alpha ts``.
     **inverse_options
         Options of that inverse.
 
     Raises
     ------
     smcvs.errors.ParameterError
-        When ``alpha``, ``beta`` or ``ts`` is not a finite number > 0.
+        When ``alpha``, ``beta`` or ``ts`` is not a finite number > 0, or ``eps`` not a finite
+        number >= 0.
     """
 
     def __init__(self, alpha: float, beta: float, ts: float, inverse: str = "pinv",
-                 **inverse_options):
+                 eps: float = 0.0, **inverse_options):
         super().__init__(SlidingSurface.velocity(), ts, inverse, **inverse_options)
         self.alpha, self.beta = positive("alpha", alpha), positive("beta", beta)
+        self.eps = nonnegative("eps", eps)
         self.order = "acc"
 
     def reset(self):
@@ -421,24 +510,29 @@ class QuasiContinuous2VS(_HOSMBase):
         e, ed = m.e, m.e_dot
         r = self.beta * np.sqrt(np.abs(e))
         num = ed + r * np.sign(e)
-        den = np.abs(ed) + r
+        den = np.abs(ed) + r + self.eps
         w = self.alpha * np.divide(num, den, out=np.zeros_like(num), where=den > 0)
         return self._apply(m, w)
 
 
 def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
                          inverse: str | None = None, L: float | None = None,
-                         rule: str = "sufficient", alpha: float | None = None,
-                         beta: float | None = None, **inverse_options):
+                         rule: str = "sufficient", margin: float | None = None,
+                         alpha: float | None = None,
+                         beta: float | None = None, eps: float | None = None,
+                         **inverse_options):
     """Build a named law of :data:`HOSM_CONTROLLERS` from a scenario's gains.
 
     Defaults (stated, not tuned per run): super-twisting ``L = u+`` -- the paper's ``u+``
     bounds ``||L_f phi||_1`` (eq. 22) and, on its tasks, also the perturbation's derivative:
     on the Sec. 10 tracking task ``max |p'|`` is 0.14 (``phi_v``) and 0.18 (``phi_a``) against
     ``u+ = 0.5``; on the Sec. 9 positioning task 0 and 0.08 against ``u+ = 1`` (measured along
-    the paper's runs) -- and ``(k1, k2) = sta_gains(L, rule)``. Quasi-continuous: the
+    the paper's runs) -- and ``(k1, k2) = sta_gains(L, rule, margin)`` with the input margin
+    ``margin =`` :data:`INPUT_MARGIN` (0.2, the low-level error bound of Sec. 10.3, eqs.
+    59-60; 0 with ``rule='recommended'``). Quasi-continuous: the
     command authority of the paper's acceleration law, ``alpha = u+ / Ka`` (eq. 34:
-    ``|q''| = u+/Ka`` per unit of ``J_s^+``), and ``beta = sqrt(alpha)``.
+    ``|q''| = u+/Ka`` per unit of ``J_s^+``), ``beta = sqrt(alpha) / 4`` and the
+    regularization ``eps = alpha ts`` (the module notes say why).
 
     Parameters
     ----------
@@ -457,8 +551,13 @@ def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
         Super-twisting: bound of ``|p'|`` (default ``u_plus``).
     rule : {'sufficient', 'recommended'}
         Super-twisting gain rule of :func:`sta_gains`.
+    margin : float, optional
+        Super-twisting: the control coefficient's relative error bound of :func:`sta_gains`
+        (default :data:`INPUT_MARGIN`, 0 with ``rule='recommended'``).
     alpha, beta : float, optional
         Quasi-continuous gains (defaults above).
+    eps : float, optional
+        Quasi-continuous regularization (>= 0; default ``alpha ts``).
     **inverse_options
         Options of the inverse.
 
@@ -475,10 +574,13 @@ def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
     inv = inverse or inv
     u_plus = positive("u_plus", u_plus)
     if family in ("sta", "ista"):
-        k1, k2 = sta_gains(u_plus if L is None else L, rule)
+        if margin is None:
+            margin = INPUT_MARGIN if rule == "sufficient" else 0.0
+        k1, k2 = sta_gains(u_plus if L is None else L, rule, margin)
         surface = SlidingSurface.velocity() if order == "vel" else SlidingSurface.acceleration(Ka)
         law = SuperTwistingVS if family == "sta" else ImplicitSuperTwistingVS
         return law(surface, k1, k2, ts, inv, **inverse_options)
     a = (u_plus / positive("Ka", Ka)) if alpha is None else positive("alpha", alpha)
-    b = math.sqrt(a) if beta is None else positive("beta", beta)
-    return QuasiContinuous2VS(a, b, ts, inv, **inverse_options)
+    b = 0.25 * math.sqrt(a) if beta is None else positive("beta", beta)
+    ep = a * positive("ts", ts) if eps is None else nonnegative("eps", eps)
+    return QuasiContinuous2VS(a, b, ts, inv, eps=ep, **inverse_options)
