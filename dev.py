@@ -6,7 +6,9 @@
     python3 dev.py test [PYTEST ARGS...] # the test suite (what CI runs), without the
                                          # wall-clock tests (marker realtime) and slow ones;
                                          # SMCVS_PAPER_DIR defaults to ../shared/paper when
-                                         # it exists (the equation map's cross-check)
+                                         # it exists (the equation map's cross-check);
+                                         # the whole suite first compiles the kernels into
+                                         # Numba's cache in two processes (warm_kernels)
     python3 dev.py test --realtime       # only the wall-clock tests (run on an idle machine)
     python3 dev.py bench                 # the benchmarks
     python3 dev.py lock                  # re-resolve requirements/*.txt in a fresh venv
@@ -169,6 +171,46 @@ def _canonical(name):
     return name.strip().lower().replace("_", "-").replace(".", "-")
 
 
+#: Short runs that compile the kernels into Numba's on-disk cache, in two processes at once
+#: (``warm_kernels``): the kinematic fast path (every law family shares its kernels, the
+#: LAPACK variant, the batch) with the torque-level loop of Sec. 7.4, and the Sec. 11 twin.
+WARM = (
+    "from smcvs.scenarios.paper import build_run, get_scenario, scenario_from_dict\n"
+    "from smcvs.sim import fast\n"
+    "from smcvs.study.torque import run_torque\n"
+    "for name in ('positioning', 'tracking'):\n"
+    "    sc = scenario_from_dict(get_scenario(name), {'duration': 0.01})\n"
+    "    for c in ('smc-acc-pinv', 'sta-acc-pinv'):\n"
+    "        fast.simulate_fast(build_run(sc, c))\n"
+    "    fast.simulate_fast(build_run(sc, 'smc-acc-pinv'), pinv='lapack')\n"
+    "    fast.simulate_batch([build_run(sc, 'smc-acc-pinv')] * 2, threads=2)\n"
+    "run_torque(scenario_from_dict(get_scenario('positioning'), {'duration': 0.01}),\n"
+    "           'smc-torque-pinv')\n",
+    "from smcvs.study.experiment import run_experiment\n"
+    "for sc in ('experiment-positioning', 'experiment-tracking'):\n"
+    "    run_experiment(sc, 'smc-acc-pinv', overrides={'duration': 0.3, 'vision': 'exact',\n"
+    "                   'centroid_noise': 0.25, 'derivative': 'observer'})\n",
+)
+
+
+def warm_kernels(py, env):
+    """Compile the kernels into Numba's cache in two processes at once before the tests.
+
+    On a fresh clone the first test that touches a kernel compiles it, one after the other
+    (about 5 of the suite's 14 minutes on 2 cores); two processes compile disjoint kernel
+    sets side by side (3.5 min measured cold), and the tests then load them from the cache.
+    With a warm cache this costs the two processes' start (a few seconds). A failure here is
+    only reported: the tests then compile what they need themselves.
+    """
+    procs = [subprocess.Popen([py, "-c", code], cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True) for code in WARM]
+    for p in procs:
+        _, err = p.communicate()
+        if p.returncode:
+            print("dev.py: the kernel warm-up failed (the tests compile instead):\n"
+                  + err[-2000:], file=sys.stderr)
+
+
 def main(argv):
     if argv[:1] == ["lock"]:
         lock()
@@ -189,6 +231,8 @@ def main(argv):
         paper = ROOT.parent / "shared" / "paper"  # the paper's text, not in the repository
         if "SMCVS_PAPER_DIR" not in env and paper.is_dir():
             env["SMCVS_PAPER_DIR"] = str(paper)
+        if not any(a.endswith(".py") or "::" in a or a.startswith("tests") for a in rest):
+            warm_kernels(py, env)  # the whole suite: compile its kernels two at a time
     elif cmd == "bench":
         args = [py, str(ROOT / "benchmarks" / "run.py"), *rest]
     else:
