@@ -349,8 +349,10 @@ def test_lapack_pseudoinverse_gives_the_reference_bit_for_bit(scenario, controll
     errors = COMBINED if controller.startswith("smc-jerk") else {}
     ref = _short_reference(scenario, controller, _key(errors))
     _assert_identical(_fast(sc, controller, errors, pinv="lapack")[0], ref)
+    # the Jacobi SVD takes the closed forms (its default), the reference differentiates: the
+    # module's tolerance of the pair
     jac, _ = _fast(sc, controller, errors, pinv="jacobi")
-    assert_equivalent(jac, ref, controller)
+    assert_equivalent(jac, ref, controller, atol=_atol(scenario, controller))
 
 
 @bit_exact
