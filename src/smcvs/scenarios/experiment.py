@@ -74,6 +74,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._exact_solve import solve
 from .._validate import as_vector, choice, nonnegative, positive, replace_fields
 from ..control.estimators import ESTIMATORS, make_estimator
 from ..control.laws import CONTROLLERS, make_controller
@@ -674,7 +675,10 @@ def build_experiment(sc: ExperimentScenario, controller: str, robot=None,
     if sc.start_on_surface:  # Sec. 9.1 vii with the true model: e'(0) = -e(0)/Ka
         feat = task.feature(task.cMo(q0, 0.0))
         J = task.model(ModelErrors())(q0, feat)
-        qd0 = np.linalg.pinv(J) @ (-task.error(feat) / sc.Ka)
+        v = -task.error(feat) / sc.Ka
+        # square J_s (PBVS): J_s^-1 v in a fixed order, the same start on every CPU and BLAS
+        # (smcvs.scenarios._exact_solve); a tall IBVS one: the least-squares pinv
+        qd0 = solve(J, v, "J_s at q(0)") if J.shape[0] == J.shape[1] else np.linalg.pinv(J) @ v
     params = {"scenario": sc.to_dict(), "controller": controller, "u_plus": sc.u_plus,
               "target_motion": ("eq. 44/47 estimate" if sc.target_motion == "estimate"
                                 else "feed-forward of the known target motion"),

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._exact_solve import solve
 from .._validate import as_vector, choice, positive, replace_fields
 from ..control import registry as controller_registry
 from ..control.laws import CONTROLLERS, controller_order, make_controller
@@ -328,7 +329,7 @@ def refine_q0(oracle: TaskOracle, q0, iters: int = 20, tol: float = 1e-13) -> np
         st = oracle.evaluate(q, zero, zero, 0.0)
         if np.linalg.norm(st.e) < tol:
             break
-        q = q - np.linalg.pinv(st.J) @ st.e
+        q = q - solve(st.J, st.e, "J_s at the start")  # = pinv(J) e, the same on every CPU
     return q
 
 
@@ -343,13 +344,13 @@ def initial_state(oracle: TaskOracle, order: str, scenario: Scenario, q0):
     n = len(q0)
     zero = np.zeros(n)
     st = oracle.evaluate(q0, zero, zero, 0.0)
-    Jp = np.linalg.pinv(st.J)
+    J = st.J  # J_s^+ v = J_s^-1 v in a fixed order (_exact_solve): the same start on any BLAS
     if order == "acc":
-        return Jp @ (-st.e / scenario.Ka - st.de_dt), zero
+        return solve(J, -st.e / scenario.Ka - st.de_dt, "J_s at q(0)"), zero
     if order == "jerk":
-        qd = Jp @ (-st.de_dt)
+        qd = solve(J, -st.de_dt, "J_s at q(0)")
         st = oracle.evaluate(q0, qd, zero, 0.0)
-        return qd, Jp @ (-st.e / scenario.Kj2 - st.Jdot_qdot - st.dde_dt)
+        return qd, solve(J, -st.e / scenario.Kj2 - st.Jdot_qdot - st.dde_dt, "J_s at q(0)")
     return zero, zero
 
 
