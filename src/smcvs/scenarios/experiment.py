@@ -677,7 +677,9 @@ def build_experiment(sc: ExperimentScenario, controller: str, robot=None,
         J = task.model(ModelErrors())(q0, feat)
         v = -task.error(feat) / sc.Ka
         # square J_s (PBVS): J_s^-1 v in a fixed order, the same start on every CPU and BLAS
-        # (smcvs.scenarios._exact_solve); a tall IBVS one: the least-squares pinv
+        # (smcvs.scenarios._exact_solve); a tall IBVS one: the least-squares pinv (its J_s,
+        # NumPy's products of L_s, cVe, eJe, already differs in the last bits between BLAS
+        # kernels, so a fixed-order solve would not make its start the same)
         qd0 = solve(J, v, "J_s at q(0)") if J.shape[0] == J.shape[1] else np.linalg.pinv(J) @ v
     params = {"scenario": sc.to_dict(), "controller": controller, "u_plus": sc.u_plus,
               "target_motion": ("eq. 44/47 estimate" if sc.target_motion == "estimate"
