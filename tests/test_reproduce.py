@@ -87,3 +87,28 @@ def test_two_reproductions_give_byte_identical_claims(quick, tmp_path):
     """The must-hold of issue 12: no timing, machine or ordering in claims.json."""
     assert main(["reproduce", "--quick", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "claims.json").read_bytes() == (quick / "claims.json").read_bytes()
+
+
+def _has_avx512() -> bool:
+    try:
+        return "avx512f" in Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not _has_avx512(), reason="needs a CPU with AVX-512 to run OpenBLAS's "
+                    "SkylakeX kernels")
+def test_another_cpus_blas_kernels_give_the_same_verdicts(tmp_path):
+    """OpenBLAS picks its kernels per CPU; SkylakeX's stand for an AVX-512 Intel Xeon. The
+    start on the surface no longer goes through LAPACK (smcvs.scenarios._exact_solve), so no
+    verdict may change (with np.linalg.pinv three of the full reference's did)."""
+    import os
+    import subprocess
+    import sys
+    env = {**os.environ, "OPENBLAS_CORETYPE": "SkylakeX"}
+    run = subprocess.run([sys.executable, "-m", "smcvs", "reproduce", "--quick", "--out",
+                          str(tmp_path / "r"), "--compare", str(REF / "quick")], env=env,
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    assert "0 verdicts changed" in run.stdout
