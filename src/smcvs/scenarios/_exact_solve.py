@@ -1,4 +1,4 @@
-"""``A x = b`` for the small square systems of a run's start, the same digits on every CPU.
+"""``A x = b`` for the small square systems of a run's start, in an order no BLAS decides.
 
 NumPy's ``pinv`` and ``solve`` call LAPACK, whose BLAS kernels OpenBLAS picks per CPU at run
 time (Haswell, Zen, SkylakeX, ...); they sum in different orders, so ``J_s^+ v`` differs in its
@@ -10,7 +10,9 @@ amplifies a last-bit change of its start into a different switching pattern: mea
 1e-16 rad/s and three claims of ``smcvs reproduce`` changed their verdict. :func:`solve` is
 Gaussian elimination with partial pivoting in Python floats: IEEE double operations in a fixed
 order, so the start, and with it every compiled run (whose kernels call no BLAS), is the same
-on every CPU.
+under each of OpenBLAS's FMA kernels (Haswell, Zen, SkylakeX; tests/test_exact_solve.py). Its
+inputs ``J_s``, ``e`` still come from NumPy's products, which OpenBLAS's kernels without FMA
+(Sandybridge, Prescott) round otherwise.
 """
 
 from __future__ import annotations

@@ -676,7 +676,7 @@ def build_experiment(sc: ExperimentScenario, controller: str, robot=None,
         feat = task.feature(task.cMo(q0, 0.0))
         J = task.model(ModelErrors())(q0, feat)
         v = -task.error(feat) / sc.Ka
-        # square J_s (PBVS): J_s^-1 v in a fixed order, the same start on every CPU and BLAS
+        # square J_s (PBVS): J_s^-1 v in a fixed order, the same start under any FMA BLAS
         # (smcvs.scenarios._exact_solve); a tall IBVS one: the least-squares pinv (its J_s,
         # NumPy's products of L_s, cVe, eJe, already differs in the last bits between BLAS
         # kernels, so a fixed-order solve would not make its start the same)

@@ -329,7 +329,7 @@ def refine_q0(oracle: TaskOracle, q0, iters: int = 20, tol: float = 1e-13) -> np
         st = oracle.evaluate(q, zero, zero, 0.0)
         if np.linalg.norm(st.e) < tol:
             break
-        q = q - solve(st.J, st.e, "J_s at the start")  # = pinv(J) e, the same on every CPU
+        q = q - solve(st.J, st.e, "J_s at the start")  # = pinv(J) e, in a fixed order
     return q
 
 
