@@ -181,9 +181,12 @@ def test_gains_and_names():
     assert not set(HOSM_CONTROLLERS) & set(PAPER_CONTROLLERS)
     law = make_controller("sta-acc-pinv", 10.0, None, None, 0.1, ts=0.1)
     assert isinstance(law, SuperTwistingVS) and law.order == "acc" and law.surface.K1 == 10.0
-    qc = make_controller("qc2-acc-transpose", 10.0, None, None, 0.1, ts=0.1)
-    assert qc.alpha == pytest.approx(0.01) and qc.beta == pytest.approx(0.025)
+    qc = make_controller("qc2-acc-pinv", 10.0, None, None, 0.1, ts=0.1)
+    assert qc.alpha == pytest.approx(0.01) and qc.beta == pytest.approx(0.025)  # u+/Ka
     assert qc.eps == pytest.approx(0.01 * 0.1)  # alpha ts (module notes)
+    qc = make_controller("qc2-acc-transpose", 10.0, None, None, 0.1, ts=0.1)
+    assert qc.alpha == pytest.approx(0.02)      # QC2_TRANSPOSE_AUTHORITY u+/Ka with J_s^T
+    assert qc.beta == pytest.approx(0.25 * math.sqrt(0.02)) and qc.eps == pytest.approx(0.002)
     assert qc.inverse == "transpose"
 
 
@@ -298,12 +301,15 @@ def test_implicit_super_twisting_tracks_a_varying_perturbation_and_is_refused_wr
                                       ("sta-vel-pinv", "low-level-gain"),
                                       ("sta-vel-transpose", "low-level"),
                                       ("sta-vel-transpose", "low-level-gain"),
-                                      ("qc2-acc-pinv", "low-level"), ("qc2-acc-pinv", "camera")])
+                                      ("qc2-acc-pinv", "low-level"), ("qc2-acc-pinv", "camera"),
+                                      ("qc2-acc-transpose", "low-level-gain"),
+                                      ("qc2-acc-transpose", "camera")])
 def test_sec_10_3_robustness_of_the_default_gains(law, case):
     """The issue-16 must-hold on the nominal Sec. 10 run (fast path, 15 s): max ||e|| under the
     error within x3 of the error-free run, for rows the first gain rules failed or nearly failed
-    (measured, worst of the 8-member ensemble: 2.23, 2.30, 1.15, 0.96, 1.55, 1.51; the nominal
-    run with the first rules: 2.68, 2.16, 3.49, 9.71, 2.2e4, 88)."""
+    (measured, worst of the 8-member ensemble: 2.23, 2.30, 1.15, 0.96, 1.55, 1.51, 1.97, 1.19;
+    the nominal run with the first rules: 2.68, 2.16, 3.49, 9.71, 2.2e4, 88, 12, 26; with
+    ``alpha = u+/Ka`` for ``qc2-acc-transpose``: 3.47, 1.54)."""
     from smcvs.scenarios.paper import get_scenario
     from smcvs.sim.model_errors import ModelErrors
     from smcvs.study.robustness import CASES

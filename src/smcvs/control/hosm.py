@@ -77,7 +77,8 @@ bound of the perturbation ``||L_f phi||`` (Sec. 3, eqs. 13, 22), so the super-tw
 takes ``L = u+`` and Levant's *sufficient* condition with equality for a control
 coefficient within ``1 +- c``, ``c =`` :data:`INPUT_MARGIN` ``= 0.2`` (``k2 = 2L/0.8 =
 2.5 L``, ``k1 = sqrt(4 L (2 (1.2/0.8) + 1)) / 0.8 = 5 sqrt(L)``; :func:`sta_gains`), and the
-quasi-continuous law the authority of the paper's acceleration law, ``alpha = u+/Ka``, with
+quasi-continuous law the authority of the paper's acceleration law, ``alpha = u+/Ka`` with
+``J_s^+`` and :data:`QC2_TRANSPOSE_AUTHORITY` ``= 2`` times it with ``J_s^T``, with
 ``beta = sqrt(alpha) / 4`` and ``eps = alpha Ts``.
 
 *Why the input margin* ``c = 0.2`` (issue 16, the robustness must-hold). The first default
@@ -122,15 +123,23 @@ x86 [85, 88]). Two causes, each one of the law's two parameters:
   With both: every Sec. 10.3 error within x1.55 on ``qc2-acc-pinv`` (member 0, 15 s), and
   the Sec. 10 total variation 493 per s (the sign law's: 3.1e4).
 
-  Not fixed: ``qc2-acc-transpose`` under the gain reading of the low-level error, x3.47 on
-  every member. Its error-free run already leaves the origin at t = 11-13 s (2.7 mm in
-  ``e_x``), where ``eig_min(J_s J_s^T)`` is 0.015: the authority ``alpha eig_min = 0.075``
+  *Why twice the authority with* ``J_s^T`` (:data:`QC2_TRANSPOSE_AUTHORITY`). With ``alpha =
+  u+/Ka`` ``qc2-acc-transpose`` lost the x3 under the gain reading of the low-level error,
+  x3.47 on every member. Its error-free run already leaves the origin at t = 11-13 s (2.7 mm
+  in ``e_x``), where ``eig_min(J_s J_s^T)`` is 0.015: the authority ``alpha eig_min = 0.075``
   of ``J_s^T`` in that direction falls short, and a per-joint gain of 0.8 lowers it further
-  (9.3 mm). The shape of the curve does not restore it (``|w| <= alpha``): ten combinations
-  of ``beta`` in ``[1/8, 1] sqrt(alpha)`` and ``eps`` in ``[0, 1] alpha Ts`` gave x3.5 to
-  x16 on member 0 (the first rule x12.8). A larger authority does: ``alpha = 2 u+/Ka`` gives
-  x1.94 there, but breaks ``qc2-acc-pinv`` under the camera error (x5.5; x6.2 with
-  ``2.5 u+/Ka``): no single rule found.
+  (9.3 mm). The shape of the curve does
+  not restore it (``|w| <= alpha``): ten combinations of ``beta`` in ``[1/8, 1] sqrt(alpha)``
+  and ``eps`` in ``[0, 1] alpha Ts`` gave x3.5 to x16 on member 0 (the first rule x12.8). A
+  larger authority does, and only with ``J_s^T``: on ``qc2-acc-pinv`` ``alpha = 2 u+/Ka``
+  breaks the camera error (x5.5; x6.2 with ``2.5 u+/Ka``), so the factor is the inverse's,
+  as the paper's own ``u+`` is (Sec. 10: 0.5 with ``J_s^+``, 2 with ``J_s^T``). Measured on
+  ``qc2-acc-transpose`` (member 0, Sec. 10 task, 15 s, fast path; worst ratio over the six
+  errors, the error-free max ``||e||``, the total variation against the sign law's 8.2e4 per
+  s): factor 1: x3.47 (gain reading), 2.67 mm, 5.6e3 per s; 1.25: x3.50, 0.62 mm; 1.5: x2.73,
+  0.26 mm; **2: x1.92 (gain reading; camera x1.18), 0.10 mm, 6.4e3 per s (x12.9 below the
+  sign law's)**; 3: x1.66 (low-level), 0.043 mm, 8.2e3 per s; 4: x4.1 (low-level), x3.35
+  (camera). 2 is the smallest of these with a margin to x3 (members 0-7: x1.91 to x1.97).
 
 Two alternatives were measured and not adopted:
 
@@ -203,12 +212,17 @@ from .registry import kinematic_table
 from .surfaces import SlidingSurface
 
 __all__ = ["SuperTwistingVS", "ImplicitSuperTwistingVS", "QuasiContinuous2VS", "sta_gains",
-           "HOSM_CONTROLLERS", "make_hosm_controller", "INPUT_MARGIN"]
+           "HOSM_CONTROLLERS", "make_hosm_controller", "INPUT_MARGIN",
+           "QC2_TRANSPOSE_AUTHORITY"]
 
 #: The relative error of the control coefficient the super-twisting gains are sized for
 #: (:func:`sta_gains`' ``margin``): the low-level error of Sec. 10.3 (eqs. 59-60, ``c_e`` =
 #: 20 %: the executed command is within ``(1 +- 0.2)`` of the commanded one).
 INPUT_MARGIN = 0.2
+
+#: The factor of ``qc2-acc-transpose``'s default authority over ``qc2-acc-pinv``'s (``alpha =
+#: 2 u+/Ka`` with ``J_s^T``, ``u+/Ka`` with ``J_s^+``): the module notes say why.
+QC2_TRANSPOSE_AUTHORITY = 2.0
 
 #: Controller names -> (family, order of the command, inverse) of the families 'sta' and
 #: 'qc2', read from :data:`smcvs.control.registry.REGISTRY` (the order is the command's, vel:
@@ -531,7 +545,8 @@ def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
     ``margin =`` :data:`INPUT_MARGIN` (0.2, the low-level error bound of Sec. 10.3, eqs.
     59-60; 0 with ``rule='recommended'``). Quasi-continuous: the
     command authority of the paper's acceleration law, ``alpha = u+ / Ka`` (eq. 34:
-    ``|q''| = u+/Ka`` per unit of ``J_s^+``), ``beta = sqrt(alpha) / 4`` and the
+    ``|q''| = u+/Ka`` per unit of ``J_s^+``), times :data:`QC2_TRANSPOSE_AUTHORITY` (2) with
+    ``J_s^T``, ``beta = sqrt(alpha) / 4`` and the
     regularization ``eps = alpha ts`` (the module notes say why).
 
     Parameters
@@ -580,7 +595,11 @@ def make_hosm_controller(name: str, Ka: float | None, u_plus: float, ts: float,
         surface = SlidingSurface.velocity() if order == "vel" else SlidingSurface.acceleration(Ka)
         law = SuperTwistingVS if family == "sta" else ImplicitSuperTwistingVS
         return law(surface, k1, k2, ts, inv, **inverse_options)
-    a = (u_plus / positive("Ka", Ka)) if alpha is None else positive("alpha", alpha)
+    if alpha is None:
+        a = (u_plus / positive("Ka", Ka)) * (QC2_TRANSPOSE_AUTHORITY if inv == "transpose"
+                                              else 1.0)
+    else:
+        a = positive("alpha", alpha)
     b = 0.25 * math.sqrt(a) if beta is None else positive("beta", beta)
     ep = a * positive("ts", ts) if eps is None else nonnegative("eps", eps)
     return QuasiContinuous2VS(a, b, ts, inv, eps=ep, **inverse_options)
