@@ -74,7 +74,7 @@ def test_noise_free_runs_are_the_references_to_rounding(law, est):
     _same_outcome(a, b)
     flip = np.flatnonzero((np.sign(a.phi) != np.sign(b.phi)).any(axis=1))
     n = flip[0] if flip.size else len(a.t)
-    assert n > 10
+    assert n > 10 or n == len(a.t)  # or no flip in a run that stops early (both alike)
     assert np.abs(a.q[:n] - b.q[:n]).max() < 1e-10
     assert np.abs(a.command[:n] - b.command[:n]).max() < 1e-9
     assert np.abs(a.extra["e_true"][:n] - b.extra["e_true"][:n]).max() < 1e-10
@@ -89,7 +89,7 @@ def test_noisy_runs_agree_until_a_sign_flips_and_in_their_metrics(scen, law, est
     _same_outcome(a, b)
     flip = np.flatnonzero((np.sign(a.phi) != np.sign(b.phi)).any(axis=1))
     n = flip[0] if flip.size else len(a.t)
-    assert n > 10
+    assert n > 10 or n == len(a.t)  # or no flip in a run that stops early (both alike)
     tol = 1e-3 if law.startswith("ista") else 1e-5  # eq. H3's band: w = phi / h inside it
     if law.startswith("sta"):  # k1 = 5 sqrt(L) (input margin): measured 1.9e-5 (tracking,
         tol = 5e-5             # backward Euler; 1e-5 held with the former sqrt(12 L))

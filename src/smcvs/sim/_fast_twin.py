@@ -580,8 +580,8 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
                 phi = ec.copy()
                 _H.qc2_w(ec, edc, fp[F_ALPHA], fp[F_BETA], fp[F_BAND], w)  # F_BAND: eps
                 _H.hosm_apply(Jinv, w, 1.0, u)
-            else:
-                phi = ec + fp[F_K1] * edc
+            else:  # phi_v = e (eq. 20) with a velocity command, phi_a = e + Ka e' (eq. 29)
+                phi = ec.copy() if vel else ec + fp[F_K1] * edc
                 if law == STA:
                     _H.sta_w(phi, v_sta, fp[F_SK1], fp[F_SK2], fp[F_STS], w)
                     _H.hosm_apply(Jinv, w, fp[F_LG], u)

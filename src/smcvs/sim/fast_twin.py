@@ -18,8 +18,9 @@ centroid-correction steps, no prior pose at the first frame); any server / contr
 periods and processing delay (up to 7 vision periods), the IIR pole, the estimators
 ``backward-euler``, ``levant``, ``kalman``, ``model`` and ``observer`` (with or without its
 latency compensation, ``predict``, eq. O3) of :mod:`smcvs.control.estimators`; the Jacobian error of Sec. 11.3 (no other modelling error); the laws ``SlidingModeVS``
-(acceleration surface, ``pinv``, fixed ``u+``), ``SuperTwistingVS`` and
-``ImplicitSuperTwistingVS`` (acceleration, ``pinv``), ``QuasiContinuous2VS`` (``pinv``) and
+(velocity or acceleration surface, ``pinv``, fixed ``u+``), ``SuperTwistingVS`` and
+``ImplicitSuperTwistingVS`` (velocity or acceleration, ``pinv``), ``QuasiContinuous2VS``
+(``pinv``) and
 ``ContinuousVS`` of velocity order with ``pinv`` (the eq. 44 estimate or the feed-forward of
 the target's known motion, ``task.target_rate``).
 Anything else raises :class:`~smcvs.sim.fast.Unsupported` (an estimator name added later
@@ -89,11 +90,12 @@ def _controller(controller, ip, fp):
         fp[K.F_LG] = controller.surface.lg_scale
         fp[K.F_RCOND] = controller.inverse_option.rcond
         return
-    if getattr(controller, "needs_second_order", False) \
-            or getattr(controller, "order", None) != "acc":
-        raise Unsupported("a law that is not of acceleration order (or needs e''), other "
-                          "than continuous-vel with J^+")
-    ip[K.I_ORDER] = K.ACC
+    order = getattr(controller, "order", None)
+    if getattr(controller, "needs_second_order", False) or order not in ("vel", "acc") \
+            or (order == "vel" and type(controller) is QuasiContinuous2VS):
+        raise Unsupported("a law that is not of velocity or acceleration order (or needs "
+                          "e'')")
+    ip[K.I_ORDER] = K.VEL if order == "vel" else K.ACC
     if type(controller) is SlidingModeVS:
         if controller.u_plus_schedule is not None:
             raise Unsupported("an adaptive switching gain (u_plus_schedule)")
@@ -118,8 +120,9 @@ def _controller(controller, ip, fp):
         fp[K.F_BAND] = controller.eps  # eq. H2's regularization, in the ISTA band's slot
     else:
         raise Unsupported(f"controller of type {type(controller).__name__}")
-    if ip[K.I_LAW] != K.QC2 and controller.surface.order != "acc":
-        raise Unsupported(f"surface {controller.surface.order!r}")
+    if ip[K.I_LAW] != K.QC2 and controller.surface.order != order:
+        raise Unsupported(f"surface {controller.surface.order!r} with a command of order "
+                          f"{order!r}")
     fp[K.F_K1] = controller.surface.K1
     fp[K.F_LG] = controller.surface.lg_scale
     fp[K.F_RCOND] = controller.inverse_option.rcond

@@ -12,8 +12,12 @@
 * on the **Sec. 11 twin** (``experiment-tracking`` and ``experiment-positioning``,
   :data:`TWIN_SCENARIOS`; the multi-rate loop at the paper's camera and rates, exact dot
   projections plus i.i.d. Gaussian centroid noise of sigma px, the pose by IPPE + LM), the
-  acceleration laws of :data:`TWIN_LAWS` (the paper's ``smc-acc-pinv``, ``sta-acc-pinv``,
-  ``ista-acc-pinv``, ``qc2-acc-pinv``) x the estimators of :data:`ESTIMATOR_NAMES`
+  laws of :data:`TWIN_LAWS` (acceleration: the paper's ``smc-acc-pinv``, ``sta-acc-pinv``,
+  ``ista-acc-pinv``, ``qc2-acc-pinv``; velocity: the paper's ``smc-vel-pinv``,
+  ``sta-vel-pinv``, ``ista-vel-pinv``; each compared with the sign law of its order,
+  :func:`sign_law`) x the estimators of :data:`ESTIMATOR_NAMES` (with a velocity law only
+  their filtered ``e`` enters ``phi_v = e``; ``backward-euler`` and ``model`` then give the
+  same run)
   (``backward-euler``: the paper's, IIR pole 0.4; ``levant``, ``kalman``, ``model``:
   :mod:`smcvs.control.estimators`; ``observer``: :mod:`smcvs.control.observer`, with the
   defaults of :data:`smcvs.scenarios.experiment.DERIVATIVE_DEFAULTS`), for sigma in
@@ -75,7 +79,7 @@ from .._io import write_json
 
 __all__ = ["beyond_study", "run_metrics", "must_hold_rows", "robustness_rows", "NOISE_PX",
            "TWIN_SCENARIOS", "TWIN_LAWS", "QUICK", "JACOBIAN_ERROR", "JACOBIAN_NOISE",
-           "SEC10_PAIRS", "ESTIMATOR_NAMES", "STEADY_FROM", "twin_key", "all_three",
+           "SEC10_PAIRS", "ESTIMATOR_NAMES", "STEADY_FROM", "twin_key", "all_three", "sign_law",
            "best_configuration", "POSITIONING", "TRACKING", "JACOBIAN", "PAPER_NOISE"]
 
 #: The twin's scenarios (Sec. 11.1 ix tracking, viii positioning).
@@ -83,12 +87,35 @@ TWIN_SCENARIOS = ("experiment-tracking", "experiment-positioning")
 #: Centroid noise levels of the twin (px).
 NOISE_PX = (0.0, 0.1, 0.25, 0.5, 1.0)
 #: The twin's laws: the paper's acceleration SMC and the higher-order laws of the same order.
-TWIN_LAWS = ("smc-acc-pinv", "sta-acc-pinv", "ista-acc-pinv", "qc2-acc-pinv")
+#: Velocity laws too (issue 16: the laws at the velocity and acceleration levels where they
+#: apply): ``phi_v = e`` (eq. 20) takes no derivative of the image, so ``Ka`` does not multiply
+#: the noise of the estimated ``e'`` there.
+TWIN_LAWS = ("smc-acc-pinv", "sta-acc-pinv", "ista-acc-pinv", "qc2-acc-pinv",
+             "smc-vel-pinv", "sta-vel-pinv", "ista-vel-pinv")
+
+
+def sign_law(law: str) -> str:
+    """The paper's sign law of the same command order and inverse as ``law``.
+
+    Parameters
+    ----------
+    law : str
+        A controller name ``family-order-inverse`` (e.g. ``"ista-vel-pinv"``).
+
+    Returns
+    -------
+    str
+        ``"smc-order-inverse"`` (e.g. ``"smc-vel-pinv"``).
+    """
+    return "smc-" + law.split("-", 1)[1]
+
+
 #: The estimators compared on the twin.
 ESTIMATOR_NAMES = ("backward-euler", "levant", "kalman", "model", "observer")
 #: (higher-order law, the paper's sign law of the same command order) on the Sec. 10 task.
 SEC10_PAIRS = (("sta-vel-pinv", "smc-vel-pinv"), ("sta-vel-transpose", "smc-vel-transpose"),
                ("sta-acc-pinv", "smc-acc-pinv"), ("sta-acc-transpose", "smc-acc-transpose"),
+               ("ista-vel-pinv", "smc-vel-pinv"), ("ista-vel-transpose", "smc-vel-transpose"),
                ("ista-acc-pinv", "smc-acc-pinv"), ("ista-acc-transpose", "smc-acc-transpose"),
                ("qc2-acc-pinv", "smc-acc-pinv"), ("qc2-acc-transpose", "smc-acc-transpose"))
 #: Start of the steady window (s) by task; a negative value counts from the run's end.
@@ -342,9 +369,9 @@ def must_hold_rows(sec10: dict, twin: dict) -> list[dict]:
                      "holds_steady": bool(ok and tvs >= TV_FACTOR and e_ratio <= ACCURACY_FACTOR)})
     for key, s in twin.items():
         scen, law, est, sigma = key.split("|")
-        if law == "smc-acc-pinv":
+        if law.startswith("smc-"):
             continue
-        b = twin.get(f"{scen}|smc-acc-pinv|{est}|{sigma}")
+        b = twin.get(f"{scen}|{sign_law(law)}|{est}|{sigma}")
         if b is None:
             continue
         tv_ratio = b["tv_per_s"][0] / s["tv_per_s"][0] if s["tv_per_s"][0] > 0 else math.inf
@@ -352,7 +379,7 @@ def must_hold_rows(sec10: dict, twin: dict) -> list[dict]:
         ok = s["statuses"] == b["statuses"] == ["ok"]
         tvs = ratio(b, s, "tv_steady_per_s")
         rows.append({"task": "twin-" + scen.split("-", 1)[1], "law": law,
-                     "sign_law": "smc-acc-pinv",
+                     "sign_law": sign_law(law),
                      "estimator": est, "sigma": float(sigma), "tv_ratio": tv_ratio,
                      "eT_ratio": e_ratio,
                      "holds": bool(ok and tv_ratio >= TV_FACTOR and e_ratio <= ACCURACY_FACTOR),

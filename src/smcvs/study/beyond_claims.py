@@ -43,7 +43,8 @@ from __future__ import annotations
 import math
 
 from .beyond import (ACCURACY_FACTOR, JACOBIAN, JACOBIAN_ERROR, PAPER_NOISE, POSITIONING,
-                     STEADY_FROM, TRACKING, TV_FACTOR, TWIN_LAWS, all_three, twin_key)
+                     STEADY_FROM, TRACKING, TV_FACTOR, TWIN_LAWS, all_three, sign_law,
+                     twin_key)
 from .claims import Claim, Number
 
 __all__ = ["beyond_claims", "ISSUE_TILT_NOISE", "PAPER_NOISE", "PAPER_CONFIGURATION"]
@@ -56,6 +57,11 @@ _T, _P = "experiment-tracking", "experiment-positioning"
 #: The two TV measures of the TV rows: (metric of :func:`smcvs.study.beyond.run_metrics`, row
 #: prefix, what it covers). The whole run's keeps its rows; the steady window's has its own.
 _TV_METRICS = (("tv_per_s", "tv-", ""), ("tv_steady_per_s", "tv-steady-", "steady window"))
+
+
+def _tv_unit(law: str) -> str:
+    """The unit of a law's command total variation per second (``q'_c`` or ``q''_c``)."""
+    return "rad/s per s" if law.split("-")[1] == "vel" else "rad/s^2 per s"
 
 
 def _ratio(a, b):
@@ -76,7 +82,8 @@ def beyond_claims(res: dict) -> list:
     """
     quick, tw, n = bool(res["quick"]), res["twin"], res["seeds"]
     ests, scens, noise = res["estimators"], res["twin_scenarios"], res["noise_px"]
-    configs = [(law, est) for law in TWIN_LAWS for est in ests]
+    laws = list(res.get("twin_laws", TWIN_LAWS))  # a beyond.json before the velocity laws
+    configs = [(law, est) for law in laws for est in ests]
     qnote = " Not judged: --quick positioning runs (15 s) are too short to converge." \
         if quick else ""
     ens = f" Ensemble of {n} noise seeds (0-{n - 1}), the same seeds for every configuration."
@@ -121,7 +128,7 @@ def beyond_claims(res: dict) -> list:
                  Number("measured steady max |e_T,i|", V(key, "e_Ti_meas"), "mm", 1e3, ".2f"),
                  Number("measured steady max |e_R,i|", V(key, "e_Ri_meas"), "mrad", 1e3,
                         ".2f"),
-                 Number("command TV", V(key, "tv_per_s"), "rad/s^2 per s", fmt=".3g")],
+                 Number("command TV", V(key, "tv_per_s"), _tv_unit(law), fmt=".3g")],
                 "each seed: status ok, true max |e_T,i| < 5 mm and |e_R,i| < 2 mrad over the "
                 f"last {-STEADY_FROM[_P]:g} s",
                 None if quick else p,
@@ -144,7 +151,7 @@ def beyond_claims(res: dict) -> list:
                         "mrad", 1e3, ".2f"),
                  Number(f"measured max |e_R,i| for t >= {STEADY_FROM[_T]:g} s",
                         V(key, "e_Ri_meas"), "mrad", 1e3, ".2f"),
-                 Number("command TV", V(key, "tv_per_s"), "rad/s^2 per s", fmt=".3g")],
+                 Number("command TV", V(key, "tv_per_s"), _tv_unit(law), fmt=".3g")],
                 "each seed: status ok, true max |e_T,i| < 0.01 m and |e_R,i| < 0.01 rad over "
                 "the whole run (the paper: always)",
                 p, "true error from the simulated state; measured = the filtered error the "
@@ -301,9 +308,10 @@ def beyond_claims(res: dict) -> list:
     levels = [(PAPER_NOISE, "")] + ([(0.0, "exact-")] if 0.0 in noise else [])
     for (metric, pre, window), (sig, tag), scen, law, est in [
             (m, lv, sc, la, es) for m in _TV_METRICS for lv in levels for sc in scens
-            for la in TWIN_LAWS[1:] for es in ests]:
-        a, b = tw[twin_key(scen, law, est, sig)], \
-            tw[twin_key(scen, TWIN_LAWS[0], est, sig)]
+            for la in laws if not la.startswith("smc-") for es in ests]:
+        sign = sign_law(law)
+        unit = _tv_unit(law)
+        a, b = tw[twin_key(scen, law, est, sig)], tw[twin_key(scen, sign, est, sig)]
         if metric not in a["values"] or metric not in b["values"]:
             continue  # a beyond.json from before the steady-window metric
         tv = [_ratio(y, x) for x, y in zip(a["values"][metric], b["values"][metric])]
@@ -318,13 +326,13 @@ def beyond_claims(res: dict) -> list:
             f"beyond / 11 ({task} twin, {sig:g} px"
             + (": exact dots, the noise-free part of the row)" if sig == 0 else ")"),
             f"(issue 16) {law} reduces the command's total variation at least "
-            f"{TV_FACTOR:g}x against {TWIN_LAWS[0]} (same estimator, {est}), at equal or "
+            f"{TV_FACTOR:g}x against {sign} (same estimator, {est}), at equal or "
             f"better accuracy (max e_T within {ACCURACY_FACTOR:g}x)",
-            [Number(f"TV {TWIN_LAWS[0]} / TV {law}, {est}" + (f" ({window})" if window else ""),
+            [Number(f"TV {sign} / TV {law}, {est}" + (f" ({window})" if window else ""),
                     tv, fmt=".3g"),
-             Number(f"steady max ||e_T|| {law} / {TWIN_LAWS[0]}", er, fmt=".3g"),
-             Number(f"TV {law}", a["values"][metric], "rad/s^2 per s", fmt=".3g"),
-             Number(f"TV {TWIN_LAWS[0]}", b["values"][metric], "rad/s^2 per s", fmt=".3g")],
+             Number(f"steady max ||e_T|| {law} / {sign}", er, fmt=".3g"),
+             Number(f"TV {law}", a["values"][metric], unit, fmt=".3g"),
+             Number(f"TV {sign}", b["values"][metric], unit, fmt=".3g")],
             f"each seed: both runs ok, TV ratio >= {TV_FACTOR:g} and e_T ratio <= "
             f"{ACCURACY_FACTOR:g} (true error, steady window)",
             [g and t >= TV_FACTOR and e <= ACCURACY_FACTOR
