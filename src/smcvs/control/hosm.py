@@ -190,7 +190,10 @@ lower gains).
   25 [16, 50] mrad (bound 20): no seed meets the three claims, 8 of 8 with the defaults.
   Those gains sit 10-15x below the perturbation rate H3 meets on the noise-free tracking
   twin (``|v'|`` up to 0.03 in 1 s means), outside Levant's condition: the smaller TV is
-  bought with the law's authority. Not adopted.
+  bought with the law's authority. Not adopted. The velocity-level H3 has no such limit:
+  ``phi_v = e`` takes no derivative and no ``Ka``, and ``ista-vel-pinv`` + observer cuts
+  ``smc-vel-pinv``'s TV on the tracking twin x16.8 [16.2, 17.8] at 0.30 of its error (8
+  seeds, 0.25 px, the row ``beyond-tv-twin-tracking-ista-vel-pinv-observer``).
 
 The sampled H1 gains nothing from a slower observer (``sta-acc-pinv`` x0.86 -> x1.08 on the
 tracking twin: its ``sqrt`` has an infinite slope at 0). The quasi-continuous law is
