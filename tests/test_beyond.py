@@ -247,4 +247,5 @@ def test_held_out_seeds_judge_the_chosen_configuration_again():
     res["held_out"] = {"configuration": ["qc2-acc-pinv", "model"], "seeds": [2, 3], "twin": ho}
     assert all_three(ho, "qc2-acc-pinv", "model")["all"] == [True, False]
     row = {c.id: c for c in beyond_claims(res)}["beyond-0.25px-one-configuration-held-out"]
-    assert row.verdict == "mixed" and "jacobian 1" in row.note and "seeds 2-3" in row.note
+    assert row.verdict == "mixed" and "jacobian 1 (3)" in row.note and "seeds 2-3" in row.note
+    assert "tracking 0," in row.note  # no seed list when none failed

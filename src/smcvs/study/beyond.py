@@ -80,6 +80,7 @@ from .._io import write_json
 __all__ = ["beyond_study", "run_metrics", "must_hold_rows", "robustness_rows", "NOISE_PX",
            "TWIN_SCENARIOS", "TWIN_LAWS", "QUICK", "JACOBIAN_ERROR", "JACOBIAN_NOISE",
            "SEC10_PAIRS", "ESTIMATOR_NAMES", "STEADY_FROM", "twin_key", "all_three", "sign_law",
+           "HELD_OUT_FACTOR",
            "best_configuration", "POSITIONING", "TRACKING", "JACOBIAN", "PAPER_NOISE"]
 
 #: The twin's scenarios (Sec. 11.1 ix tracking, viii positioning).
@@ -132,6 +133,10 @@ TV_FACTOR, ACCURACY_FACTOR = 10.0, 1.5
 POSITIONING, TRACKING, JACOBIAN = (5e-3, 2e-3), (0.01, 0.01), (0.010, 0.020)
 #: The centroid noise (px) at which the paper's claims are judged.
 PAPER_NOISE = 0.25
+#: Held-out noise seeds per seed of the study: the chosen configuration runs again on seeds
+#: ``seeds .. (1 + HELD_OUT_FACTOR) seeds - 1`` (16 with the 8 of the full study), so that a
+#: per-seed success rate near 90 % shows as such and not as one seed of 8.
+HELD_OUT_FACTOR = 2
 #: ``--quick``: run lengths (s), noise levels, estimators, the Sec. 10 pairs (J+ only).
 QUICK = {"sec10": 1.5, "twin": 15.0, "noise": (0.0, 0.25),
          "estimators": ("backward-euler", "observer"), "inverses": ("pinv",),
@@ -481,7 +486,8 @@ def beyond_study(out, quick: bool = False, seeds: int | None = None,
         member), ``robustness`` (:func:`robustness_rows`), ``must_hold``
         (:func:`must_hold_rows`), ``held_out`` (the configuration of
         :func:`best_configuration` run again at 0.25 px on the fresh noise seeds
-        ``seeds..2 seeds - 1``: ``configuration``, ``seeds``, ``twin``; None with ``quick``),
+        ``seeds..(1 + HELD_OUT_FACTOR) seeds - 1``: ``configuration``, ``seeds``, ``twin``;
+        None with ``quick``),
         the conditions and the wall time.
 
     Raises
@@ -569,12 +575,13 @@ def beyond_study(out, quick: bool = False, seeds: int | None = None,
                     "sigma": PAPER_NOISE, "seed": seed, "duration": dtw, "jacobian": jac}
                    for scen, jac in ((TWIN_SCENARIOS[0], False), (TWIN_SCENARIOS[0], True),
                                      (TWIN_SCENARIOS[1], False))
-                   for seed in range(seeds, 2 * seeds)]
+                   for seed in range(seeds, (1 + HELD_OUT_FACTOR) * seeds)]
         ho: dict = {}
         for r in _map(_twin_job, jobs_ho, workers, log, "held-out seeds"):
             ho.setdefault(twin_key(r["scenario"], r["law"], r["estimator"], r["sigma"],
                                    r["jacobian"]), []).append(r)
-        held_out = {"configuration": list(best), "seeds": list(range(seeds, 2 * seeds)),
+        held_out = {"configuration": list(best),
+                    "seeds": list(range(seeds, (1 + HELD_OUT_FACTOR) * seeds)),
                     "twin": {k: _summarise(v, keys) for k, v in ho.items()}}
     result = {
         "what": "issue 16: higher-order sliding modes and derivative estimators vs the sign law",

@@ -220,7 +220,8 @@ def beyond_claims(res: dict) -> list:
                        Vh(twin_key(_T, law, est, s, True), "e_Ti_all"), "mm", 1e3, ".2f"),
                 Number("j_e = 30 % true max |e_R,i|",
                        Vh(twin_key(_T, law, est, s, True), "e_Ri_all"), "mrad", 1e3, ".2f")]
-        failed = {k: sum(not x for x in v) for k, v in per.items() if k != "all"}
+        failed = {k: [sd for sd, x in zip(seeds, v) if not x]
+                  for k, v in per.items() if k != "all"}
         out.append(Claim(
             "beyond-0.25px-one-configuration-held-out", f"beyond / 11.2-11.3 ({s:g} px)",
             "(issue 16) the same, for the configuration chosen on the study's seeds, on noise "
@@ -229,7 +230,8 @@ def beyond_claims(res: dict) -> list:
             per["all"],
             f"{law} + {est}, chosen on seeds 0-{n - 1} (beyond-0.25px-one-configuration), run "
             f"again on seeds {seeds[0]}-{seeds[-1]}; seeds failing each claim: "
-            + ", ".join(f"{k} {v}" for k, v in failed.items()) + "."))
+            + ", ".join(f"{k} {len(v)}" + (f" ({', '.join(map(str, v))})" if v else "")
+                        for k, v in failed.items()) + "."))
     # --- degradation at 0.5 and 1 px
     for s in [x for x in noise if x > PAPER_NOISE]:
         for law, est in configs:
