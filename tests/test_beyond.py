@@ -249,3 +249,24 @@ def test_held_out_seeds_judge_the_chosen_configuration_again():
     row = {c.id: c for c in beyond_claims(res)}["beyond-0.25px-one-configuration-held-out"]
     assert row.verdict == "mixed" and "jacobian 1 (3)" in row.note and "seeds 2-3" in row.note
     assert "tracking 0," in row.note  # no seed list when none failed
+
+
+@pytest.mark.parametrize("law", ["smc-vel-pinv", "ista-vel-pinv"])
+def test_a_velocity_laws_model_run_is_its_backward_euler_run(law):
+    # the study runs it once (beyond._stands_for): phi_v = e reads only the filtered e, the
+    # same IIR sample with both estimators, noise and target motion included
+    from smcvs.study.beyond import ESTIMATOR_NAMES, _stands_for, _twin_job
+    assert _stands_for(law, "model", ESTIMATOR_NAMES) == "backward-euler"
+    assert _stands_for("ista-acc-pinv", "model", ESTIMATOR_NAMES) == "model"
+    assert _stands_for(law, "model", ("model", "observer")) == "model"
+    assert _stands_for(law, "observer", ESTIMATOR_NAMES) == "observer"
+    job = {"scenario": "experiment-tracking", "law": law, "sigma": 0.25, "seed": 3,
+           "duration": 4.0, "jacobian": False}
+    be = _twin_job({**job, "estimator": "backward-euler"})
+    mo = _twin_job({**job, "estimator": "model"})
+    keys = [k for k in be if k not in ("estimator",)]
+    assert {k: be[k] for k in keys} == {k: mo[k] for k in keys}
+    # while an acceleration law's phi_a = e + Ka e' takes the model's J_s q' (+ target part)
+    acc = {**job, "law": "smc-acc-pinv"}
+    assert _twin_job({**acc, "estimator": "model"})["e_T_all"] != \
+        _twin_job({**acc, "estimator": "backward-euler"})["e_T_all"]

@@ -2,7 +2,9 @@
 
 Nothing here simulates: every function takes recorded arrays (``t``, ``e``, ``phi``, ``tau``,
 ``u_plus``, ``eps`` as stored in ``signals.npz`` by :mod:`smcvs.study.torque` and
-:mod:`smcvs.study.adaptive`) and writes a PNG. Figures are
+:mod:`smcvs.study.adaptive`) and writes a PNG. Long signals are drawn as their min-max
+:func:`~smcvs.plots.envelope.envelope` (the same band and peaks; the chattering torques of a
+full-length run drawn sample by sample took about 1 s a figure). Figures are
 :class:`matplotlib.figure.Figure` objects on an Agg canvas (no pyplot, no GUI).
 """
 
@@ -15,6 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .._io import save_figure
+from .envelope import envelope
 
 __all__ = ["torque_run_figure", "error_comparison_figure", "gain_history_figure"]
 
@@ -73,15 +76,16 @@ def torque_run_figure(arrays: dict, title: str, path, band: float | None = None)
     """
     t, e, phi, tau = (np.asarray(arrays[k]) for k in ("t", "e", "phi", "tau"))
     fig, ax = _figure(3, 2, (11, 9))
-    ax[0, 0].plot(t, e[:, :3] * 1e3)
+    ax[0, 0].plot(*envelope(t, e[:, :3] * 1e3))
     ax[0, 0].set(title=r"translation error $e_T$", ylabel="mm")
     ax[0, 0].legend(_XYZ, fontsize=7)
-    ax[0, 1].plot(t, e[:, 3:] * 1e3)
+    ax[0, 1].plot(*envelope(t, e[:, 3:] * 1e3))
     ax[0, 1].set(title=r"rotation error $e_R$ ($\theta u$)", ylabel="mrad")
-    ax[1, 0].plot(t, phi, linewidth=0.6)
+    ax[1, 0].plot(*envelope(t, phi), linewidth=0.6)
     ax[1, 0].set(title=r"constraint function $\phi$")
     pn = np.abs(phi).max(axis=1) if len(phi) else np.zeros(0)
-    ax[1, 1].semilogy(t, np.maximum(pn, 1e-7), linewidth=0.6, label=r"$\|\phi\|_\infty$")
+    ax[1, 1].semilogy(*envelope(t, np.maximum(pn, 1e-7)), linewidth=0.6,
+                      label=r"$\|\phi\|_\infty$")
     if band is not None:
         for a in (ax[1, 0],):
             a.axhline(band, color="k", linestyle="--", linewidth=0.8)
@@ -90,7 +94,7 @@ def torque_run_figure(arrays: dict, title: str, path, band: float | None = None)
                          label=f"band {band:.3g}")
     ax[1, 1].legend(fontsize=7)
     ax[1, 1].set(title=r"$\|\phi\|_\infty$")
-    ax[2, 0].plot(t, tau, linewidth=0.5)
+    ax[2, 0].plot(*envelope(t, tau), linewidth=0.5)
     ax[2, 0].set(title=r"joint torques $\tau$", ylabel="N m", xlabel="t (s)")
     ax[2, 0].legend([f"q{i + 1}" for i in range(tau.shape[1])], fontsize=7, ncol=3)
     z = _zoom(t)
@@ -123,7 +127,8 @@ def error_comparison_figure(runs: dict, title: str, path) -> Path:
     fig, ax = _figure(2, 1, (9, 7))
     for label, a in runs.items():
         t = np.asarray(a["t"])
-        ax[0, 0].semilogy(t, np.maximum(np.linalg.norm(a["e"], axis=1), 1e-7), linewidth=0.8,
+        ax[0, 0].semilogy(*envelope(t, np.maximum(np.linalg.norm(a["e"], axis=1), 1e-7)),
+                          linewidth=0.8,
                           label=label)
         if "tau" in a and len(t):
             tau = np.abs(np.asarray(a["tau"])).max(axis=1)
@@ -163,19 +168,20 @@ def gain_history_figure(runs: dict, title: str, path) -> Path:
     for label, a in runs.items():
         t, phi, u = np.asarray(a["t"]), np.asarray(a["phi"]), np.asarray(a["u_plus"])
         pn = np.abs(phi).max(axis=1)
-        line, = ax[0, 0].plot(t, u[:len(t)], linewidth=0.9, label=label)
+        line, = ax[0, 0].plot(*envelope(t, u[:len(t)]), linewidth=0.9, label=label)
         if "need" in a:
             need = np.asarray(a["need"])
-            ax[0, 0].plot(t[:len(need)], need, linewidth=0.4, alpha=0.6, color=line.get_color(),
+            ax[0, 0].plot(*envelope(t[:len(need)], need), linewidth=0.4, alpha=0.6,
+                          color=line.get_color(),
                           label=rf"needed $|L_f\phi|$ (post hoc) {label}")
-        ax[1, 0].semilogy(t, np.maximum(pn, 1e-7), linewidth=0.5, color=line.get_color(),
-                          label=rf"$\|\phi\|_\infty$ {label}")
+        ax[1, 0].semilogy(*envelope(t, np.maximum(pn, 1e-7)), linewidth=0.5,
+                          color=line.get_color(), label=rf"$\|\phi\|_\infty$ {label}")
         z = _zoom(t)
         ax[2, 0].step(t[z], pn[z], where="post", linewidth=0.8, color=line.get_color(),
                       label=label)
         if "eps" in a:
             eps = np.asarray(a["eps"])[:len(t)]
-            ax[1, 0].semilogy(t, eps, "--", linewidth=0.8, color=line.get_color(),
+            ax[1, 0].semilogy(*envelope(t, eps), "--", linewidth=0.8, color=line.get_color(),
                               label=rf"$\varepsilon(t) = 4u^+T_s$ {label}")
             ax[2, 0].step(t[z], eps[z], "--", where="post", linewidth=0.8,
                           color=line.get_color())

@@ -17,7 +17,7 @@
   ``sta-vel-pinv``, ``ista-vel-pinv``; each compared with the sign law of its order,
   :func:`sign_law`) x the estimators of :data:`ESTIMATOR_NAMES` (with a velocity law only
   their filtered ``e`` enters ``phi_v = e``; ``backward-euler`` and ``model`` then give the
-  same run)
+  same run, which runs once and is reported under both names)
   (``backward-euler``: the paper's, IIR pole 0.4; ``levant``, ``kalman``, ``model``:
   :mod:`smcvs.control.estimators`; ``observer``: :mod:`smcvs.control.observer`, with the
   defaults of :data:`smcvs.scenarios.experiment.DERIVATIVE_DEFAULTS`), for sigma in
@@ -283,6 +283,20 @@ def run_metrics(t, e_true, command, steady_from: float, e_meas=None) -> dict:
     return out
 
 
+def _stands_for(law: str, estimator: str, estimators) -> str:
+    """The estimator whose twin run is also ``(law, estimator)``'s: a velocity law's ``model``
+    run is its ``backward-euler`` run (``phi_v = e`` reads only the filtered ``e``, the same IIR
+    sample in both; :class:`~smcvs.control.estimators.ModelBasedDerivative`'s ``J_s q'`` enters
+    ``e'`` alone), so it runs once; ``estimator`` itself otherwise."""
+    if estimator == "model" and "-vel-" in law and "backward-euler" in estimators:
+        return "backward-euler"
+    return estimator
+
+
+def _job_id(job) -> tuple:
+    return tuple(job[k] for k in ("scenario", "jacobian", "sigma", "law", "estimator", "seed"))
+
+
 def _paper_job(job) -> dict:
     """One run of a Sec. 9 / Sec. 10 task (reference loop or fast path), with its metrics."""
     from ..scenarios.paper import get_scenario, scenario_from_dict
@@ -545,7 +559,11 @@ def beyond_study(out, quick: bool = False, seeds: int | None = None,
     r_paper = [None] * len(jobs)
     for i, r in zip(order, done):
         r_paper[i] = r
-    rtw = _map(_twin_job, jobs_tw, workers, log, "twin")
+    # a run that stands for another configuration's runs once and is reported under both
+    own = [j for j in jobs_tw if _stands_for(j["law"], j["estimator"], ests) == j["estimator"]]
+    ran = {_job_id(j): r for j, r in zip(own, _map(_twin_job, own, workers, log, "twin"))}
+    rtw = [{**ran[_job_id({**j, "estimator": _stands_for(j["law"], j["estimator"], ests)})],
+            "estimator": j["estimator"]} for j in jobs_tw]
     keys10 = ("e_T", "e_R", "e_T_all", "e_R_all", "tv_per_s", "tv_steady_per_s",
               "reaching_time", "max_error_norm")
     g10: dict = {}
