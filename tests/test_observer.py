@@ -11,6 +11,11 @@
   for a linear ``e(q)`` and to second order in the joints' displacement for a curved one; on a
   moving target it adds the target's drift over the delay; it leaves the filter's state alone.
   On the Python multi-rate loop it also holds with the IBVS task's ``J_s``.
+* A full noise covariance ``R`` (eq. O4): a diagonal ``R`` is the per-component filter of
+  ``r`` (to rounding); on noise correlated as a planar target's pose (a translation and a tilt
+  at +-0.9996), the filter that knows the correlation tracks a moving target's part ``d``
+  better and its ``e`` is less noisy than the per-component filter's; the moving-target and
+  prediction results above hold in the rotated coordinates too.
 * Bad input: typed errors naming the parameter.
 """
 
@@ -203,3 +208,90 @@ def test_the_multirate_loop_predicts_on_the_ibvs_task_too():
         gap[predict] = np.abs(res.e - res.extra["e_true"]).max()
     assert gap[False] > 1e-3
     assert gap[True] < 2e-5
+
+
+def _correlated(n, seed, rho=0.9996):
+    """Noise like the twin's pose: e_x with e_theta_y, e_y with e_theta_x at -/+rho."""
+    sd = np.array([3.2e-3, 3.0e-3, 0.37e-3, 5.9e-3, 6.2e-3, 0.72e-3])
+    c = np.eye(6)
+    c[0, 4] = c[4, 0] = -rho
+    c[1, 3] = c[3, 1] = rho
+    R = np.diag(sd) @ c @ np.diag(sd)
+    v = np.random.default_rng(seed).multivariate_normal(np.zeros(6), R, size=n)
+    return R, sd, v
+
+
+def test_a_diagonal_covariance_is_the_per_component_filter():
+    J, t, q, qd = _robot_motion(300, seed=3)
+    sd = np.array([1e-3, 2e-3, 3e-3, 4e-3, 5e-3, 6e-3])
+    y = (q - q[0]) @ J.T + 0.01 * t[:, None] + np.random.default_rng(4).normal(0, sd, (300, 6))
+    a = JointKalmanObserver(TS, r=sd, q_e=1e-6, q_d=1e-6, moving=True)
+    b = JointKalmanObserver(TS, R=np.diag(sd ** 2), q_e=1e-6, q_d=1e-6, moving=True)
+    for k in range(len(t)):
+        ra = a.update(y[k], t[k], J=J, q=q[k], q_dot=qd[k])
+        rb = b.update(y[k], t[k], J=J, q=q[k], q_dot=qd[k])
+        for u, v in zip(ra, rb):
+            np.testing.assert_allclose(u, v, rtol=1e-9, atol=1e-15)
+    pa = a.predict(t[-1] + 0.03, J, q[-1], qd[-1])
+    pb = b.predict(t[-1] + 0.03, J, q[-1], qd[-1])
+    for u, v in zip(pa, pb):
+        np.testing.assert_allclose(u, v, rtol=1e-9, atol=1e-15)
+
+
+def test_the_correlated_pose_noise_is_filtered_better_with_its_covariance():
+    J, t, q, qd = _robot_motion(600, seed=5)
+    speed = np.array([8.5e-3, -6e-3, 1e-3, 0.0, 0.0, 0.0])   # a target moving across
+    e = (q - q[0]) @ J.T + speed * t[:, None]
+    R, sd, v = _correlated(len(t), seed=6)
+    y = e + v
+    out = {}
+    for name, kw in (("r", {"r": sd}), ("R", {"R": R})):
+        obs = JointKalmanObserver(TS, q_e=1e-6, q_d=1e-6, p_d0=1e-5, moving=True, **kw)
+        est = [obs.update(y[k], t[k], J=J, q=q[k], q_dot=qd[k]) for k in range(len(t))]
+        e_hat = np.array([x[0] for x in est])
+        d_hat = np.array([x[1] for x in est]) - qd @ J.T
+        out[name] = (np.sqrt(np.mean((e_hat - e)[100:] ** 2, axis=0)),
+                     np.abs(d_hat - speed)[10:60].mean(axis=0))
+    # the translations, where the target moves: the start-up lag of d (mean |error|, 1-6 s;
+    # measured 0.65 and 0.40 of the per-component filter's) and e's rms error (0.92, 0.88)
+    assert np.all(out["R"][1][:2] < 0.75 * out["r"][1][:2])
+    assert np.all(out["R"][0][:2] < 0.95 * out["r"][0][:2])
+    # and the tilts' e is no worse (0.98 and 0.99: their noise is the pair's large one)
+    assert np.all(out["R"][0][3:5] < 1.02 * out["r"][0][3:5])
+
+
+def test_a_full_covariance_keeps_the_moving_target_and_prediction_results():
+    J, t, q, qd = _robot_motion(600)
+    a, b = np.linspace(-2e-3, 2e-3, 6), np.linspace(1e-4, -1e-4, 6)
+    e = (q - q[0]) @ J.T + a * t[:, None] + 0.5 * b * t[:, None] ** 2
+    R, _, _ = _correlated(1, seed=0)
+    obs = JointKalmanObserver(TS, R=R, q_e=1e-8, q_d=1e-6, moving=True)
+    for k in range(len(t)):
+        e_hat, ed, _ = obs.update(e[k], t[k], J=J, q=q[k], q_dot=qd[k])
+    np.testing.assert_allclose(ed - J @ qd[-1], a + b * t[-1], atol=1e-6)
+    np.testing.assert_allclose(e_hat, e[-1], atol=1e-8)
+    s = 0.04                                          # eq. O3 with the target's drift
+    p_e, p_ed, _ = obs.predict(t[-1] + s, J, q[-1], qd[-1])
+    d = a + b * t[-1]
+    np.testing.assert_allclose(p_e, e_hat + s * d + 0.5 * s * s * b, atol=1e-8)
+    np.testing.assert_allclose(p_ed, ed + s * b, atol=1e-6)
+
+
+def test_bad_covariances_are_refused_by_name():
+    R, sd, _ = _correlated(1, seed=0)
+    for kw in ({}, {"r": sd, "R": R}):
+        with pytest.raises(ParameterError) as info:
+            JointKalmanObserver(TS, q_e=1e-6, **kw)
+        assert info.value.name == "r"
+    bad = R.copy()
+    bad[0, 4] += 1e-6                                 # not symmetric
+    neg = R.copy()
+    neg[0, 4] = neg[4, 0] = -1.01 * sd[0] * sd[4]     # |rho| > 1: not positive definite
+    for m in (bad, neg, R[:5], np.full((6, 6), np.nan)):
+        with pytest.raises(ParameterError) as info:
+            JointKalmanObserver(TS, R=m, q_e=1e-6)
+        assert info.value.name == "R"
+    obs = make_estimator("observer", TS, R=R, q_e=1e-6)
+    with pytest.raises(ParameterError) as info:
+        obs.update(np.zeros(4), 0.0, J=np.eye(4), q=np.zeros(4), q_dot=np.zeros(4))
+    assert info.value.name == "R"

@@ -525,7 +525,7 @@ def make_estimator(name: str, ts: float, pole: float | None = None, **options):
     name = choice("derivative", name, ESTIMATORS)
     allowed = {"backward-euler": (), "levant": ("L", "order", "gains"),
                "kalman": ("q", "r", "p0"), "model": ("moving", "target_pole"),
-               "observer": ("r", "q_e", "q_d", "moving", "p_d0", "predict")}[name]
+               "observer": ("r", "R", "q_e", "q_d", "moving", "p_d0", "predict")}[name]
     for key in options:
         if key not in allowed:
             raise ParameterError(key, options[key], f"is not an option of the '{name}' "
@@ -544,7 +544,7 @@ def make_estimator(name: str, ts: float, pole: float | None = None, **options):
         return KalmanCA(ts, **options)
     if name == "observer":
         for key in ("r", "q_e"):
-            if key not in options:
+            if key not in options and not (key == "r" and "R" in options):
                 raise ParameterError(key, None, "is required by the 'observer' derivative")
         from .observer import JointKalmanObserver
         return JointKalmanObserver(ts, **options)

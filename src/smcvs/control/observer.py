@@ -29,6 +29,24 @@ the standard Kalman predict / update (the state ``e`` alone for a still target).
     e''_hat = J_s q''_k + J_s' q'_k  with the joints' accelerations, else the backward
     difference of e'_hat                                                                (O2)
 
+Correlated noise (``R``, eq. O4): the components of a planar target's pose error are not
+independent. IPPE trades a lateral translation for a tilt (the square's image moves the same
+either way), so on the Sec. 11 twin ``e_x`` and ``e_theta_y``, ``e_y`` and ``e_theta_x`` are
+correlated at -/+0.9996 and their well-measured combinations have a noise 40 times below each
+component's (:data:`smcvs.scenarios.experiment.OBSERVER_POSE_COVARIANCE`). Given the full
+covariance ``R = W^T diag(lam) W`` (``W`` orthogonal, its rows the eigenvectors), the filter
+runs eq. O1 per component on ``z = W e`` with the variances ``lam``::
+
+    z = W e,  (J_s dq)_z = W J_s dq,  E v_z^2 = lam;   e_hat = W^T z_hat,  d = W^T d_z   (O4)
+
+which is the exact Kalman filter of the correlated measurement, because eq. O1's ``F``,
+``Q`` and initial ``P`` (``R`` for ``e``, ``p_d0`` for ``d`` and ``d'``) are the same for
+every component and an orthogonal ``W`` leaves them so. The target's motion appears mostly in
+the well-measured combinations, so ``d`` is learnt several times faster: on the tracking twin
+(0.25 px, seeds 0-23, ``ista-acc-pinv``) the largest true ``e_T,i`` falls from 7.8 to 4.5 mm
+(median; 10.2 to 6.0 mm worst) and the three Sec. 11 claims hold on 24 of 24 seeds instead of
+21.
+
 The error of the model (the Jacobian's, the joints' small noise, the feature frozen in
 ``L_s`` over a step) enters through ``q_e``; a Jacobian error proportional to the robot's
 velocity is absorbed by ``d`` on a moving target.
@@ -69,15 +87,15 @@ __all__ = ["JointKalmanObserver"]
 
 
 class JointKalmanObserver:
-    """The Kalman observer of eqs. O1-O3: ``e`` predicted from the joints, corrected by the image.
+    """The Kalman observer of eqs. O1-O4: ``e`` predicted from the joints, corrected by the image.
 
     Parameters
     ----------
     ts : float
         Nominal sampling step (s, > 0), the step of the first sample.
-    r : float or array_like, shape (m,)
+    r : float or array_like, shape (m,), optional
         Standard deviation of the measured ``e``'s noise, per component or one for all (units
-        of ``e``: m and rad; > 0).
+        of ``e``: m and rad; > 0); independent components. Give ``r`` or ``R``.
     q_e : float
         Spectral density of the model error ``w_e`` of eq. O1 ((units of e)^2 / s, >= 0).
     q_d : float
@@ -94,6 +112,10 @@ class JointKalmanObserver:
         the compiled twin, the real-arm servo) ask :meth:`predict` for ``e``, ``e'`` at the
         control instant instead of taking the image instant's :meth:`update`; default True
         (False: the estimate of the image's instant, as before eq. O3).
+    R : array_like, shape (m, m), optional
+        The full covariance of the measured ``e``'s noise (symmetric positive definite; units
+        of ``e`` squared), instead of ``r``: correlated components, as a planar target's pose
+        is (eq. O4).
 
     Raises
     ------
@@ -102,12 +124,29 @@ class JointKalmanObserver:
         bool.
     """
 
-    def __init__(self, ts: float, r, q_e: float, q_d: float = 0.0, moving: bool = False,
-                 p_d0: float = 1e-4, predict: bool = True):
+    def __init__(self, ts: float, r=None, q_e: float = None, q_d: float = 0.0,
+                 moving: bool = False, p_d0: float = 1e-4, predict: bool = True, R=None):
         self.ts = positive("ts", ts)
-        r_arr = np.atleast_1d(np.asarray(r, dtype=float))
-        if r_arr.ndim != 1 or not np.all(np.isfinite(r_arr)) or np.any(r_arr <= 0):
-            raise ParameterError("r", r, "must be a finite number > 0 or a vector of them")
+        if (r is None) == (R is None):
+            raise ParameterError("r", r, "give the noise as r (standard deviations) or as R "
+                                 "(a covariance matrix), one of the two")
+        if q_e is None:
+            raise ParameterError("q_e", None, "is required by the joint Kalman observer")
+        self.R = self.W = None
+        if R is not None:  # eq. O4: filter in the eigenbasis of R
+            R = as_matrix("R", R, (None, None))
+            if R.shape[0] != R.shape[1] or not np.allclose(R, R.T, rtol=0.0,
+                                                           atol=1e-12 * np.abs(R).max()):
+                raise ParameterError("R", R.tolist(), "must be a symmetric square matrix")
+            lam, V = np.linalg.eigh(0.5 * (R + R.T))
+            if lam[0] <= 0.0:
+                raise ParameterError("R", R.tolist(), f"must be positive definite (smallest "
+                                     f"eigenvalue {lam[0]:.3g})")
+            self.R, self.W, r_arr = R, np.ascontiguousarray(V.T), np.sqrt(lam)
+        else:
+            r_arr = np.atleast_1d(np.asarray(r, dtype=float))
+            if r_arr.ndim != 1 or not np.all(np.isfinite(r_arr)) or np.any(r_arr <= 0):
+                raise ParameterError("r", r, "must be a finite number > 0 or a vector of them")
         self.r = r_arr
         self.q_e = nonnegative("q_e", q_e)
         self.q_d = nonnegative("q_d", q_d)
@@ -127,9 +166,21 @@ class JointKalmanObserver:
         self._t = self._q = self._ed = self._edd = None
 
     def _r2(self, m: int) -> np.ndarray:
+        if self.W is not None:
+            if self.W.shape[0] != m:
+                raise ParameterError("R", self.R.tolist(), f"must be {m} x {m}")
+            return self.r ** 2
         if self.r.size not in (1, m):
             raise ParameterError("r", self.r.tolist(), f"must have 1 or {m} components")
         return np.broadcast_to(self.r ** 2, (m,))
+
+    def _in(self, v: np.ndarray) -> np.ndarray:
+        """``e``-space to the filter's coordinates (``W v`` with ``R``, eq. O4)."""
+        return v if self.W is None else self.W @ v
+
+    def _out(self, v: np.ndarray) -> np.ndarray:
+        """The filter's coordinates to ``e``-space (``W^T v``)."""
+        return v if self.W is None else self.W.T @ v
 
     def update(self, x, t=None, J=None, q=None, q_dot=None, q_ddot=None, Jdot_qdot=None):
         """``(e_hat, e_dot, e_ddot)`` from the sample ``e`` and the joints at its instant.
@@ -172,7 +223,7 @@ class JointKalmanObserver:
             tau = self.ts
             ns = 3 if self.moving else 1
             self.x = np.zeros((y.shape[0], ns))
-            self.x[:, 0] = y
+            self.x[:, 0] = self._in(y)
             self.P = np.zeros((y.shape[0], ns, ns))
             self.P[:, 0, 0] = r2
             if self.moving:
@@ -181,12 +232,12 @@ class JointKalmanObserver:
             tau = self.ts if t is None else float(t) - self._t
             if not np.isfinite(tau) or tau <= 0:
                 raise ParameterError("t", t, f"must increase (previous sample at {self._t} s)")
-            self._predict(J @ (q - self._q), tau)
-            self._correct(y, r2)
+            self._predict(self._in(J @ (q - self._q)), tau)
+            self._correct(self._in(y), r2)
         self._t = (self._t + tau if self._t is not None else 0.0) if t is None else float(t)
         self._q = q.copy()
-        e_hat = self.x[:, 0].copy()
-        ed = J @ qd + (self.x[:, 1] if self.moving else 0.0)
+        e_hat = self._out(self.x[:, 0]).copy()
+        ed = J @ qd + (self._out(self.x[:, 1]) if self.moving else 0.0)
         if q_ddot is not None and Jdot_qdot is not None:
             edd = J @ as_vector("q_ddot", q_ddot, J.shape[1]) + as_vector(
                 "Jdot_qdot", Jdot_qdot, y.shape[0])
@@ -228,10 +279,10 @@ class JointKalmanObserver:
         s = float(t) - self._t
         if not np.isfinite(s) or s < 0.0:
             raise ParameterError("t", t, f"must be at or after the last sample ({self._t} s)")
-        e_hat = self.x[:, 0] + J @ (q - self._q)
+        e_hat = self._out(self.x[:, 0]) + J @ (q - self._q)
         ed = J @ qd
         if self.moving:
-            d, dd = self.x[:, 1], self.x[:, 2]
+            d, dd = self._out(self.x[:, 1]), self._out(self.x[:, 2])
             e_hat = e_hat + s * d + 0.5 * s * s * dd
             ed = ed + d + s * dd
         return e_hat, ed, self._edd.copy()

@@ -97,8 +97,9 @@ TASKS = ("pbvs-eye-in-hand", "ibvs-eye-in-hand", "pbvs-eye-to-hand")
 #: vision period): Levant's first-order differentiator with ``L`` = 0.05 (bound of ``|e''|``;
 #: the twin's ``|e''|`` stays below 0.01 outside the target's 0.1 s ramps) and a Kalman filter
 #: with white jerk 1e-5 and a measurement noise of 2 mm / 2 mrad; the joint Kalman observer
-#: (:mod:`smcvs.control.observer`) with the PBVS pose noise per component of
-#: :data:`OBSERVER_POSE_NOISE`, model error ``q_e`` = 1e-6 per s and target jerk ``q_d`` = 1e-6.
+#: (:mod:`smcvs.control.observer`) with the eye-in-hand PBVS pose noise's covariance
+#: :data:`OBSERVER_POSE_COVARIANCE` (eye-to-hand: per component, :data:`OBSERVER_POSE_NOISE`),
+#: model error ``q_e`` = 1e-6 per s and target jerk ``q_d`` = 1e-6.
 #: Slower observers were measured against issue 16's TV row (tracking twin, 0.25 px, seeds
 #: 0-2 / 3-7) and not adopted: (1e-8, 1e-8) lifts ista's TV ratio only 1.42 -> 2.56 / 2.63 and
 #: doubles the steady e_T (4.4 -> 7.6 mm); smaller still saturates near x3.5 at 33-70 mm
@@ -115,6 +116,32 @@ DERIVATIVE_DEFAULTS = {"levant": {"order": 1, "L": 0.05}, "kalman": {"q": 1e-5, 
 #: positioning run, 3.1-3.3 / 0.38 mm and 6.1-6.4 / 0.74 mrad); a fixed choice at every noise
 #: level. On the IBVS task one value for the normalized coordinates, 0.25 px / 710 px.
 OBSERVER_POSE_NOISE = (3e-3, 3e-3, 0.4e-3, 6e-3, 6e-3, 0.7e-3)
+#: The same pose noise as a covariance, the observer's default ``R`` on the PBVS tasks (eq. O4
+#: of :mod:`smcvs.control.observer`): the components are not independent. A planar target's
+#: IPPE pose trades a lateral translation for a tilt (the image of the square moves the same
+#: either way), so ``e_x`` and ``e_theta_y``, ``e_y`` and ``e_theta_x`` are correlated at
+#: -/+0.9996 and their well-measured combinations (``e_x`` + 0.51 m ``e_theta_y``: where the
+#: square's centre is) have a noise of 0.08 mm, 40 x below each component's. Measured as
+#: ``OBSERVER_POSE_NOISE`` was, at 0.25 px (``e_raw - e_true`` over the last 30 s of the
+#: positioning twin, noise seeds 100-115, 4,784 frames): the standard deviations
+#: :data:`OBSERVER_POSE_STD`, the correlations :data:`OBSERVER_POSE_CORRELATION` (the others
+#: below 0.06 in magnitude, set to 0). The ratio of the pair (0.51 m) is the target's distance:
+#: for another geometry, measure again (``derivative_options = {R = ...}``, or ``r`` for
+#: independent components).
+OBSERVER_POSE_STD = (3.17e-3, 3.04e-3, 0.374e-3, 5.92e-3, 6.17e-3, 0.717e-3)
+OBSERVER_POSE_CORRELATION = {(0, 4): -0.9996, (1, 3): 0.9996}
+
+
+def _pose_covariance() -> tuple:
+    c = np.eye(6)
+    for (i, j), rho in OBSERVER_POSE_CORRELATION.items():
+        c[i, j] = c[j, i] = rho
+    d = np.diag(OBSERVER_POSE_STD)
+    return tuple(map(tuple, d @ c @ d))
+
+
+#: :data:`OBSERVER_POSE_STD` and :data:`OBSERVER_POSE_CORRELATION` as a 6 x 6 covariance.
+OBSERVER_POSE_COVARIANCE = _pose_covariance()
 OBSERVER_POINT_NOISE = 0.25 / 710.0
 _ZERO6 = (0.0,) * 6
 
@@ -367,10 +394,18 @@ class ExperimentScenario:
         out = dict(DERIVATIVE_DEFAULTS.get(self.derivative, {}))
         if self.derivative in ("model", "observer"):
             out["moving"] = self.target == "circle"
-        if self.derivative == "observer":
-            out["r"] = OBSERVER_POINT_NOISE if self.task.startswith("ibvs") \
-                else OBSERVER_POSE_NOISE
-        out.update(self.derivative_options or {})
+        if self.derivative == "observer" and self.task.startswith("ibvs"):
+            out["r"] = OBSERVER_POINT_NOISE
+        elif self.derivative == "observer" and self.task == "pbvs-eye-in-hand":
+            out["R"] = OBSERVER_POSE_COVARIANCE  # measured on this camera's geometry
+        elif self.derivative == "observer":
+            out["r"] = OBSERVER_POSE_NOISE
+        user = self.derivative_options or {}
+        if self.derivative == "observer" and "r" in user:
+            out.pop("R", None)  # the user's r replaces the default noise, R included
+        elif self.derivative == "observer" and "R" in user:
+            out.pop("r", None)
+        out.update(user)
         return out
 
     def to_dict(self) -> dict:

@@ -258,14 +258,31 @@ def model_update(x, tau, J, qd, pole, tpole, moving, st, n):
 
 
 @njit(cache=True)
+def _rot(lam, v, back):
+    """The observer's coordinates (eq. O4): ``W v`` (``back``: ``W^T v``) with ``W`` the rows
+    ``lam[6:42]`` (a full covariance ``R``), ``v`` itself without (``lam`` of length 6)."""
+    if lam.shape[0] == 6:
+        return v
+    m = v.shape[0]
+    out = np.zeros(m)
+    for i in range(m):
+        for j in range(m):
+            out[i] += (lam[6 + j * m + i] if back else lam[6 + i * m + j]) * v[j]
+    return out
+
+
+@njit(cache=True)
 def observer_update(y, tau, J, q, qd, r2, q_e, q_d, p_d0, moving, x, P, qp, edp, first):
     """``JointKalmanObserver.update(y, t, J=J, q=q, q_dot=qd)`` (eqs. O1-O2): the state ``x``
     (m, 3: ``e`` and, with ``moving``, the target's part ``d``, ``d'``) predicted by the
     joints' displacement ``J (q - q_prev)``, corrected by ``y``; ``e' = J q' + d``, ``e''`` the
     backward difference of ``e'``. ``P`` (m, 3, 3), ``qp`` (previous ``q``), ``edp``
-    (previous ``e'``) are the state; ``r2`` the measurement variances."""
+    (previous ``e'``) are the state; ``r2`` the measurement variances (the first 6), then,
+    with a full covariance ``R``, its eigenvectors ``W`` (eq. O4): ``x`` and ``P`` are then in
+    the coordinates ``W e``."""
     m = y.shape[0]
     ns = 3 if moving else 1
+    y = _rot(r2, y, False)
     if first:
         x[:, :] = 0.0
         P[:, :, :] = 0.0
@@ -275,7 +292,7 @@ def observer_update(y, tau, J, q, qd, r2, q_e, q_d, p_d0, moving, x, P, qp, edp,
             if moving:
                 P[i, 1, 1] = P[i, 2, 2] = p_d0
     else:
-        de = mv(J, q - qp)
+        de = _rot(r2, mv(J, q - qp), False)
         if moving:
             F = np.array([[1.0, tau, tau ** 2 / 2], [0.0, 1.0, tau], [0.0, 0.0, 1.0]])
             Qm = np.array([[tau ** 5 / 20, tau ** 4 / 8, tau ** 3 / 6],
@@ -305,28 +322,30 @@ def observer_update(y, tau, J, q, qd, r2, q_e, q_d, p_d0, moving, x, P, qp, edp,
                 for b in range(ns):
                     P[i, a, b] = P[i, a, b] - K[a] * P0[b]
     qp[:] = q
-    e_hat = x[:, 0].copy()
+    e_hat = _rot(r2, x[:, 0].copy(), True)
     ed = mv(J, qd)
     if moving:
-        ed = ed + x[:, 1]
+        ed = ed + _rot(r2, x[:, 1].copy(), True)
     edd = np.zeros(m) if first else (ed - edp) / tau
     edp[:] = ed
     return e_hat, ed, edd
 
 
 @njit(cache=True)
-def observer_predict(x, qp, J, q, qd, s, moving):
+def observer_predict(x, qp, J, q, qd, s, moving, lam):
     """``JointKalmanObserver.predict(t, J, q, qd)`` (eq. O3): the observer's ``e``, ``e'`` of
-    the last sample (state ``x``, its joints ``qp``) carried ``s = t - t_k`` seconds on to the
-    control instant by the joints measured there: ``e + J (q - qp) (+ s d + s^2/2 d')``,
-    ``J q' (+ d + s d')``."""
+    the last sample (state ``x``, its joints ``qp``; ``lam`` as in :func:`observer_update`)
+    carried ``s = t - t_k`` seconds on to the control instant by the joints measured there:
+    ``e + J (q - qp) (+ s d + s^2/2 d')``, ``J q' (+ d + s d')``."""
     m = x.shape[0]
-    e = x[:, 0] + mv(J, q - qp)
+    e = _rot(lam, x[:, 0].copy(), True) + mv(J, q - qp)
     ed = mv(J, qd)
     if moving:
+        d = _rot(lam, x[:, 1].copy(), True)
+        dd = _rot(lam, x[:, 2].copy(), True)
         for i in range(m):
-            e[i] += s * x[i, 1] + 0.5 * s * s * x[i, 2]
-            ed[i] += x[i, 1] + s * x[i, 2]
+            e[i] += s * d[i] + 0.5 * s * s * dd[i]
+            ed[i] += d[i] + s * dd[i]
     return e, ed
 
 
@@ -565,7 +584,8 @@ def run_twin(ip, fp, dh, mats, six, cp, points, obj, lam, q0, qd0, qdstop, noise
                 return ST_SINGULAR, i, rows, vrows, frames
             Jinv = pinv_from_jacobi(W, S, Vj)
             if ip[I_PREDICT]:  # eq. O3: the observer's e, e' at this instant, q' measured now
-                ec, edc = observer_predict(ox, oq, J, q, qd, t - l_t, ip[I_MOVING] == 1)
+                ec, edc = observer_predict(ox, oq, J, q, qd, t - l_t, ip[I_MOVING] == 1,
+                                           lam)
                 qdc = qd.copy()
             else:
                 ec, edc, qdc = ef, ed, qdf

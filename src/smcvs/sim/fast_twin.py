@@ -155,6 +155,8 @@ def _estimator(derivative, derivative_options, timing, filter_pole, ip, fp):
         if est.r.size not in (1, 6):
             raise Unsupported(f"an observer r of {est.r.size} components")
         lam = np.ascontiguousarray(np.broadcast_to(est.r ** 2, (6,)), dtype=float)
+        if est.W is not None:  # eq. O4: the variances, then the eigenvectors' rows
+            lam = np.ascontiguousarray(np.concatenate([lam, est.W.ravel()]), dtype=float)
     elif type(est) is ModelBasedDerivative:
         ip[K.I_EST], ip[K.I_MOVING] = K.MODEL, int(est.moving)
         fp[K.F_TPOLE] = est.target.pole
