@@ -192,8 +192,9 @@ lower gains).
   twin (``|v'|`` up to 0.03 in 1 s means), outside Levant's condition: the smaller TV is
   bought with the law's authority. Not adopted. The velocity-level H3 has no such limit:
   ``phi_v = e`` takes no derivative and no ``Ka``, and ``ista-vel-pinv`` + observer cuts
-  ``smc-vel-pinv``'s TV on the tracking twin x16.8 [16.2, 17.8] at 0.30 of its error (8
-  seeds, 0.25 px, the row ``beyond-tv-twin-tracking-ista-vel-pinv-observer``).
+  ``smc-vel-pinv``'s TV on the tracking twin x20.7 [20.2, 21.5] at 0.27 of its error (8
+  seeds, 0.25 px, the row ``beyond-tv-twin-tracking-ista-vel-pinv-observer``; x16.8 at 0.30
+  with the observer's noise per component, before eq. O4).
 
 The sampled H1 gains nothing from a slower observer (``sta-acc-pinv`` x0.86 -> x1.08 on the
 tracking twin: its ``sqrt`` has an infinite slope at 0). The quasi-continuous law is
