@@ -33,7 +33,7 @@ Correlated noise (``R``, eq. O4): the components of a planar target's pose error
 independent. IPPE trades a lateral translation for a tilt (the square's image moves the same
 either way), so on the Sec. 11 twin ``e_x`` and ``e_theta_y``, ``e_y`` and ``e_theta_x`` are
 correlated at -/+0.9996 and their well-measured combinations have a noise 40 times below each
-component's (:data:`smcvs.scenarios.experiment.OBSERVER_POSE_COVARIANCE`). Given the full
+component's (:data:`smcvs.scenarios.observer_noise.OBSERVER_POSE_COVARIANCE`). Given the full
 covariance ``R = W^T diag(lam) W`` (``W`` orthogonal, its rows the eigenvectors), the filter
 runs eq. O1 per component on ``z = W e`` with the variances ``lam``::
 

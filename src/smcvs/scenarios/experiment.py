@@ -80,6 +80,8 @@ from ..control.estimators import ESTIMATORS, make_estimator
 from ..control.laws import CONTROLLERS, make_controller
 from ..errors import ParameterError
 from ..robot import KukaKR6R900
+from .observer_noise import (OBSERVER_POINT_NOISE, OBSERVER_POSE_CORRELATION,  # noqa: F401
+                             OBSERVER_POSE_COVARIANCE, OBSERVER_POSE_NOISE, OBSERVER_POSE_STD)
 from .paper import _check_joint_limits
 from ..sim.camera_tasks import EyeInHandIBVS, EyeInHandPBVS, EyeToHandPBVS, ScreenCircleTarget
 from ..sim.model_errors import ModelErrors
@@ -98,7 +100,8 @@ TASKS = ("pbvs-eye-in-hand", "ibvs-eye-in-hand", "pbvs-eye-to-hand")
 #: the twin's ``|e''|`` stays below 0.01 outside the target's 0.1 s ramps) and a Kalman filter
 #: with white jerk 1e-5 and a measurement noise of 2 mm / 2 mrad; the joint Kalman observer
 #: (:mod:`smcvs.control.observer`) with the eye-in-hand PBVS pose noise's covariance
-#: :data:`OBSERVER_POSE_COVARIANCE` (eye-to-hand: per component, :data:`OBSERVER_POSE_NOISE`),
+#: ``OBSERVER_POSE_COVARIANCE`` (eye-to-hand: per component, ``OBSERVER_POSE_NOISE``; both in
+#: :mod:`smcvs.scenarios.observer_noise`),
 #: model error ``q_e`` = 1e-6 per s and target jerk ``q_d`` = 1e-6.
 #: Slower observers were measured against issue 16's TV row (tracking twin, 0.25 px, seeds
 #: 0-2 / 3-7) and not adopted: (1e-8, 1e-8) lifts ista's TV ratio only 1.42 -> 2.56 / 2.63 and
@@ -109,40 +112,8 @@ TASKS = ("pbvs-eye-in-hand", "ibvs-eye-in-hand", "pbvs-eye-to-hand")
 #: it off.
 DERIVATIVE_DEFAULTS = {"levant": {"order": 1, "L": 0.05}, "kalman": {"q": 1e-5, "r": 2e-3},
                        "observer": {"q_e": 1e-6, "q_d": 1e-6, "p_d0": 1e-5}}
-#: The observer's ``r`` on the PBVS tasks: the standard deviation of each component of the
-#: measured ``e`` (m, rad) on still frames of the twin at 0.25 px of centroid noise (the
-#: square of 0.17 m at 0.5 m, Fu = 710 px): 3 mm across and 0.4 mm along the optical axis,
-#: 6 mrad of tilt and 0.7 mrad about the axis (measured: ``e_raw - e_true`` of a still
-#: positioning run, 3.1-3.3 / 0.38 mm and 6.1-6.4 / 0.74 mrad); a fixed choice at every noise
-#: level. On the IBVS task one value for the normalized coordinates, 0.25 px / 710 px.
-OBSERVER_POSE_NOISE = (3e-3, 3e-3, 0.4e-3, 6e-3, 6e-3, 0.7e-3)
-#: The same pose noise as a covariance, the observer's default ``R`` on the PBVS tasks (eq. O4
-#: of :mod:`smcvs.control.observer`): the components are not independent. A planar target's
-#: IPPE pose trades a lateral translation for a tilt (the image of the square moves the same
-#: either way), so ``e_x`` and ``e_theta_y``, ``e_y`` and ``e_theta_x`` are correlated at
-#: -/+0.9996 and their well-measured combinations (``e_x`` + 0.51 m ``e_theta_y``: where the
-#: square's centre is) have a noise of 0.08 mm, 40 x below each component's. Measured as
-#: ``OBSERVER_POSE_NOISE`` was, at 0.25 px (``e_raw - e_true`` over the last 30 s of the
-#: positioning twin, noise seeds 100-115, 4,784 frames): the standard deviations
-#: :data:`OBSERVER_POSE_STD`, the correlations :data:`OBSERVER_POSE_CORRELATION` (the others
-#: below 0.06 in magnitude, set to 0). The ratio of the pair (0.51 m) is the target's distance:
-#: for another geometry, measure again (``derivative_options = {R = ...}``, or ``r`` for
-#: independent components).
-OBSERVER_POSE_STD = (3.17e-3, 3.04e-3, 0.374e-3, 5.92e-3, 6.17e-3, 0.717e-3)
-OBSERVER_POSE_CORRELATION = {(0, 4): -0.9996, (1, 3): 0.9996}
-
-
-def _pose_covariance() -> tuple:
-    c = np.eye(6)
-    for (i, j), rho in OBSERVER_POSE_CORRELATION.items():
-        c[i, j] = c[j, i] = rho
-    d = np.diag(OBSERVER_POSE_STD)
-    return tuple(map(tuple, d @ c @ d))
-
-
-#: :data:`OBSERVER_POSE_STD` and :data:`OBSERVER_POSE_CORRELATION` as a 6 x 6 covariance.
-OBSERVER_POSE_COVARIANCE = _pose_covariance()
-OBSERVER_POINT_NOISE = 0.25 / 710.0
+# The observer's measured noise on the PBVS and IBVS tasks (OBSERVER_POSE_NOISE,
+# OBSERVER_POSE_COVARIANCE, OBSERVER_POINT_NOISE): smcvs.scenarios.observer_noise, imported.
 _ZERO6 = (0.0,) * 6
 
 
