@@ -91,3 +91,29 @@ def test_run_dispatches_torque_laws_and_adaptive_gains(tmp_path):
     r = smcvs("run", "tracking", "--controller", "smc-acc-pinv", "--adaptive", "magic",
               "--out", str(tmp_path / "x"))
     assert r.returncode == 2 and "adaptive" in r.stderr
+
+
+def test_console_runs_main_then_freezes_the_heap(monkeypatch):
+    """The console entry returns main's status and freezes the objects alive only after main
+    has returned (its files written), so that the interpreter's last collection skips them."""
+    import gc
+
+    import smcvs.cli as cli
+    calls = []
+    monkeypatch.setattr(cli, "main", lambda: calls.append("main") or 7)
+    monkeypatch.setattr(gc, "freeze", lambda: calls.append("freeze"))
+    assert cli.console() == 7
+    assert calls == ["main", "freeze"]
+
+
+def test_python_m_smcvs_exits_with_the_commands_status(tmp_path):
+    """``python -m smcvs`` (console) keeps main's exit codes: 0 a finished run, 2 bad input."""
+    ok = subprocess.run([sys.executable, "-m", "smcvs", "run", "positioning", "--controller",
+                         "smc-acc-pinv", "--duration", "0.05", "--out", str(tmp_path / "r")],
+                        capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0, ok.stderr
+    assert (tmp_path / "r" / "summary.json").is_file() and (tmp_path / "r" / "run.png").is_file()
+    bad = subprocess.run([sys.executable, "-m", "smcvs", "run", "positioning", "--controller",
+                          "smc-acc-pinv", "--ts", "-1", "--out", str(tmp_path / "b")],
+                         capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "ts" in bad.stderr

@@ -11,13 +11,14 @@ subcommand's ``func``): :mod:`~smcvs.cli.run`, :mod:`~smcvs.cli.reproduce`,
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import sys
 
 from ..control import registry
 from ..errors import ParameterError, SmcvsError
 
-__all__ = ["main", "build_parser", "SUBCOMMANDS"]
+__all__ = ["main", "console", "build_parser", "SUBCOMMANDS"]
 
 #: The subcommand modules, in the order ``smcvs --help`` lists them.
 SUBCOMMANDS = ("run", "reproduce", "report", "sweep", "lecture", "servo", "calibrate", "animate")
@@ -84,5 +85,27 @@ def main(argv=None) -> int:
         return 130
 
 
+def console() -> int:
+    """The ``smcvs`` program (console script, ``python -m smcvs``): :func:`main`, then a quick
+    exit.
+
+    The interpreter's shutdown runs a last cyclic garbage collection over every object alive,
+    and Numba's type registries and compiled kernels, Matplotlib and SciPy leave a few hundred
+    thousand: about 0.3-0.4 s of a 2 s ``smcvs run`` on the 2-core reference machine. The
+    command has finished (its files are written and closed, its figure process joined), so
+    the objects alive are frozen (:func:`gc.freeze`): the collection skips them and the process
+    ends, flushing its streams and running its ``atexit`` handlers as before. :func:`main`
+    itself does not freeze, so that calling it in-process (tests, scripts) keeps collecting.
+
+    Returns
+    -------
+    int
+        :func:`main`'s exit status.
+    """
+    status = main()
+    gc.freeze()
+    return status
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(console())

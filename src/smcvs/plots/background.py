@@ -46,7 +46,10 @@ def _warm_up():
     fig = Figure(figsize=(1, 1), dpi=20)
     ax = fig.add_subplot()
     ax.plot([0, 1], [0, 1])
-    ax.set_title("warm-up")
+    # a mathtext label and a legend: their parser and layout are built here, while the parent
+    # still simulates, instead of in the first figure (about 50 ms of a run's figure)
+    ax.set_title(r"warm-up $\dot q\ \phi$")
+    ax.legend(["q1"], fontsize=7)
     fig.savefig(io.BytesIO(), format="png")
 
 
