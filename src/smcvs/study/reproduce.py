@@ -12,6 +12,7 @@ tuned toward the paper.
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import os
@@ -426,11 +427,26 @@ def _lane(conn, name, out, quick, workers, log):  # a forked part: its result or
         conn.close()
 
 
+def _settle_heap() -> None:
+    """Prepare the process the parts run in (or fork from): Numba's CPU target context is
+    initialised once, here (about 0.4 s a process, which every forked part then inherits
+    instead of repeating), and the objects alive are frozen out of the cyclic garbage collector
+    (:func:`gc.freeze`, after one collection). They are Numba's type registries, SciPy's and
+    the study's modules: a few hundred thousand long-lived objects that every full collection
+    would otherwise scan again (2.4 s in 12 collections of a one-lane ``--quick`` run, 9 % of
+    it). Objects made later are collected as usual."""
+    from numba.core.registry import cpu_target
+    cpu_target.target_context.refresh()
+    gc.collect()
+    gc.freeze()
+
+
 def _run_parts(out, quick, workers, log, parts, lanes) -> dict:
     """``{part: (rows, wall time, summaries)}``: the parts one after the other, or ``lanes``
     at a time in forked processes (see :func:`reproduce`)."""
     import multiprocessing
     todo = [p for p in PART_ORDER if p in parts]
+    _settle_heap()
     if lanes is None:  # fork only on Linux (macOS: a forked child must not use Accelerate)
         lanes = 1 if (os.environ.get("SMCVS_LANES") == "1"
                       or not sys.platform.startswith("linux")) else 2
