@@ -112,3 +112,29 @@ def test_another_cpus_blas_kernels_give_the_same_verdicts(tmp_path):
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     assert "0 verdicts changed" in run.stdout
+
+
+@pytest.mark.parametrize("lanes", [1, 2])
+def test_parts_run_on_a_frozen_heap_and_the_caller_gets_it_back(tmp_path, monkeypatch, lanes):
+    """The parts (in-process or forked) see the heap frozen out of the cyclic GC and Numba's
+    target context initialised; the caller's process is unfrozen afterwards, also on error."""
+    import gc
+
+    from smcvs.study import reproduce as R
+    monkeypatch.setattr(R, "PART_ORDER", ("a", "b"))
+
+    def fake(name, out, quick, workers, log):
+        from numba.core.registry import cpu_target
+        assert gc.get_freeze_count() > 0
+        assert cpu_target.target_context._registries, "target context not initialised"
+        if name == "b" and quick:
+            raise ValueError("part b failed")
+        return [name], 0.0, {}
+
+    monkeypatch.setattr(R, "_timed_part", fake)
+    done = R._run_parts(tmp_path, False, 1, lambda m: None, ("a", "b"), lanes)
+    assert sorted(done) == ["a", "b"] and done["a"][0] == ["a"]
+    assert gc.get_freeze_count() == 0
+    with pytest.raises(ValueError, match="part b failed"):
+        R._run_parts(tmp_path, True, 1, lambda m: None, ("a", "b"), lanes)
+    assert gc.get_freeze_count() == 0

@@ -434,7 +434,8 @@ def _settle_heap() -> None:
     (:func:`gc.freeze`, after one collection). They are Numba's type registries, SciPy's and
     the study's modules: a few hundred thousand long-lived objects that every full collection
     would otherwise scan again (2.4 s in 12 collections of a one-lane ``--quick`` run, 9 % of
-    it). Objects made later are collected as usual."""
+    it). Objects made later are collected as usual; :func:`_run_parts` unfreezes when the
+    parts are done, so that a caller's process (a test, a notebook) collects as before."""
     from numba.core.registry import cpu_target
     cpu_target.target_context.refresh()
     gc.collect()
@@ -446,7 +447,6 @@ def _run_parts(out, quick, workers, log, parts, lanes) -> dict:
     at a time in forked processes (see :func:`reproduce`)."""
     import multiprocessing
     todo = [p for p in PART_ORDER if p in parts]
-    _settle_heap()
     if lanes is None:  # fork only on Linux (macOS: a forked child must not use Accelerate)
         lanes = 1 if (os.environ.get("SMCVS_LANES") == "1"
                       or not sys.platform.startswith("linux")) else 2
@@ -457,6 +457,16 @@ def _run_parts(out, quick, workers, log, parts, lanes) -> dict:
     if isinstance(lanes, bool) or not isinstance(lanes, int) or lanes < 1:
         from ..errors import ParameterError
         raise ParameterError("lanes", lanes, "must be an integer >= 1")
+    _settle_heap()
+    try:
+        return _run_lanes(out, quick, workers, log, todo, lanes, ctx)
+    finally:
+        gc.unfreeze()
+
+
+def _run_lanes(out, quick, workers, log, todo, lanes, ctx) -> dict:
+    """The parts of ``todo``: one after the other, or ``lanes`` at a time in processes forked
+    from ``ctx`` (see :func:`_run_parts`)."""
     if lanes == 1 or ctx is None or len(todo) < 2:
         return {p: _timed_part(p, out, quick, workers, log) for p in todo}
     from multiprocessing.connection import wait
