@@ -36,11 +36,39 @@ def path_deviation(points) -> float:
     if L2 == 0.0:
         return float(np.linalg.norm(P - a, axis=1).max())
     s = np.clip((P - a) @ ab / L2, 0.0, 1.0)
-    return float(np.linalg.norm(P - (a + s[:, None] * ab), axis=1).max())
+    return math.sqrt(float(_sum_of_squares(P - (a + s[:, None] * ab)).max()))
 
 
 def _max(x) -> float:
     return float(np.max(x)) if len(x) else math.nan
+
+
+def _sum_of_squares(x, start: int = 0, stop: int | None = None) -> np.ndarray:
+    """``sum_j x[:, j]^2`` over the columns ``start:stop`` of an ``(N, m)`` array: the floats
+    of ``np.add.reduce(x * x, axis=1)``, and so of the squared ``np.linalg.norm(x, axis=1)``.
+
+    NumPy adds a row of fewer than 8 entries in order (its pairwise sum starts at 8), so for
+    such rows the columns are added in order here, about 4x faster on long runs because it never
+    reduces along the short axis; wider rows (IBVS: 8 point coordinates) are left to NumPy."""
+    stop = x.shape[1] if stop is None else stop
+    if stop - start >= 8:
+        y = x[:, start:stop]
+        return np.add.reduce(y * y, axis=1)
+    s = x[:, start] * x[:, start]
+    for j in range(start + 1, stop):
+        s += x[:, j] * x[:, j]
+    return s
+
+
+def _max_norm(sq) -> float:
+    """``max_k sqrt(sq_k)``, as ``sqrt(max_k sq_k)`` (the same float: the square root is
+    correctly rounded and monotone); NaN for no samples or when one is NaN."""
+    return math.sqrt(float(np.max(sq))) if len(sq) else math.nan
+
+
+def _abs_max(x) -> float:
+    """``max |x|`` over every entry (the max of the rows' max); NaN for no samples."""
+    return float(np.abs(x).max()) if len(x) else math.nan
 
 
 def summarize(result, setup, robot) -> dict:
@@ -78,7 +106,10 @@ def summarize(result, setup, robot) -> dict:
     """
     sc = setup.scenario
     e = result.e
-    en = np.linalg.norm(e, axis=1)
+    # ||e|| and its halves from the squared sums (the floats of np.linalg.norm(..., axis=1))
+    st = _sum_of_squares(e, 0, 3) if len(e) else np.zeros(0)
+    sr = _sum_of_squares(e, 3) if len(e) else np.zeros(0)
+    s6 = _sum_of_squares(e) if len(e) else np.zeros(0)
     quarter = max(1, len(result.t) // 4)
     # one vectorised check of every sample (a loop over 15,000 rows took 0.7 s of `smcvs run`)
     q_ok = robot.within_limits(result.q) if len(result.q) else True
@@ -93,19 +124,19 @@ def summarize(result, setup, robot) -> dict:
         "message": result.message,
         "steps": int(len(result.t)),
         "simulated_time": float(len(result.t) * sc.ts),
-        "max_error_norm": _max(en),
-        "max_translation_error": _max(np.linalg.norm(e[:, :3], axis=1)),
-        "max_rotation_error": _max(np.linalg.norm(e[:, 3:], axis=1)),
-        "max_abs_translation_component": _max(np.abs(e[:, :3]).max(axis=1)) if len(e) else math.nan,
-        "initial_error_norm": float(en[0]) if len(en) else math.nan,
-        "final_error_norm": float(en[-1]) if len(en) else math.nan,
-        "phi_band": _max(np.abs(result.phi[-quarter:]).max(axis=1)) if len(e) else math.nan,
+        "max_error_norm": _max_norm(s6),
+        "max_translation_error": _max_norm(st),
+        "max_rotation_error": _max_norm(sr),
+        "max_abs_translation_component": _abs_max(e[:, :3]),
+        "initial_error_norm": math.sqrt(s6[0]) if len(s6) else math.nan,
+        "final_error_norm": math.sqrt(s6[-1]) if len(s6) else math.nan,
+        "phi_band": _abs_max(result.phi[-quarter:]) if len(e) else math.nan,
         "chattering_band_eq41": sc.ts * setup.parameters["u_plus"]
         if setup.controller_name.startswith("smc") else None,
         "path_deviation": path_deviation(result.camera[:, :3]),
         "joint_limits_respected": q_ok,
         "joint_speed_limits_respected": qd_ok,
-        "max_joint_speed": _max(np.abs(result.qd).max(axis=1)) if len(e) else math.nan,
+        "max_joint_speed": _abs_max(result.qd) if len(e) else math.nan,
         "wall_time": result.wall_time,
         "engine": result.extra.get("engine", "reference"),
         "parameters": setup.parameters,
