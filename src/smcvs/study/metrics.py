@@ -39,10 +39,6 @@ def path_deviation(points) -> float:
     return math.sqrt(float(_sum_of_squares(P - (a + s[:, None] * ab)).max()))
 
 
-def _max(x) -> float:
-    return float(np.max(x)) if len(x) else math.nan
-
-
 def _sum_of_squares(x, start: int = 0, stop: int | None = None) -> np.ndarray:
     """``sum_j x[:, j]^2`` over the columns ``start:stop`` of an ``(N, m)`` array: the floats
     of ``np.add.reduce(x * x, axis=1)``, and so of the squared ``np.linalg.norm(x, axis=1)``.

@@ -433,9 +433,11 @@ def _settle_heap() -> None:
     instead of repeating), and the objects alive are frozen out of the cyclic garbage collector
     (:func:`gc.freeze`, after one collection). They are Numba's type registries, SciPy's and
     the study's modules: a few hundred thousand long-lived objects that every full collection
-    would otherwise scan again (2.4 s in 12 collections of a one-lane ``--quick`` run, 9 % of
-    it). Objects made later are collected as usual; :func:`_run_parts` unfreezes when the
-    parts are done, so that a caller's process (a test, a notebook) collects as before."""
+    would otherwise scan again and, in a forked part, copy page by page on write. In a
+    one-lane ``--quick`` run the collections took 2.9 s, 2.3 s with the frozen heap; with two
+    lanes the reproduction's CPU time fell by 5-15 % (docs/testing.md). Objects made later are
+    collected as usual; :func:`_run_parts` unfreezes when the parts are done, so that a
+    caller's process (a test, a notebook) collects as before."""
     from numba.core.registry import cpu_target
     cpu_target.target_context.refresh()
     gc.collect()
