@@ -14,6 +14,7 @@ import sys
 import threading
 import time
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -285,6 +286,10 @@ def test_cli_servo_and_emulator_end_to_end_with_ctrl_c(tmp_path):
       "--cycle-ms", "0"], "cycle-ms"),
     (["servo", "--rsi-config", str(default_config_path()), "--controller", "test-joint-sweep",
       "--bind", "not-an-ip"], "bind"),
+    (["servo", "--rsi-config", str(default_config_path()), "--scenario", "experiment-positioning",
+      "--controller", "smc-acc-pinv", "--config", "/nonexistent.toml"], "--config"),
+    (["servo", "--rsi-config", str(default_config_path()), "--controller", "test-joint-sweep",
+      "--config", str(Path(__file__).parent.parent / "pyproject.toml")], "config"),
     (["rsi-emulator", "--rsi-config", str(default_config_path()), "--q0-deg", "0", "0", "0", "0", "500", "0"], "q0"),
     (["rsi-emulator", "--rsi-config", str(default_config_path()), "--timeout", "0"], "timeout"),
 ])

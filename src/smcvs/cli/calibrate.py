@@ -17,6 +17,15 @@ and ``--board``), runs every OpenCV method (or ``--method NAME``), prints each o
 and residuals, and writes the chosen method's (``--method``, default ``tsai``) with the
 comparison.
 
+``smcvs calibrate pose-noise INPUT [--scenario NAME] [--config FILE] [--out noise.toml]``
+measures the pose noise of a still camera and target for the joint Kalman observer
+(:mod:`smcvs.vision.pose_noise`): INPUT is a pose CSV (``index,t,status,x,y,z,a,b,g``) or the
+frames themselves (a video or a folder of images, with ``--intrinsics`` and ``--target``; the
+per-frame poses go to ``--poses-out``). It prints the mean, standard deviations and strong
+correlations of the PBVS error ``e`` of the scenario's task and the drift check, and writes
+``derivative = "observer"`` with ``R`` as a ``--config`` file for ``smcvs run`` and
+``smcvs servo`` (followed by ``--config``'s own overrides when given).
+
 :mod:`smcvs.cli` calls :func:`register`; ``python -m smcvs.cli.calibrate calibrate ...`` runs
 the subcommand alone. Exit status: 0 done, 2 bad input, 1 a calibration that failed.
 """
@@ -93,6 +102,22 @@ def register(subparsers) -> argparse.ArgumentParser:
                      help="give up after this long (s of robot time)")
     cap.add_argument("--wait", type=float, default=None,
                      help="give up waiting for the robot after (s)")
+    pn = kinds.add_parser("pose-noise", help="the observer's R from poses of a still camera "
+                          "and target", description="Measure the noise of the PBVS error e "
+                          "(eq. 58) over frames of a still camera and target: the joint Kalman "
+                          "observer's R (derivative = 'observer').")
+    pn.add_argument("input", help="a pose CSV (index,t,status,x,y,z,a,b,g) or the frames: "
+                                  "a video file or a folder of images")
+    pn.add_argument("--scenario", default="experiment-positioning",
+                    help="the eye-in-hand PBVS task whose desired pose C*_M_O defines e: "
+                         "experiment-positioning (default) or experiment-tracking")
+    pn.add_argument("--config", help="TOML scenario overrides (as smcvs run --config); copied "
+                                     "after R into --out")
+    pn.add_argument("--intrinsics", help="camera file, for frames (default the scenario's)")
+    pn.add_argument("--target", help="target file, for frames (default the scenario's)")
+    pn.add_argument("--rate", type=float, default=30.0, help="frame rate of a folder (Hz)")
+    pn.add_argument("--poses-out", help="write the per-frame poses of frames as CSV")
+    pn.add_argument("--out", help="write the --config TOML (derivative = 'observer', R)")
     p.set_defaults(func=run)
     return p
 
@@ -219,14 +244,96 @@ def _board_pose_reader(args):
     return pose
 
 
+def _pose_noise(args) -> int:
+    import tomllib
+
+    import numpy as np
+
+    from .._io import write_text
+    from ..scenarios.experiment import EXPERIMENTS, build_task, experiment_from_dict
+    from ..scenarios.experiment import get_experiment
+    from ..spatial import matrix_to_pose, pose_to_matrix
+    from ..vision.offline import poses_from_frames, read_pose_csv, write_pose_csv
+    from ..vision.pose_noise import DRIFT_RATIO, E_NAMES, measure_pose_noise
+    from ._common import read_toml
+
+    if args.scenario not in EXPERIMENTS:
+        raise ParameterError("--scenario", args.scenario,
+                             f"must be one of {', '.join(sorted(EXPERIMENTS))}")
+    overrides = read_toml("--config", args.config) if args.config else {}
+    for key in ("derivative", "derivative_options"):
+        if key in overrides:
+            raise ParameterError("--config", args.config, f"sets {key}, which pose-noise "
+                                 "writes: remove it from the file")
+    sc = experiment_from_dict(get_experiment(args.scenario), overrides)
+    if sc.task != "pbvs-eye-in-hand":
+        raise ParameterError("--scenario", args.scenario, f"its task is {sc.task}; the pose "
+                             "noise is measured for the eye-in-hand PBVS task")
+    csMo = build_task(sc).csMo
+    source = Path(args.input)
+    if source.suffix.lower() == ".csv":
+        if args.intrinsics or args.target or args.poses_out:
+            raise ParameterError("--intrinsics/--target/--poses-out", args.input,
+                                 "apply to frames, not to a pose CSV")
+        rows, cMo = read_pose_csv(source)
+    else:
+        from ..vision.calibration import read_intrinsics
+        from ..vision.frames import open_source
+        from ..vision.observe import TargetPoseEstimator
+        from ..vision.target_file import load_target
+        cam = read_intrinsics(args.intrinsics) if args.intrinsics else sc.camera_parameters()
+        target = load_target(args.target) if args.target else sc.markers()
+        rows = poses_from_frames(open_source(str(source), rate=args.rate),
+                                 TargetPoseEstimator(cam, target))
+        if args.poses_out:
+            print(f"wrote {write_pose_csv(args.poses_out, rows)} ({len(rows)} frames)")
+        cMo = np.array([pose_to_matrix(r[3:]) for r in rows if r[2] == "ok"]).reshape(-1, 4, 4)
+    rejected = {}
+    for r in rows:
+        if r[2] != "ok":
+            rejected[r[2]] = rejected.get(r[2], 0) + 1
+    print(f"{args.input}: {len(cMo)} pose(s) of {len(rows)} frame(s)"
+          + (" (rejected: " + ", ".join(f"{k} {v}" for k, v in sorted(rejected.items())) + ")"
+             if rejected else ""))
+    noise = measure_pose_noise(cMo, csMo)
+    names = E_NAMES
+    print(f"e (eq. 58) of {args.scenario}, C*_M_O = "
+          + " ".join(f"{v:+.4f}" for v in matrix_to_pose(csMo)) + " [m, rad]:")
+    print(f"  {'':10s} {'mean':>11s} {'std':>11s} {'std of diff/sqrt2':>18s}")
+    for k, name in enumerate(names):
+        unit = "mm" if k < 3 else "mrad"
+        print(f"  {name:10s} {noise.mean[k] * 1e3:+9.4f} {unit:4s} {noise.std[k] * 1e3:8.4f} "
+              f"{unit:4s} {noise.std_successive[k] * 1e3:13.4f} {unit}")
+    for i in range(6):
+        for j in range(i + 1, 6):
+            if abs(noise.correlation[i, j]) >= 0.5:
+                print(f"  correlation {names[i]}/{names[j]}: {noise.correlation[i, j]:+.4f}")
+    if noise.drifting:
+        print("  WARNING: not still: " + ", ".join(noise.drifting) + " (the spread about the "
+              f"mean exceeds {DRIFT_RATIO} x the spread of successive differences: the camera "
+              "or the target moved, or the noise is not white)")
+    if args.out:
+        text = noise.to_toml(f"smcvs calibrate pose-noise {args.input} --scenario "
+                             f"{args.scenario}" + (f" --config {args.config}" if args.config
+                                                   else ""))
+        if args.config:
+            text += f"\n# the overrides of {args.config}:\n" + Path(args.config).read_text(
+                encoding="utf-8")
+        parsed = tomllib.loads(text)  # what smcvs run --config will read
+        experiment_from_dict(get_experiment(args.scenario), parsed)  # and accept
+        print(f"wrote {write_text(args.out, text)} (derivative = observer with R; use it as "
+              f"--config)")
+    return 0
+
+
 def run(args) -> int:
-    """Handle ``smcvs calibrate camera|hand-eye``.
+    """Handle ``smcvs calibrate camera|hand-eye|pose-noise``.
 
     Parameters
     ----------
     args : argparse.Namespace
         The parsed options of the subparser made by :func:`register`: ``kind``
-        (``'camera'`` or ``'hand-eye'``) and that kind's options.
+        (``'camera'``, ``'hand-eye'`` or ``'pose-noise'``) and that kind's options.
 
     Returns
     -------
@@ -234,7 +341,8 @@ def run(args) -> int:
         0 on success, 2 for bad input, 1 when the calibration failed.
     """
     try:
-        return _camera(args) if args.kind == "camera" else _hand_eye(args)
+        return {"camera": _camera, "hand-eye": _hand_eye,
+                "pose-noise": _pose_noise}[args.kind](args)
     except ParameterError as exc:
         print(f"smcvs calibrate: error: {exc}", file=sys.stderr)
         return 2

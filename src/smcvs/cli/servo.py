@@ -24,6 +24,7 @@ import threading
 import numpy as np
 
 from ..errors import ParameterError
+from ._common import read_toml
 
 __all__ = ["register", "main", "TEST_CONTROLLERS"]
 
@@ -55,6 +56,10 @@ def register(subparsers) -> None:
                         "(none for the test controllers)")
     p.add_argument("--controller", required=True,
                    help=f"controller name ({', '.join(TEST_CONTROLLERS)} or a paper controller)")
+    p.add_argument("--config", metavar="TOML",
+                   help="scenario overrides, as smcvs run --config (gains, q0, csMo, and for "
+                        "the experiment scenarios derivative and derivative_options, e.g. the "
+                        "observer's R of smcvs calibrate pose-noise)")
     p.add_argument("--goal-deg", type=float, nargs=6, metavar=("A1", "A2", "A3", "A4", "A5", "A6"),
                    help="goal posture of test-joint-pd (deg)")
     p.add_argument("--bind", default=None, metavar="IP", help="listen address (default: IP_NUMBER)")
@@ -142,7 +147,7 @@ def _write_json(path: str | None, data: dict) -> None:
 
 
 def build_setup(scenario: str, controller: str, goal_deg=None, ts: float | None = None,
-                vision_period: float | None = None):
+                vision_period: float | None = None, overrides: dict | None = None):
     """The :class:`~smcvs.rsi.ServoSetup` for a scenario and controller name, built with its
     periods.
 
@@ -160,6 +165,9 @@ def build_setup(scenario: str, controller: str, goal_deg=None, ts: float | None 
         default the scenario's servo period (0.1 s for the test controllers).
     vision_period : float, optional
         Vision period (s); default ``ts``.
+    overrides : dict, optional
+        Scenario parameters replaced (``smcvs servo --config``), as for
+        :func:`smcvs.scenarios.build_rsi_setup`; not with the test controllers.
 
     Returns
     -------
@@ -181,6 +189,9 @@ def build_setup(scenario: str, controller: str, goal_deg=None, ts: float | None 
     if controller in TEST_CONTROLLERS:
         if scenario not in ("none", "", None):
             raise ParameterError("scenario", scenario, f"must be 'none' with controller {controller}")
+        if overrides:
+            raise ParameterError("config", sorted(overrides), "scenario overrides do not apply "
+                                 f"to controller {controller}")
         periods = {"control_period": 0.1 if ts is None else ts, "vision_period": vision_period}
         if controller == "test-joint-pd":
             if goal_deg is None:
@@ -194,7 +205,8 @@ def build_setup(scenario: str, controller: str, goal_deg=None, ts: float | None 
         raise ParameterError("controller", controller,
                              "needs smcvs.scenarios.build_rsi_setup, which is not available yet; "
                              f"available now: {', '.join(TEST_CONTROLLERS)}") from None
-    setup = build_rsi_setup(scenario, controller, ts, vision_period=vision_period)
+    setup = build_rsi_setup(scenario, controller, ts, overrides=overrides,
+                            vision_period=vision_period)
     if not isinstance(setup, ServoSetup):
         raise ParameterError("scenario", scenario, "build_rsi_setup did not return a ServoSetup")
     return setup
@@ -211,10 +223,12 @@ def servo_command(args) -> int:
     setup = None
     try:
         config = load_config(args.rsi_config)
-        setup = camera_setup(args, args.ts, args.vision_period, start=False)
+        overrides = read_toml("--config", args.config) if args.config else None
+        setup = camera_setup(args, args.ts, args.vision_period, start=False,
+                             overrides=overrides)
         if setup is None:  # the simulated camera of the scenario
             setup = build_setup(args.scenario, args.controller, args.goal_deg, args.ts,
-                                args.vision_period)
+                                args.vision_period, overrides)
         limits = SafetyLimits.kr6r900(margin_deg=args.margin_deg, max_step_deg=args.max_step_deg,
                                       qdd_max=args.qdd_max, brake_accel=args.brake_accel)
         options = RunnerOptions(cycle=_positive("cycle-ms", args.cycle_ms) / 1000.0,

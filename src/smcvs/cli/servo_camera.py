@@ -60,7 +60,7 @@ def add_camera_arguments(parser) -> None:
                    metavar=("M", "RAD"), help="largest accepted pose change between frames")
 
 
-def camera_setup(args, ts=None, vision_period=None, start=True):
+def camera_setup(args, ts=None, vision_period=None, start=True, overrides=None):
     """The camera servo setup from parsed options, or None without ``--camera``.
 
     Parameters
@@ -72,6 +72,8 @@ def camera_setup(args, ts=None, vision_period=None, start=True):
     start : bool, optional
         Start the vision thread now (default True); ``smcvs servo`` starts it when the
         runner starts.
+    overrides : dict, optional
+        Scenario parameters replaced (``--config``).
 
     Returns
     -------
@@ -83,6 +85,7 @@ def camera_setup(args, ts=None, vision_period=None, start=True):
     return build_camera_setup(args.scenario, args.controller, args.camera,
                               intrinsics=args.intrinsics, hand_eye=args.hand_eye,
                               target=args.target, ts=ts, vision_period=vision_period,
+                              overrides=overrides,
                               rate=args.camera_rate, noise_sigma=args.camera_noise,
                               blur_sigma=args.camera_blur, latency=args.camera_latency,
                               max_age=args.max_pose_age, max_jump=tuple(args.max_pose_jump),
