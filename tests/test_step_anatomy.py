@@ -73,3 +73,17 @@ def test_the_script_reports_every_part(step_anatomy, tmp_path):
     assert all(np.isfinite(v) for v in parts.values())
     assert res["numpy_step_us"] > 0 and row["run_one_ns"] > 0 and parts["step"] == pytest.approx(
         row["loops_ns"]["step"] - row["loops_ns"]["state"])
+
+
+def test_the_host_spell_probe_reports_its_three_probes(tmp_path):
+    sys.path.insert(0, str(BENCH))
+    try:
+        import host_spells
+    finally:
+        sys.path.remove(str(BENCH))
+    out = tmp_path / "spells.json"
+    res = host_spells.main(["--seconds", "0.5", "--out", str(out)])
+    assert json.loads(out.read_text()) == res and res["samples"] >= 1
+    assert set(res["probes"]) == {"alu_ns_per_iteration", "mem_ns_per_access", "step_us"}
+    for p in res["probes"].values():
+        assert 0 < p["p5"] <= p["median"] <= p["p95"] and p["max_over_min"] >= 1.0
