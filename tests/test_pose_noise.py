@@ -169,6 +169,13 @@ def test_cli_on_frames_and_on_their_csv(frame_dir, tmp_path, capsys):
     assert r1 == r2
     std = np.sqrt(np.diag(r1))
     assert np.all(np.abs(std / np.array(OBSERVER_POSE_STD) - 1) < 0.35)  # n = 60: 9 % a sigma
+    rows, _ = read_pose_csv(csv_path)
+    rows[10][6] += 0.3  # frame 10's angle a: a wrong pose
+    write_pose_csv(csv_path, rows)
+    capsys.readouterr()
+    assert main(["calibrate", "pose-noise", str(csv_path)]) == 0
+    text = capsys.readouterr().out
+    assert "WARNING: 1 outlier pose(s)" in text and "kept in R: frames 10\n" in text
 
 
 def test_cli_carries_the_config_and_refuses_conflicts(frame_dir, tmp_path, capsys):
@@ -209,3 +216,15 @@ def test_servo_setup_takes_the_observer_config(tmp_path):
         build_setup("tracking", "smc-acc-pinv", overrides=parsed)  # e' exact: no estimator
     with pytest.raises(ParameterError, match="config"):
         build_setup("none", "test-joint-sweep", overrides={"Ka": 1.0})
+
+
+def test_flipped_and_wrong_poses_are_reported_not_dropped():
+    e, _ = _draws(500, seed=10)
+    clean = measure_pose_noise(_poses_of(e), CSMO)
+    assert clean.outliers == ()
+    bad = e.copy()
+    bad[[17, 250, 499], 3] += 0.2  # 0.2 rad of tilt: 30 sigmas (the planar pose's other side)
+    noisy = measure_pose_noise(_poses_of(bad), CSMO)
+    assert noisy.outliers == (17, 250, 499)
+    assert noisy.n == 500 and noisy.std[3] > 2 * clean.std[3]  # kept in R, as said
+    assert "# WARNING: 3 outlier pose(s)" in noisy.to_toml()

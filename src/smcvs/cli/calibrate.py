@@ -254,7 +254,7 @@ def _pose_noise(args) -> int:
     from ..scenarios.experiment import get_experiment
     from ..spatial import matrix_to_pose, pose_to_matrix
     from ..vision.offline import poses_from_frames, read_pose_csv, write_pose_csv
-    from ..vision.pose_noise import DRIFT_RATIO, E_NAMES, measure_pose_noise
+    from ..vision.pose_noise import DRIFT_RATIO, E_NAMES, OUTLIER_SIGMAS, measure_pose_noise
     from ._common import read_toml
 
     if args.scenario not in EXPERIMENTS:
@@ -288,6 +288,7 @@ def _pose_noise(args) -> int:
         if args.poses_out:
             print(f"wrote {write_pose_csv(args.poses_out, rows)} ({len(rows)} frames)")
         cMo = np.array([pose_to_matrix(r[3:]) for r in rows if r[2] == "ok"]).reshape(-1, 4, 4)
+    ok_index = [r[0] for r in rows if r[2] == "ok"]  # frame index of each pose
     rejected = {}
     for r in rows:
         if r[2] != "ok":
@@ -312,6 +313,11 @@ def _pose_noise(args) -> int:
         print("  WARNING: not still: " + ", ".join(noise.drifting) + " (the spread about the "
               f"mean exceeds {DRIFT_RATIO} x the spread of successive differences: the camera "
               "or the target moved, or the noise is not white)")
+    if noise.outliers:
+        at = [ok_index[k] for k in noise.outliers]
+        print(f"  WARNING: {len(at)} outlier pose(s), over {OUTLIER_SIGMAS:g} robust sigmas from "
+              "the median (a wrong detection or the planar pose's other solution), kept in R: "
+              "frames " + ", ".join(map(str, at[:20])) + (", ..." if len(at) > 20 else ""))
     if args.out:
         text = noise.to_toml(f"smcvs calibrate pose-noise {args.input} --scenario "
                              f"{args.scenario}" + (f" --config {args.config}" if args.config

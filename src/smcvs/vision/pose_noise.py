@@ -26,7 +26,7 @@ from ..spatial import inv
 from .pbvs import FeaturePBVS
 
 __all__ = ["PoseNoise", "measure_pose_noise", "pose_errors", "MIN_POSES", "DRIFT_RATIO",
-           "E_NAMES"]
+           "OUTLIER_SIGMAS", "E_NAMES"]
 
 #: Fewest accepted poses :func:`measure_pose_noise` takes: with ``n`` samples a standard
 #: deviation's relative standard error is about ``1 / sqrt(2 (n - 1))`` (10 % at 50).
@@ -35,6 +35,11 @@ MIN_POSES = 50
 #: successive differences (over sqrt 2) did not stay still: the two agree for white noise
 #: (ratio 1 +- ~2 / sqrt(n)), a drift or a slow motion adds to the first only.
 DRIFT_RATIO = 1.5
+#: A pose whose ``e`` is more than ``OUTLIER_SIGMAS`` robust standard deviations (1.4826 x the
+#: median absolute deviation) from the median in some component is an outlier: a wrong
+#: detection or the other solution of a planar target's pose (IPPE's flip). Gaussian noise
+#: puts one there in about 10^9 samples.
+OUTLIER_SIGMAS = 6.0
 #: The components of ``e`` (eq. 58), in order: translation (m), then ``thetau`` (rad).
 E_NAMES = ("e_x", "e_y", "e_z", "e_thetaux", "e_thetauy", "e_thetauz")
 
@@ -96,6 +101,10 @@ class PoseNoise:
     drifting : tuple of str
         The components whose ``std / std_successive > DRIFT_RATIO`` (the camera or the target
         moved, or the noise is not white): empty when the recording was still.
+    outliers : tuple of int
+        Positions (in the poses given) more than :data:`OUTLIER_SIGMAS` robust standard
+        deviations from the median: kept in ``R`` (nothing is dropped silently), reported so
+        that the recording can be checked and cut.
     """
 
     n: int
@@ -105,6 +114,7 @@ class PoseNoise:
     correlation: np.ndarray
     std_successive: np.ndarray
     drifting: tuple
+    outliers: tuple = ()
 
     def to_toml(self, comment: str = "") -> str:
         """The scenario overrides ``derivative = "observer"`` and ``derivative_options.R``.
@@ -135,6 +145,11 @@ class PoseNoise:
             lines.append("# WARNING: not still (spread about the mean > "
                          f"{DRIFT_RATIO} x that of successive differences): "
                          + ", ".join(self.drifting))
+        if self.outliers:
+            lines.append(f"# WARNING: {len(self.outliers)} outlier pose(s) (over "
+                         f"{OUTLIER_SIGMAS:g} robust sigmas), kept in R: positions "
+                         + ", ".join(map(str, self.outliers[:20]))
+                         + (", ..." if len(self.outliers) > 20 else ""))
         lines += ['derivative = "observer"', "derivative_options = { R = ["]
         lines += ["    [" + ", ".join(repr(float(v)) for v in row) + "]," for row in self.R]
         lines.append("] }")
@@ -182,5 +197,9 @@ def measure_pose_noise(cMo, csMo) -> PoseNoise:
     np.fill_diagonal(corr, 1.0)
     std_succ = np.sqrt(np.mean(np.diff(e, axis=0) ** 2, axis=0) / 2.0)
     drifting = tuple(name for name, a, b in zip(E_NAMES, std, std_succ) if a > DRIFT_RATIO * b)
+    med = np.median(e, axis=0)
+    robust = 1.4826 * np.median(np.abs(e - med), axis=0)
+    far = np.abs(e - med) > OUTLIER_SIGMAS * np.maximum(robust, np.finfo(float).tiny)
+    outliers = tuple(int(k) for k in np.flatnonzero(far.any(axis=1)))
     return PoseNoise(n=n, mean=mean, R=R, std=std, correlation=corr, std_successive=std_succ,
-                     drifting=drifting)
+                     drifting=drifting, outliers=outliers)
