@@ -56,6 +56,8 @@ def main(argv=None):
     ap.add_argument("--seconds", type=float, default=150.0, help="how long (default 150 s)")
     ap.add_argument("--out", default=None, help="JSON results file (default: print only)")
     args = ap.parse_args(argv)
+    if not args.seconds > 0:
+        ap.error(f"--seconds must be positive, got {args.seconds}")
     sc = scenario_from_dict(get_scenario("tracking"), {"duration": 5.0, "ts": 1e-3})
     setup = build_run(sc, "smc-jerk-pinv")
     fast.simulate_fast(setup, duration=0.01)
@@ -85,10 +87,14 @@ def main(argv=None):
                                "max_over_min": float(v.max() / v.min())}
         print(f"{name:22s} median {np.median(v):7.3f}  p5 {np.percentile(v, 5):7.3f}  "
               f"p95 {np.percentile(v, 95):7.3f}  max/min {v.max() / v.min():5.2f}")
-    out["corr_step_alu"] = float(np.corrcoef(R[:, 2], R[:, 0])[0, 1])
-    out["corr_step_mem"] = float(np.corrcoef(R[:, 2], R[:, 1])[0, 1])
-    print(f"{len(R)} samples over {args.seconds:g} s; correlation of the step with alu "
-          f"{out['corr_step_alu']:.2f}, with mem {out['corr_step_mem']:.2f}")
+    if len(R) < 3:  # too few samples for a correlation: say so rather than print NaN
+        out["corr_step_alu"] = out["corr_step_mem"] = None
+        print(f"{len(R)} sample(s) over {args.seconds:g} s: too few for correlations")
+    else:
+        out["corr_step_alu"] = float(np.corrcoef(R[:, 2], R[:, 0])[0, 1])
+        out["corr_step_mem"] = float(np.corrcoef(R[:, 2], R[:, 1])[0, 1])
+        print(f"{len(R)} samples over {args.seconds:g} s; correlation of the step with alu "
+              f"{out['corr_step_alu']:.2f}, with mem {out['corr_step_mem']:.2f}")
     if args.out:
         with open(args.out, "w", encoding="utf-8") as f:
             json.dump(out, f, indent=1)
